@@ -1,0 +1,1 @@
+//! enbeam-codegen: lowers derived weak forms to straight-line Rust kernels.

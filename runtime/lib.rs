@@ -1,0 +1,1 @@
+//! enbeam: the Galerkin finite-element runtime for the enhanced nonlinear 3D Euler-Bernoulli beam.
