@@ -1,0 +1,1 @@
+//! The paper's derivation on the CAS (see issue: derivation).

@@ -1,0 +1,265 @@
+//! Exact rational numbers with checked arithmetic: overflow is an error, never a wrap.
+
+use super::CasError;
+use std::cmp::Ordering;
+use std::fmt;
+
+/// An exact rational `num / den` in lowest terms with `den > 0`.
+///
+/// Backed by `i128`; every operation is checked and returns [`CasError::Overflow`]
+/// instead of wrapping. The derivation's coefficients are small, so `i128` suffices and
+/// keeps arithmetic allocation-free (a big-rational crate would cost a dependency and
+/// an allocation per coefficient for no benefit here).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub struct Rational {
+    num: i128,
+    den: i128,
+}
+
+fn gcd(mut a: i128, mut b: i128) -> i128 {
+    a = a.abs();
+    b = b.abs();
+    while b != 0 {
+        let t = a % b;
+        a = b;
+        b = t;
+    }
+    a
+}
+
+impl Rational {
+    /// Zero.
+    pub const ZERO: Rational = Rational { num: 0, den: 1 };
+    /// One.
+    pub const ONE: Rational = Rational { num: 1, den: 1 };
+    /// Minus one.
+    pub const MINUS_ONE: Rational = Rational { num: -1, den: 1 };
+    /// One half.
+    pub const HALF: Rational = Rational { num: 1, den: 2 };
+
+    /// The integer `n`.
+    pub const fn int(n: i64) -> Rational {
+        Rational {
+            num: n as i128,
+            den: 1,
+        }
+    }
+
+    /// `num / den` reduced; errors on a zero denominator or overflow.
+    pub fn new(num: i128, den: i128) -> Result<Rational, CasError> {
+        if den == 0 {
+            return Err(CasError::DivisionByZero);
+        }
+        let g = gcd(num, den);
+        let (mut n, mut d) = (num / g, den / g);
+        if d < 0 {
+            n = n.checked_neg().ok_or(CasError::Overflow)?;
+            d = d.checked_neg().ok_or(CasError::Overflow)?;
+        }
+        Ok(Rational { num: n, den: d })
+    }
+
+    /// Numerator (sign carrier).
+    pub fn numer(self) -> i128 {
+        self.num
+    }
+
+    /// Denominator (always positive).
+    pub fn denom(self) -> i128 {
+        self.den
+    }
+
+    /// Whether this is an integer.
+    pub fn is_integer(self) -> bool {
+        self.den == 1
+    }
+
+    /// Whether this is zero.
+    pub fn is_zero(self) -> bool {
+        self.num == 0
+    }
+
+    /// Whether this is one.
+    pub fn is_one(self) -> bool {
+        self.num == 1 && self.den == 1
+    }
+
+    /// Whether this is strictly negative.
+    pub fn is_negative(self) -> bool {
+        self.num < 0
+    }
+
+    /// Whether this is strictly positive.
+    pub fn is_positive(self) -> bool {
+        self.num > 0
+    }
+
+    /// Checked sum.
+    pub fn add(self, o: Rational) -> Result<Rational, CasError> {
+        if self.den == 1 && o.den == 1 {
+            return Ok(Rational {
+                num: self.num.checked_add(o.num).ok_or(CasError::Overflow)?,
+                den: 1,
+            });
+        }
+        let g = gcd(self.den, o.den);
+        let a = self.num.checked_mul(o.den / g).ok_or(CasError::Overflow)?;
+        let b = o.num.checked_mul(self.den / g).ok_or(CasError::Overflow)?;
+        let n = a.checked_add(b).ok_or(CasError::Overflow)?;
+        let d = (self.den / g)
+            .checked_mul(o.den)
+            .ok_or(CasError::Overflow)?;
+        Rational::new(n, d)
+    }
+
+    /// Checked difference.
+    pub fn sub(self, o: Rational) -> Result<Rational, CasError> {
+        self.add(o.neg()?)
+    }
+
+    /// Checked negation.
+    pub fn neg(self) -> Result<Rational, CasError> {
+        Ok(Rational {
+            num: self.num.checked_neg().ok_or(CasError::Overflow)?,
+            den: self.den,
+        })
+    }
+
+    /// Checked product.
+    pub fn mul(self, o: Rational) -> Result<Rational, CasError> {
+        let g1 = gcd(self.num, o.den).max(1);
+        let g2 = gcd(o.num, self.den).max(1);
+        let n = (self.num / g1)
+            .checked_mul(o.num / g2)
+            .ok_or(CasError::Overflow)?;
+        let d = (self.den / g2)
+            .checked_mul(o.den / g1)
+            .ok_or(CasError::Overflow)?;
+        Rational::new(n, d)
+    }
+
+    /// Checked reciprocal; zero is [`CasError::DivisionByZero`].
+    pub fn recip(self) -> Result<Rational, CasError> {
+        Rational::new(self.den, self.num)
+    }
+
+    /// Checked quotient.
+    pub fn div(self, o: Rational) -> Result<Rational, CasError> {
+        self.mul(o.recip()?)
+    }
+
+    /// `self^n` for an integer `n` (negative allowed unless `self` is zero).
+    pub fn powi(self, n: i128) -> Result<Rational, CasError> {
+        let mut base = if n < 0 { self.recip()? } else { self };
+        let mut e = n.unsigned_abs();
+        let mut acc = Rational::ONE;
+        while e > 0 {
+            if e & 1 == 1 {
+                acc = acc.mul(base)?;
+            }
+            e >>= 1;
+            if e > 0 {
+                base = base.mul(base)?;
+            }
+        }
+        Ok(acc)
+    }
+
+    /// The exact `q`-th root of a non-negative rational if it is rational.
+    pub fn exact_root(self, q: u32) -> Option<Rational> {
+        if self.num < 0 {
+            return None;
+        }
+        let n = int_root(self.num, q)?;
+        let d = int_root(self.den, q)?;
+        Some(Rational { num: n, den: d })
+    }
+
+    /// Nearest `f64`.
+    pub fn to_f64(self) -> f64 {
+        self.num as f64 / self.den as f64
+    }
+
+    /// The integer value, if this is an integer that fits `i64`.
+    pub fn to_i64(self) -> Option<i64> {
+        if self.den == 1 {
+            i64::try_from(self.num).ok()
+        } else {
+            None
+        }
+    }
+}
+
+fn int_root(x: i128, q: u32) -> Option<i128> {
+    if x < 2 || q == 1 {
+        return Some(x);
+    }
+    let guess = (x as f64).powf(1.0 / q as f64).round() as i128;
+    for c in [guess - 1, guess, guess + 1] {
+        if c >= 0 && c.checked_pow(q) == Some(x) {
+            return Some(c);
+        }
+    }
+    None
+}
+
+impl PartialOrd for Rational {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Rational {
+    fn cmp(&self, o: &Self) -> Ordering {
+        // Cross-multiplication can overflow for huge values: compare as f64 first, then
+        // exactly via i128 where it fits (it does for every coefficient we produce).
+        match (self.num.checked_mul(o.den), o.num.checked_mul(self.den)) {
+            (Some(a), Some(b)) => a.cmp(&b),
+            _ => self
+                .to_f64()
+                .partial_cmp(&o.to_f64())
+                .unwrap_or(Ordering::Equal),
+        }
+    }
+}
+
+impl fmt::Display for Rational {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.den == 1 {
+            write!(f, "{}", self.num)
+        } else {
+            write!(f, "{}/{}", self.num, self.den)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arithmetic_reduces() {
+        let a = Rational::new(2, 4).unwrap();
+        assert_eq!(a, Rational::HALF);
+        assert_eq!(a.add(Rational::HALF).unwrap(), Rational::ONE);
+        assert_eq!(Rational::new(3, -6).unwrap(), Rational::new(-1, 2).unwrap());
+    }
+
+    #[test]
+    fn overflow_is_an_error() {
+        let big = Rational::new(i128::MAX, 1).unwrap();
+        assert_eq!(big.add(Rational::ONE), Err(CasError::Overflow));
+        assert_eq!(big.mul(Rational::int(2)), Err(CasError::Overflow));
+        assert_eq!(Rational::ZERO.recip(), Err(CasError::DivisionByZero));
+        assert_eq!(Rational::ZERO.powi(-1), Err(CasError::DivisionByZero));
+    }
+
+    #[test]
+    fn roots() {
+        assert_eq!(
+            Rational::new(9, 4).unwrap().exact_root(2),
+            Some(Rational::new(3, 2).unwrap())
+        );
+        assert_eq!(Rational::int(2).exact_root(2), None);
+    }
+}

@@ -1,0 +1,1 @@
+//! LaTeX printer (in progress).

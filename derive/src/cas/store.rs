@@ -1,0 +1,302 @@
+//! The hash-consed expression store: every [`Expr`] is a `u32` handle into one DAG.
+//!
+//! Structurally equal expressions are the same handle (the store interns every node), so
+//! equality is O(1) and common subexpressions are shared by construction. The store is
+//! per thread (`thread_local!`): handles must not cross threads.
+
+use super::func::Func;
+use super::number::Rational;
+use super::CasError;
+use std::cell::RefCell;
+use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
+
+/// A handle to an interned expression. `Copy`, compared in O(1).
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+pub struct Expr(pub(crate) u32);
+
+/// A handle to a symbol of the store's symbol table.
+#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, PartialOrd, Ord)]
+pub struct Symbol(pub(crate) u32);
+
+/// One DAG node, in canonical form.
+///
+/// - `Add(c, terms)`: `c + sum coef_i * term_i`; terms sorted by structure, distinct,
+///   never numbers, sums, or products with a coefficient other than one; coefficients
+///   non-zero; at least one term, and not a single term with `c = 0`.
+/// - `Mul(c, factors)`: `c * prod base_i ^ exp_i`; bases sorted by structure, distinct,
+///   never products (unless the power could not be distributed); exponents non-zero;
+///   `c != 0`; not a single factor with `c = 1` and exponent one.
+#[derive(Clone, PartialEq, Eq, Hash, Debug)]
+pub enum Node {
+    /// An exact rational number.
+    Num(Rational),
+    /// A symbol.
+    Sym(Symbol),
+    /// A canonical sum.
+    Add(Rational, Box<[(Expr, Rational)]>),
+    /// A canonical product of rational powers.
+    Mul(Rational, Box<[(Expr, Rational)]>),
+    /// A named function applied to arguments.
+    Fun(Func, Box<[Expr]>),
+    /// A sticky error (overflow, division by zero, ...): every operation on it yields it.
+    Error(CasError),
+}
+
+/// What the store knows about a symbol.
+#[derive(Clone, Debug)]
+pub struct SymbolInfo {
+    /// The symbol's name (as printed and parsed).
+    pub name: String,
+    /// Declared strictly positive (enables `sqrt(x^2) = x`, `|x| = x`, `atan2(0, x) = 0`).
+    pub positive: bool,
+    /// Optional definition in terms of other symbols.
+    pub definition: Option<Expr>,
+    /// Optional partial derivative rules `d self / d sym`. When present they are complete:
+    /// symbols not listed give zero. When absent, the definition is differentiated.
+    pub derivatives: Option<Vec<(Symbol, Expr)>>,
+}
+
+/// A fast, deterministic (seedless) hasher for interning. Iteration order of the maps it
+/// serves is never observed, so output never depends on it.
+#[derive(Default, Clone, Copy)]
+pub struct FxHasher {
+    hash: u64,
+}
+
+impl Hasher for FxHasher {
+    fn write(&mut self, bytes: &[u8]) {
+        for chunk in bytes.chunks(8) {
+            let mut buf = [0u8; 8];
+            buf[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from_le_bytes(buf));
+        }
+    }
+    fn write_u64(&mut self, i: u64) {
+        self.hash = (self.hash.rotate_left(5) ^ i).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_u32(&mut self, i: u32) {
+        self.write_u64(i as u64);
+    }
+    fn write_u8(&mut self, i: u8) {
+        self.write_u64(i as u64);
+    }
+    fn write_usize(&mut self, i: usize) {
+        self.write_u64(i as u64);
+    }
+    fn finish(&self) -> u64 {
+        self.hash
+    }
+}
+
+/// Hash map with [`FxHasher`].
+pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
+
+const POSITIVE: u8 = 1;
+const NONNEGATIVE: u8 = 2;
+
+/// The node store and symbol table of one thread.
+#[derive(Default)]
+pub struct Store {
+    nodes: Vec<Node>,
+    flags: Vec<u8>,
+    index: FxMap<Node, u32>,
+    symbols: Vec<SymbolInfo>,
+    symbol_index: HashMap<String, u32>,
+    pub(crate) diff_memo: FxMap<(Expr, Symbol), Expr>,
+}
+
+thread_local! {
+    static STORE: RefCell<Store> = RefCell::new(Store::default());
+}
+
+/// Run `f` with the thread's store. Never call back into the store from inside `f`.
+pub(crate) fn with_store<R>(f: impl FnOnce(&mut Store) -> R) -> R {
+    STORE.with(|s| f(&mut s.borrow_mut()))
+}
+
+impl Store {
+    fn intern(&mut self, node: Node) -> Expr {
+        if let Some(&id) = self.index.get(&node) {
+            return Expr(id);
+        }
+        let id = u32::try_from(self.nodes.len()).expect("expression store exceeds u32 handles");
+        let flags = self.compute_flags(&node);
+        self.nodes.push(node.clone());
+        self.flags.push(flags);
+        self.index.insert(node, id);
+        Expr(id)
+    }
+
+    fn compute_flags(&self, node: &Node) -> u8 {
+        let pos = |e: &Expr| self.flags[e.0 as usize] & POSITIVE != 0;
+        let nonneg = |e: &Expr| self.flags[e.0 as usize] & (POSITIVE | NONNEGATIVE) != 0;
+        match node {
+            Node::Num(r) if r.is_positive() => POSITIVE,
+            Node::Num(r) if r.is_zero() => NONNEGATIVE,
+            Node::Sym(s) if self.symbols[s.0 as usize].positive => POSITIVE,
+            Node::Mul(c, fs) => {
+                if c.is_positive() && fs.iter().all(|(b, _)| pos(b)) {
+                    POSITIVE
+                } else if !c.is_negative()
+                    && fs
+                        .iter()
+                        .all(|(b, e)| nonneg(b) || (e.is_integer() && e.numer() % 2 == 0))
+                {
+                    NONNEGATIVE
+                } else {
+                    0
+                }
+            }
+            Node::Add(c, ts) => {
+                let all = ts.iter().all(|(t, k)| k.is_positive() && nonneg(t));
+                let any_pos = c.is_positive() || ts.iter().any(|(t, _)| pos(t));
+                if all && !c.is_negative() {
+                    if any_pos {
+                        POSITIVE
+                    } else {
+                        NONNEGATIVE
+                    }
+                } else {
+                    0
+                }
+            }
+            Node::Fun(Func::Exp, _) => POSITIVE,
+            Node::Fun(Func::Abs, _) => NONNEGATIVE,
+            _ => 0,
+        }
+    }
+
+    /// The node behind a handle.
+    pub fn node(&self, e: Expr) -> &Node {
+        &self.nodes[e.0 as usize]
+    }
+
+    /// Number of interned nodes.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether the store is empty.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Symbol information.
+    pub fn symbol_info(&self, s: Symbol) -> &SymbolInfo {
+        &self.symbols[s.0 as usize]
+    }
+}
+
+/// Intern a node as it is (the caller guarantees canonical form).
+pub(crate) fn intern(node: Node) -> Expr {
+    with_store(|s| s.intern(node))
+}
+
+/// A clone of the node behind `e`.
+pub fn node(e: Expr) -> Node {
+    with_store(|s| s.node(e).clone())
+}
+
+/// Number of nodes interned in this thread's store.
+pub fn store_len() -> usize {
+    with_store(|s| s.len())
+}
+
+impl Expr {
+    /// The node behind this handle (cloned out of the store).
+    pub fn node(self) -> Node {
+        node(self)
+    }
+
+    /// The raw handle index (for dense side tables; never for ordering output).
+    pub fn index(self) -> u32 {
+        self.0
+    }
+
+    /// Known to be strictly positive under the declared assumptions.
+    pub fn is_positive(self) -> bool {
+        with_store(|s| s.flags[self.0 as usize] & POSITIVE != 0)
+    }
+
+    /// Known to be non-negative under the declared assumptions.
+    pub fn is_nonnegative(self) -> bool {
+        with_store(|s| s.flags[self.0 as usize] & (POSITIVE | NONNEGATIVE) != 0)
+    }
+}
+
+impl Symbol {
+    /// The symbol named `name`, created (without assumptions) if new.
+    pub fn new(name: &str) -> Symbol {
+        Self::get_or_create(name, false)
+    }
+
+    /// The symbol named `name`, declared strictly positive. Declare before first use:
+    /// expressions built earlier keep the forms they were built with.
+    pub fn positive(name: &str) -> Symbol {
+        Self::get_or_create(name, true)
+    }
+
+    fn get_or_create(name: &str, positive: bool) -> Symbol {
+        with_store(|s| {
+            if let Some(&id) = s.symbol_index.get(name) {
+                if positive {
+                    s.symbols[id as usize].positive = true;
+                }
+                return Symbol(id);
+            }
+            let id = s.symbols.len() as u32;
+            s.symbols.push(SymbolInfo {
+                name: name.to_string(),
+                positive,
+                definition: None,
+                derivatives: None,
+            });
+            s.symbol_index.insert(name.to_string(), id);
+            Symbol(id)
+        })
+    }
+
+    /// Look up an existing symbol by name.
+    pub fn lookup(name: &str) -> Option<Symbol> {
+        with_store(|s| s.symbol_index.get(name).map(|&id| Symbol(id)))
+    }
+
+    /// The symbol as an expression.
+    pub fn expr(self) -> Expr {
+        intern(Node::Sym(self))
+    }
+
+    /// The symbol's name.
+    pub fn name(self) -> String {
+        with_store(|s| s.symbols[self.0 as usize].name.clone())
+    }
+
+    /// Whether the symbol was declared positive.
+    pub fn is_positive(self) -> bool {
+        with_store(|s| s.symbols[self.0 as usize].positive)
+    }
+
+    /// Attach a definition (and optionally complete derivative rules) to this symbol, making
+    /// it a *defined symbol*: it stays opaque in expressions, differentiates by its rules
+    /// (or through its definition), and [`super::subst::unfold`] substitutes it.
+    pub fn define(self, definition: Expr, derivatives: Option<Vec<(Symbol, Expr)>>) {
+        with_store(|s| {
+            let info = &mut s.symbols[self.0 as usize];
+            info.definition = Some(definition);
+            info.derivatives = derivatives;
+            // Derivatives memoised before the definition would be stale.
+            s.diff_memo.clear();
+        });
+    }
+
+    /// The definition, if this is a defined symbol.
+    pub fn definition(self) -> Option<Expr> {
+        with_store(|s| s.symbols[self.0 as usize].definition)
+    }
+
+    /// The derivative rules, if given.
+    pub fn derivative_rules(self) -> Option<Vec<(Symbol, Expr)>> {
+        with_store(|s| s.symbols[self.0 as usize].derivatives.clone())
+    }
+}
