@@ -45,3 +45,13 @@ fn derivatives() {
     let v = eval::eval_f64(h, &|s| if s == x { Some(1.0) } else { Some(2.0) }).unwrap();
     assert!((v - (-3.0 / 3.0)).abs() < 1e-15);
 }
+
+/// The example in README.md.
+#[test]
+fn readme_example() {
+    let p = Symbol::positive("p");
+    let v2 = Expr::sym("v2");
+    let kz = v2 / p.expr();
+    assert_eq!(kz.diff(p).to_string(), "-v2/p**2");
+    assert_eq!(p.expr().powi(2).sqrt(), p.expr());
+}
