@@ -4,15 +4,19 @@
 //! - [`number`]: exact checked rationals.
 //! - [`simplify`]: canonical forms at construction.
 //! - [`func`]: the named-function table (derivatives, numeric values).
-//! - [`diff`], [`subst`]: the operations.
+//! - [`diff`], [`subst`], [`expand`], [`series`]: the operations.
+//! - [`parse`]: reads the `text` form back.
 //! - [`eval`]: numeric evaluation (f64, exact rational, modular) and the zero test.
 //! - [`print`]: the `text` and `latex` printers.
 
 pub mod diff;
 pub mod eval;
+pub mod expand;
 pub mod func;
 pub mod number;
+pub mod parse;
 pub mod print;
+pub mod series;
 pub mod simplify;
 pub mod store;
 pub mod subst;
