@@ -59,11 +59,11 @@ pub enum CasError {
 impl Expr {
     /// The number zero.
     pub fn zero() -> Expr {
-        simplify::num(Rational::ZERO)
+        Expr::ZERO
     }
     /// The number one.
     pub fn one() -> Expr {
-        simplify::num(Rational::ONE)
+        Expr::ONE
     }
     /// The integer `n`.
     pub fn int(n: i64) -> Expr {

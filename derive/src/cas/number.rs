@@ -10,10 +10,19 @@ use std::fmt;
 /// instead of wrapping. The derivation's coefficients are small, so `i128` suffices and
 /// keeps arithmetic allocation-free (a big-rational crate would cost a dependency and
 /// an allocation per coefficient for no benefit here).
-#[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub struct Rational {
     num: i128,
     den: i128,
+}
+
+impl std::hash::Hash for Rational {
+    fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
+        // One word for the usual small values (consistent with `Eq`: equal rationals have
+        // equal reduced fields).
+        let fold = |x: i128| (x as u64) ^ ((x >> 64) as u64).rotate_left(29);
+        state.write_u64(fold(self.num) ^ fold(self.den).rotate_left(32));
+    }
 }
 
 fn gcd(mut a: i128, mut b: i128) -> i128 {

@@ -4,12 +4,19 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::store::{intern, node, with_store, Expr, Node};
+use super::store::{intern, node, with_store, Expr, Node, Store};
 use super::CasError;
 use std::cmp::Ordering;
+use std::rc::Rc;
 
 /// The number `r`.
 pub fn num(r: Rational) -> Expr {
+    if r.is_zero() {
+        return Expr::ZERO;
+    }
+    if r.is_one() {
+        return Expr::ONE;
+    }
     intern(Node::Num(r))
 }
 
@@ -35,28 +42,28 @@ pub fn cmp(a: Expr, b: Expr) -> Ordering {
     if a == b {
         return Ordering::Equal;
     }
-    let (na, nb) = (node(a), node(b));
-    let ka = kind_rank(&na);
-    let kb = kind_rank(&nb);
+    with_store(|s| cmp_in(s, a, b))
+}
+
+/// [`cmp`] inside one borrow of the store (no node is cloned).
+fn cmp_in(s: &Store, a: Expr, b: Expr) -> Ordering {
+    if a == b {
+        return Ordering::Equal;
+    }
+    let (na, nb) = (s.node(a), s.node(b));
+    let ka = kind_rank(na);
+    let kb = kind_rank(nb);
     if ka != kb {
         return ka.cmp(&kb);
     }
-    match (&na, &nb) {
+    match (na, nb) {
         (Node::Num(x), Node::Num(y)) => x.cmp(y),
-        (Node::Sym(x), Node::Sym(y)) => {
-            let (sx, sy) = with_store(|s| {
-                (
-                    s.symbol_info(*x).name.clone(),
-                    s.symbol_info(*y).name.clone(),
-                )
-            });
-            sx.cmp(&sy)
-        }
+        (Node::Sym(x), Node::Sym(y)) => s.symbol_info(*x).name.cmp(&s.symbol_info(*y).name),
         (Node::Mul(cx, fx), Node::Mul(cy, fy)) | (Node::Add(cx, fx), Node::Add(cy, fy)) => {
             // Compare from the last (largest) element, like graded orders: products of
             // higher symbols sort later.
             for ((ex, px), (ey, py)) in fx.iter().rev().zip(fy.iter().rev()) {
-                let o = cmp(*ex, *ey).then(px.cmp(py));
+                let o = cmp_in(s, *ex, *ey).then(px.cmp(py));
                 if o != Ordering::Equal {
                     return o;
                 }
@@ -65,7 +72,7 @@ pub fn cmp(a: Expr, b: Expr) -> Ordering {
         }
         (Node::Fun(f, xs), Node::Fun(g, ys)) => f.cmp(g).then_with(|| {
             for (x, y) in xs.iter().zip(ys.iter()) {
-                let o = cmp(*x, *y);
+                let o = cmp_in(s, *x, *y);
                 if o != Ordering::Equal {
                     return o;
                 }
@@ -112,7 +119,7 @@ fn scale(term: Expr, coef: Rational) -> Expr {
 }
 
 /// The product of canonical factors with coefficient one (`x` itself for `x^1`).
-fn unit_product(fs: Box<[(Expr, Rational)]>) -> Expr {
+fn unit_product(fs: Rc<[(Expr, Rational)]>) -> Expr {
     if fs.len() == 1 && fs[0].1.is_one() {
         fs[0].0
     } else {

@@ -8,18 +8,30 @@ use super::func::Func;
 use super::number::Rational;
 use super::CasError;
 use std::cell::RefCell;
+use std::collections::hash_map::Entry;
 use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
+use std::hash::{BuildHasherDefault, Hash, Hasher};
+use std::rc::Rc;
 
 /// A handle to an interned expression. `Copy`, compared in O(1).
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug)]
 pub struct Expr(pub(crate) u32);
+
+impl Expr {
+    /// The number zero (always handle 0).
+    pub(crate) const ZERO: Expr = Expr(0);
+    /// The number one (always handle 1).
+    pub(crate) const ONE: Expr = Expr(1);
+}
 
 /// A handle to a symbol of the store's symbol table.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, PartialOrd, Ord)]
 pub struct Symbol(pub(crate) u32);
 
 /// One DAG node, in canonical form.
+///
+/// Operand lists are reference-counted slices (`Rc<[...]>`), so cloning a node out of the
+/// store ([`Expr::node`]) costs a reference-count increment, not an allocation.
 ///
 /// - `Add(c, terms)`: `c + sum coef_i * term_i`; terms sorted by structure, distinct,
 ///   never numbers, sums, or products with a coefficient other than one; coefficients
@@ -34,11 +46,11 @@ pub enum Node {
     /// A symbol.
     Sym(Symbol),
     /// A canonical sum.
-    Add(Rational, Box<[(Expr, Rational)]>),
+    Add(Rational, Rc<[(Expr, Rational)]>),
     /// A canonical product of rational powers.
-    Mul(Rational, Box<[(Expr, Rational)]>),
+    Mul(Rational, Rc<[(Expr, Rational)]>),
     /// A named function applied to arguments.
-    Fun(Func, Box<[Expr]>),
+    Fun(Func, Rc<[Expr]>),
     /// A sticky error (overflow, division by zero, ...): every operation on it yields it.
     Error(CasError),
 }
@@ -78,6 +90,13 @@ impl Hasher for FxHasher {
     fn write_u32(&mut self, i: u32) {
         self.write_u64(i as u64);
     }
+    fn write_u128(&mut self, i: u128) {
+        self.write_u64(i as u64);
+        self.write_u64((i >> 64) as u64);
+    }
+    fn write_i128(&mut self, i: i128) {
+        self.write_u128(i as u128);
+    }
     fn write_u8(&mut self, i: u8) {
         self.write_u64(i as u64);
     }
@@ -92,18 +111,48 @@ impl Hasher for FxHasher {
 /// Hash map with [`FxHasher`].
 pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
+/// A node with its hash computed once (lookups and rehashing reuse it).
+#[derive(PartialEq, Eq)]
+struct Hashed {
+    hash: u64,
+    node: Node,
+}
+
+impl Hash for Hashed {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        state.write_u64(self.hash);
+    }
+}
+
 const POSITIVE: u8 = 1;
 const NONNEGATIVE: u8 = 2;
 
-/// The node store and symbol table of one thread.
-#[derive(Default)]
+/// The node store and symbol table of one thread. Handles `0` and `1` are the numbers
+/// zero and one (interned first, so [`Expr::zero`] and [`Expr::one`] need no lookup).
 pub struct Store {
     nodes: Vec<Node>,
     flags: Vec<u8>,
-    index: FxMap<Node, u32>,
+    index: FxMap<Hashed, u32>,
     symbols: Vec<SymbolInfo>,
     symbol_index: HashMap<String, u32>,
     pub(crate) diff_memo: FxMap<(Expr, Symbol), Expr>,
+}
+
+impl Default for Store {
+    fn default() -> Store {
+        let mut s = Store {
+            nodes: Vec::new(),
+            flags: Vec::new(),
+            index: FxMap::default(),
+            symbols: Vec::new(),
+            symbol_index: HashMap::new(),
+            diff_memo: FxMap::default(),
+        };
+        let zero = s.intern(Node::Num(Rational::ZERO));
+        let one = s.intern(Node::Num(Rational::ONE));
+        debug_assert_eq!((zero, one), (Expr::ZERO, Expr::ONE));
+        s
+    }
 }
 
 thread_local! {
@@ -117,56 +166,66 @@ pub(crate) fn with_store<R>(f: impl FnOnce(&mut Store) -> R) -> R {
 
 impl Store {
     fn intern(&mut self, node: Node) -> Expr {
-        if let Some(&id) = self.index.get(&node) {
-            return Expr(id);
-        }
         let id = u32::try_from(self.nodes.len()).expect("expression store exceeds u32 handles");
-        let flags = self.compute_flags(&node);
-        self.nodes.push(node.clone());
-        self.flags.push(flags);
-        self.index.insert(node, id);
-        Expr(id)
-    }
-
-    fn compute_flags(&self, node: &Node) -> u8 {
-        let pos = |e: &Expr| self.flags[e.0 as usize] & POSITIVE != 0;
-        let nonneg = |e: &Expr| self.flags[e.0 as usize] & (POSITIVE | NONNEGATIVE) != 0;
-        match node {
-            Node::Num(r) if r.is_positive() => POSITIVE,
-            Node::Num(r) if r.is_zero() => NONNEGATIVE,
-            Node::Sym(s) if self.symbols[s.0 as usize].positive => POSITIVE,
-            Node::Mul(c, fs) => {
-                if c.is_positive() && fs.iter().all(|(b, _)| pos(b)) {
-                    POSITIVE
-                } else if !c.is_negative()
-                    && fs
-                        .iter()
-                        .all(|(b, e)| nonneg(b) || (e.is_integer() && e.numer() % 2 == 0))
-                {
-                    NONNEGATIVE
-                } else {
-                    0
-                }
+        let mut h = FxHasher::default();
+        node.hash(&mut h);
+        let key = Hashed {
+            hash: h.finish(),
+            node,
+        };
+        match self.index.entry(key) {
+            Entry::Occupied(o) => Expr(*o.get()),
+            Entry::Vacant(v) => {
+                let flags = compute_flags(&self.flags, &self.symbols, &v.key().node);
+                self.nodes.push(v.key().node.clone());
+                self.flags.push(flags);
+                v.insert(id);
+                Expr(id)
             }
-            Node::Add(c, ts) => {
-                let all = ts.iter().all(|(t, k)| k.is_positive() && nonneg(t));
-                let any_pos = c.is_positive() || ts.iter().any(|(t, _)| pos(t));
-                if all && !c.is_negative() {
-                    if any_pos {
-                        POSITIVE
-                    } else {
-                        NONNEGATIVE
-                    }
-                } else {
-                    0
-                }
-            }
-            Node::Fun(Func::Exp, _) => POSITIVE,
-            Node::Fun(Func::Abs, _) => NONNEGATIVE,
-            _ => 0,
         }
     }
+}
 
+fn compute_flags(flags: &[u8], symbols: &[SymbolInfo], node: &Node) -> u8 {
+    let pos = |e: &Expr| flags[e.0 as usize] & POSITIVE != 0;
+    let nonneg = |e: &Expr| flags[e.0 as usize] & (POSITIVE | NONNEGATIVE) != 0;
+    match node {
+        Node::Num(r) if r.is_positive() => POSITIVE,
+        Node::Num(r) if r.is_zero() => NONNEGATIVE,
+        Node::Sym(s) if symbols[s.0 as usize].positive => POSITIVE,
+        Node::Mul(c, fs) => {
+            if c.is_positive() && fs.iter().all(|(b, _)| pos(b)) {
+                POSITIVE
+            } else if !c.is_negative()
+                && fs
+                    .iter()
+                    .all(|(b, e)| nonneg(b) || (e.is_integer() && e.numer() % 2 == 0))
+            {
+                NONNEGATIVE
+            } else {
+                0
+            }
+        }
+        Node::Add(c, ts) => {
+            let all = ts.iter().all(|(t, k)| k.is_positive() && nonneg(t));
+            let any_pos = c.is_positive() || ts.iter().any(|(t, _)| pos(t));
+            if all && !c.is_negative() {
+                if any_pos {
+                    POSITIVE
+                } else {
+                    NONNEGATIVE
+                }
+            } else {
+                0
+            }
+        }
+        Node::Fun(Func::Exp, _) => POSITIVE,
+        Node::Fun(Func::Abs, _) => NONNEGATIVE,
+        _ => 0,
+    }
+}
+
+impl Store {
     /// The node behind a handle.
     pub fn node(&self, e: Expr) -> &Node {
         &self.nodes[e.0 as usize]
