@@ -2,7 +2,7 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::simplify::{add_all, error, mul_all, num, pow};
+use super::simplify::{add_all, add_scaled, error, mul_all, mul_pairs};
 use super::store::{node, with_store, Expr, Node, Symbol};
 use super::CasError;
 
@@ -19,39 +19,42 @@ pub fn diff(e: Expr, s: Symbol) -> Expr {
     // Post-order over the nodes not yet memoised.
     let mut stack: Vec<(Expr, bool)> = vec![(e, false)];
     while let Some((x, children_done)) = stack.pop() {
-        if with_store(|st| st.diff_memo.contains_key(&(x, s))) {
+        if children_done {
+            if with_store(|st| st.diff_memo.contains_key(&(x, s))) {
+                continue;
+            }
+            let n = node(x);
+            let d = diff_node(x, &n, s);
+            with_store(|st| st.diff_memo.insert((x, s), d));
             continue;
         }
-        let n = node(x);
-        if !children_done {
+        // One borrow of the store: memo check, and the children still to differentiate.
+        with_store(|st| {
+            if st.diff_memo.contains_key(&(x, s)) {
+                return;
+            }
             stack.push((x, true));
-            for c in children(&n) {
-                if !with_store(|st| st.diff_memo.contains_key(&(c, s))) {
+            let mut push = |c: Expr| {
+                if !st.diff_memo.contains_key(&(c, s)) {
                     stack.push((c, false));
                 }
+            };
+            match st.node(x) {
+                Node::Add(_, ts) | Node::Mul(_, ts) => ts.iter().for_each(|t| push(t.0)),
+                Node::Fun(Func::Ds(_), _) => {}
+                Node::Fun(_, args) => args.iter().for_each(|&a| push(a)),
+                Node::Sym(sym) => {
+                    // A defined symbol without rules differentiates through its definition.
+                    let info = st.symbol_info(*sym);
+                    if let (None, Some(def)) = (&info.derivatives, info.definition) {
+                        push(def);
+                    }
+                }
+                _ => {}
             }
-            continue;
-        }
-        let d = diff_node(x, &n, s);
-        with_store(|st| st.diff_memo.insert((x, s), d));
+        });
     }
     with_store(|st| st.diff_memo[&(e, s)])
-}
-
-fn children(n: &Node) -> Vec<Expr> {
-    match n {
-        Node::Add(_, ts) | Node::Mul(_, ts) => ts.iter().map(|t| t.0).collect(),
-        Node::Fun(Func::Ds(_), _) => Vec::new(),
-        Node::Fun(_, args) => args.to_vec(),
-        Node::Sym(sym) => {
-            // A defined symbol without rules differentiates through its definition.
-            match (sym.derivative_rules(), sym.definition()) {
-                (None, Some(def)) => vec![def],
-                _ => Vec::new(),
-            }
-        }
-        _ => Vec::new(),
-    }
 }
 
 fn memo(x: Expr, s: Symbol) -> Expr {
@@ -77,21 +80,24 @@ fn diff_node(x: Expr, n: &Node, s: Symbol) -> Expr {
             }
         }
         Node::Add(_, ts) => {
-            let parts: Vec<Expr> = ts
-                .iter()
-                .map(|&(t, c)| mul_all(&[num(c), memo(t, s)]))
-                .collect();
-            add_all(&parts)
+            let parts: Vec<(Expr, Rational)> = ts.iter().map(|&(t, c)| (memo(t, s), c)).collect();
+            add_scaled(&parts)
         }
-        Node::Mul(_, fs) => {
-            // d(c prod b_i^e_i) = sum_i x * e_i * b_i' / b_i
+        Node::Mul(c, fs) => {
+            // d(c prod b_i^e_i) = sum_i c e_i b_i^(e_i - 1) b_i' prod_{j != i} b_j^e_j
             let mut parts = Vec::new();
-            for &(b, ex) in fs.iter() {
+            for (i, &(b, ex)) in fs.iter().enumerate() {
                 let db = memo(b, s);
                 if db.is_zero() {
                     continue;
                 }
-                parts.push(mul_all(&[x, num(ex), db, pow(b, Rational::MINUS_ONE)]));
+                let (coef, lowered) = match (c.mul(ex), ex.sub(Rational::ONE)) {
+                    (Ok(k), Ok(l)) => (k, l),
+                    (Err(err), _) | (_, Err(err)) => return error(err),
+                };
+                let mut pairs = fs.to_vec();
+                pairs[i].1 = lowered;
+                parts.push(mul_pairs(coef, pairs, &[db]));
             }
             add_all(&parts)
         }

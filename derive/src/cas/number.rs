@@ -28,12 +28,37 @@ impl std::hash::Hash for Rational {
 fn gcd(mut a: i128, mut b: i128) -> i128 {
     a = a.abs();
     b = b.abs();
+    if let (Ok(x), Ok(y)) = (u64::try_from(a), u64::try_from(b)) {
+        return gcd64(x, y) as i128;
+    }
     while b != 0 {
         let t = a % b;
         a = b;
         b = t;
     }
     a
+}
+
+/// Binary gcd on `u64` (the common case; `i128` division is slow).
+fn gcd64(mut a: u64, mut b: u64) -> u64 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
+    loop {
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        b -= a;
+        if b == 0 {
+            return a << shift;
+        }
+    }
 }
 
 impl Rational {
@@ -60,7 +85,11 @@ impl Rational {
             return Err(CasError::DivisionByZero);
         }
         let g = gcd(num, den);
-        let (mut n, mut d) = (num / g, den / g);
+        let (mut n, mut d) = if g == 1 {
+            (num, den)
+        } else {
+            (num / g, den / g)
+        };
         if d < 0 {
             n = n.checked_neg().ok_or(CasError::Overflow)?;
             d = d.checked_neg().ok_or(CasError::Overflow)?;
@@ -136,6 +165,12 @@ impl Rational {
 
     /// Checked product.
     pub fn mul(self, o: Rational) -> Result<Rational, CasError> {
+        if self.den == 1 && o.den == 1 {
+            return Ok(Rational {
+                num: self.num.checked_mul(o.num).ok_or(CasError::Overflow)?,
+                den: 1,
+            });
+        }
         let g1 = gcd(self.num, o.den).max(1);
         let g2 = gcd(o.num, self.den).max(1);
         let n = (self.num / g1)
@@ -261,6 +296,23 @@ mod tests {
         assert_eq!(big.mul(Rational::int(2)), Err(CasError::Overflow));
         assert_eq!(Rational::ZERO.recip(), Err(CasError::DivisionByZero));
         assert_eq!(Rational::ZERO.powi(-1), Err(CasError::DivisionByZero));
+    }
+
+    #[test]
+    fn binary_gcd_agrees() {
+        fn euclid(mut a: u64, mut b: u64) -> u64 {
+            while b != 0 {
+                (a, b) = (b, a % b);
+            }
+            a
+        }
+        for a in 0..60u64 {
+            for b in 0..60u64 {
+                assert_eq!(gcd64(a * 7, b * 3), euclid(a * 7, b * 3));
+            }
+        }
+        assert_eq!(gcd(-12, 18), 6);
+        assert_eq!(gcd(i128::MAX, 1 << 100), 1);
     }
 
     #[test]

@@ -132,20 +132,39 @@ pub fn add_all(args: &[Expr]) -> Expr {
     if let Some(e) = first_error(args) {
         return e;
     }
+    let scaled: Vec<(Expr, Rational)> = args.iter().map(|&a| (a, Rational::ONE)).collect();
+    add_scaled(&scaled)
+}
+
+/// Sort `(expr, _)` pairs by the structural order, in one borrow of the store.
+fn sort_structural(v: &mut [(Expr, Rational)]) {
+    if v.len() > 1 {
+        with_store(|s| v.sort_by(|x, y| cmp_in(s, x.0, y.0)));
+    }
+}
+
+/// Canonical sum `sum k_i * a_i` of scaled arguments, without interning the scaled terms.
+pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
     let mut constant = Rational::ZERO;
     let mut terms: Vec<(Expr, Rational)> = Vec::with_capacity(args.len());
-    for &a in args {
+    for &(a, k) in args {
+        if k.is_zero() {
+            continue;
+        }
         match node(a) {
-            Node::Num(r) => constant = tryr!(constant.add(r)),
+            Node::Error(_) => return a,
+            Node::Num(r) => constant = tryr!(constant.add(tryr!(r.mul(k)))),
             Node::Add(c, ts) => {
-                constant = tryr!(constant.add(c));
-                terms.extend(ts.iter().copied());
+                constant = tryr!(constant.add(tryr!(c.mul(k))));
+                for &(t, kt) in ts.iter() {
+                    terms.push((t, tryr!(kt.mul(k))));
+                }
             }
-            Node::Mul(c, fs) if !c.is_one() => terms.push((unit_product(fs), c)),
-            _ => terms.push((a, Rational::ONE)),
+            Node::Mul(c, fs) if !c.is_one() => terms.push((unit_product(fs), tryr!(c.mul(k)))),
+            _ => terms.push((a, k)),
         }
     }
-    terms.sort_by(|x, y| cmp(x.0, y.0));
+    sort_structural(&mut terms);
     let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(terms.len());
     for (t, c) in terms {
         match merged.last_mut() {
@@ -163,12 +182,22 @@ pub fn add_all(args: &[Expr]) -> Expr {
 
 /// Canonical product of `args`.
 pub fn mul_all(args: &[Expr]) -> Expr {
-    if let Some(e) = first_error(args) {
+    mul_pairs(Rational::ONE, Vec::with_capacity(args.len()), args)
+}
+
+/// Canonical product `coef * prod b_i^k_i * prod extra`, where each `(b_i, k_i)` is a
+/// canonical factor on its own (as taken from a canonical product, possibly with its
+/// exponent changed, base not a number unless the exponent is the original one). Saves
+/// interning the factors `b_i^k_i` separately.
+pub(crate) fn mul_pairs(
+    mut coef: Rational,
+    mut factors: Vec<(Expr, Rational)>,
+    extra: &[Expr],
+) -> Expr {
+    if let Some(e) = first_error(extra) {
         return e;
     }
-    let mut coef = Rational::ONE;
-    let mut factors: Vec<(Expr, Rational)> = Vec::with_capacity(args.len());
-    for &a in args {
+    for &a in extra {
         match node(a) {
             Node::Num(r) => coef = tryr!(coef.mul(r)),
             Node::Mul(c, fs) => {
@@ -181,7 +210,7 @@ pub fn mul_all(args: &[Expr]) -> Expr {
     if coef.is_zero() {
         return num(Rational::ZERO);
     }
-    factors.sort_by(|x, y| cmp(x.0, y.0));
+    sort_structural(&mut factors);
     let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(factors.len());
     for (b, e) in factors {
         match merged.last_mut() {
