@@ -136,6 +136,17 @@ pub fn add_all(args: &[Expr]) -> Expr {
     add_scaled(&scaled)
 }
 
+/// The sum behind a product's factors if they are exactly one sum to the power one.
+fn single_sum(fs: &[(Expr, Rational)]) -> Option<(Rational, Rc<[(Expr, Rational)]>)> {
+    match fs {
+        [(b, k)] if k.is_one() => match node(*b) {
+            Node::Add(c, ts) => Some((c, ts)),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
 /// Sort `(expr, _)` pairs by the structural order, in one borrow of the store.
 fn sort_structural(v: &mut [(Expr, Rational)]) {
     if v.len() > 1 {
@@ -160,7 +171,20 @@ pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
                     terms.push((t, tryr!(kt.mul(k))));
                 }
             }
-            Node::Mul(c, fs) if !c.is_one() => terms.push((unit_product(fs), tryr!(c.mul(k)))),
+            Node::Mul(c, fs) if !c.is_one() => {
+                let kc = tryr!(c.mul(k));
+                match single_sum(&fs) {
+                    // `c * (sum)` distributes inside a sum: a term is never a sum (else
+                    // `(x + 1) - (x + 1)` would not cancel).
+                    Some((c2, ts)) => {
+                        constant = tryr!(constant.add(tryr!(c2.mul(kc))));
+                        for &(t, kt) in ts.iter() {
+                            terms.push((t, tryr!(kt.mul(kc))));
+                        }
+                    }
+                    None => terms.push((unit_product(fs), kc)),
+                }
+            }
             _ => terms.push((a, k)),
         }
     }
