@@ -4,12 +4,19 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::store::{intern, node, with_store, Expr, Node};
+use super::store::{intern, node, with_store, Expr, Node, Store};
 use super::CasError;
 use std::cmp::Ordering;
+use std::rc::Rc;
 
 /// The number `r`.
 pub fn num(r: Rational) -> Expr {
+    if r.is_zero() {
+        return Expr::ZERO;
+    }
+    if r.is_one() {
+        return Expr::ONE;
+    }
     intern(Node::Num(r))
 }
 
@@ -35,28 +42,28 @@ pub fn cmp(a: Expr, b: Expr) -> Ordering {
     if a == b {
         return Ordering::Equal;
     }
-    let (na, nb) = (node(a), node(b));
-    let ka = kind_rank(&na);
-    let kb = kind_rank(&nb);
+    with_store(|s| cmp_in(s, a, b))
+}
+
+/// [`cmp`] inside one borrow of the store (no node is cloned).
+fn cmp_in(s: &Store, a: Expr, b: Expr) -> Ordering {
+    if a == b {
+        return Ordering::Equal;
+    }
+    let (na, nb) = (s.node(a), s.node(b));
+    let ka = kind_rank(na);
+    let kb = kind_rank(nb);
     if ka != kb {
         return ka.cmp(&kb);
     }
-    match (&na, &nb) {
+    match (na, nb) {
         (Node::Num(x), Node::Num(y)) => x.cmp(y),
-        (Node::Sym(x), Node::Sym(y)) => {
-            let (sx, sy) = with_store(|s| {
-                (
-                    s.symbol_info(*x).name.clone(),
-                    s.symbol_info(*y).name.clone(),
-                )
-            });
-            sx.cmp(&sy)
-        }
+        (Node::Sym(x), Node::Sym(y)) => s.symbol_info(*x).name.cmp(&s.symbol_info(*y).name),
         (Node::Mul(cx, fx), Node::Mul(cy, fy)) | (Node::Add(cx, fx), Node::Add(cy, fy)) => {
             // Compare from the last (largest) element, like graded orders: products of
             // higher symbols sort later.
             for ((ex, px), (ey, py)) in fx.iter().rev().zip(fy.iter().rev()) {
-                let o = cmp(*ex, *ey).then(px.cmp(py));
+                let o = cmp_in(s, *ex, *ey).then(px.cmp(py));
                 if o != Ordering::Equal {
                     return o;
                 }
@@ -65,7 +72,7 @@ pub fn cmp(a: Expr, b: Expr) -> Ordering {
         }
         (Node::Fun(f, xs), Node::Fun(g, ys)) => f.cmp(g).then_with(|| {
             for (x, y) in xs.iter().zip(ys.iter()) {
-                let o = cmp(*x, *y);
+                let o = cmp_in(s, *x, *y);
                 if o != Ordering::Equal {
                     return o;
                 }
@@ -112,7 +119,7 @@ fn scale(term: Expr, coef: Rational) -> Expr {
 }
 
 /// The product of canonical factors with coefficient one (`x` itself for `x^1`).
-fn unit_product(fs: Box<[(Expr, Rational)]>) -> Expr {
+fn unit_product(fs: Rc<[(Expr, Rational)]>) -> Expr {
     if fs.len() == 1 && fs[0].1.is_one() {
         fs[0].0
     } else {
@@ -125,20 +132,63 @@ pub fn add_all(args: &[Expr]) -> Expr {
     if let Some(e) = first_error(args) {
         return e;
     }
+    let scaled: Vec<(Expr, Rational)> = args.iter().map(|&a| (a, Rational::ONE)).collect();
+    add_scaled(&scaled)
+}
+
+/// The sum behind a product's factors if they are exactly one sum to the power one.
+fn single_sum(fs: &[(Expr, Rational)]) -> Option<(Rational, Rc<[(Expr, Rational)]>)> {
+    match fs {
+        [(b, k)] if k.is_one() => match node(*b) {
+            Node::Add(c, ts) => Some((c, ts)),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// Sort `(expr, _)` pairs by the structural order, in one borrow of the store.
+fn sort_structural(v: &mut [(Expr, Rational)]) {
+    if v.len() > 1 {
+        with_store(|s| v.sort_by(|x, y| cmp_in(s, x.0, y.0)));
+    }
+}
+
+/// Canonical sum `sum k_i * a_i` of scaled arguments, without interning the scaled terms.
+pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
     let mut constant = Rational::ZERO;
     let mut terms: Vec<(Expr, Rational)> = Vec::with_capacity(args.len());
-    for &a in args {
+    for &(a, k) in args {
+        if k.is_zero() {
+            continue;
+        }
         match node(a) {
-            Node::Num(r) => constant = tryr!(constant.add(r)),
+            Node::Error(_) => return a,
+            Node::Num(r) => constant = tryr!(constant.add(tryr!(r.mul(k)))),
             Node::Add(c, ts) => {
-                constant = tryr!(constant.add(c));
-                terms.extend(ts.iter().copied());
+                constant = tryr!(constant.add(tryr!(c.mul(k))));
+                for &(t, kt) in ts.iter() {
+                    terms.push((t, tryr!(kt.mul(k))));
+                }
             }
-            Node::Mul(c, fs) if !c.is_one() => terms.push((unit_product(fs), c)),
-            _ => terms.push((a, Rational::ONE)),
+            Node::Mul(c, fs) if !c.is_one() => {
+                let kc = tryr!(c.mul(k));
+                match single_sum(&fs) {
+                    // `c * (sum)` distributes inside a sum: a term is never a sum (else
+                    // `(x + 1) - (x + 1)` would not cancel).
+                    Some((c2, ts)) => {
+                        constant = tryr!(constant.add(tryr!(c2.mul(kc))));
+                        for &(t, kt) in ts.iter() {
+                            terms.push((t, tryr!(kt.mul(kc))));
+                        }
+                    }
+                    None => terms.push((unit_product(fs), kc)),
+                }
+            }
+            _ => terms.push((a, k)),
         }
     }
-    terms.sort_by(|x, y| cmp(x.0, y.0));
+    sort_structural(&mut terms);
     let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(terms.len());
     for (t, c) in terms {
         match merged.last_mut() {
@@ -156,12 +206,22 @@ pub fn add_all(args: &[Expr]) -> Expr {
 
 /// Canonical product of `args`.
 pub fn mul_all(args: &[Expr]) -> Expr {
-    if let Some(e) = first_error(args) {
+    mul_pairs(Rational::ONE, Vec::with_capacity(args.len()), args)
+}
+
+/// Canonical product `coef * prod b_i^k_i * prod extra`, where each `(b_i, k_i)` is a
+/// canonical factor on its own (as taken from a canonical product, possibly with its
+/// exponent changed, base not a number unless the exponent is the original one). Saves
+/// interning the factors `b_i^k_i` separately.
+pub(crate) fn mul_pairs(
+    mut coef: Rational,
+    mut factors: Vec<(Expr, Rational)>,
+    extra: &[Expr],
+) -> Expr {
+    if let Some(e) = first_error(extra) {
         return e;
     }
-    let mut coef = Rational::ONE;
-    let mut factors: Vec<(Expr, Rational)> = Vec::with_capacity(args.len());
-    for &a in args {
+    for &a in extra {
         match node(a) {
             Node::Num(r) => coef = tryr!(coef.mul(r)),
             Node::Mul(c, fs) => {
@@ -174,7 +234,7 @@ pub fn mul_all(args: &[Expr]) -> Expr {
     if coef.is_zero() {
         return num(Rational::ZERO);
     }
-    factors.sort_by(|x, y| cmp(x.0, y.0));
+    sort_structural(&mut factors);
     let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(factors.len());
     for (b, e) in factors {
         match merged.last_mut() {
