@@ -1,0 +1,93 @@
+//! The generalized stresses of each ordering (EQUATIONS.md, "Orderings"; Eq. 13-17, 39).
+//!
+//! "Vary the strain, not the energy" (DESIGN.md): `N_j = ∫_A sigma : (d eps / d jet_j) dA`,
+//! one partial derivative of each strain coefficient, then the substitution (memoised over
+//! the shared DAG), then the section integral of a polynomial in `y, z`.
+
+use super::jets::{p, Field, Jet};
+use super::kinematics::Kinematics;
+use super::strain::{virtual_work, Strain, StrainForm};
+use super::subs::Subst;
+use super::{checked, DeriveError, Fields, Theory};
+use crate::cas::{sum, Expr};
+
+/// The zero orientation `v1 = w1 = g0 = 0` (`alpha = beta = gamma = 0`), jets `u1, u2, v2,
+/// w2, g1` free.
+pub fn zero_orientation() -> Vec<(Expr, Expr)> {
+    [
+        Jet::s(Field::V, 1),
+        Jet::s(Field::W, 1),
+        Jet::s(Field::Gamma, 0),
+    ]
+    .into_iter()
+    .map(|j| (j.expr(), Expr::zero()))
+    .collect()
+}
+
+/// The reference (undeformed) state: `p = 1`, every other static jet zero.
+pub fn reference_state() -> Vec<(Expr, Expr)> {
+    let mut m = vec![(p().expr(), Expr::one())];
+    for j in Fields::Spatial.stress_jets() {
+        if j != Jet::s(Field::U, 1) {
+            m.push((j.expr(), Expr::zero()));
+        }
+    }
+    m
+}
+
+/// The strain whose variation the theory takes, before any substitution.
+pub fn theory_strain(theory: Theory, kin: &Kinematics) -> Strain {
+    match theory {
+        Theory::Enhanced => Strain::exact(kin, StrainForm::Printed),
+        Theory::Naive => Strain::naive(kin),
+        Theory::Exact | Theory::Linear => Strain::exact(kin, StrainForm::Full),
+    }
+}
+
+/// The linearisation of the exact strain about the reference state:
+/// `eps_lin = sum_k (d eps / d jet_k)(0) jet_k` (with `jet_{u1} = p - 1`).
+pub fn linearised_strain(eps: &Strain, fields: Fields) -> Strain {
+    let mut at_ref = Subst::new(&reference_state());
+    eps.map(|c| {
+        sum(fields
+            .stress_jets()
+            .into_iter()
+            .map(|j| at_ref.apply(c.diff(j.symbol())) * j.value()))
+    })
+}
+
+/// The generalized stresses `N_j` of `theory` on `fields`, in kernel order
+/// ([`Fields::stress_jets`]).
+pub fn stresses(theory: Theory, fields: Fields) -> Result<Vec<(Jet, Expr)>, DeriveError> {
+    let kin = Kinematics::new(fields);
+    let eps = theory_strain(theory, &kin);
+    let jets = fields.stress_jets();
+    let mut out = Vec::with_capacity(jets.len());
+    match theory {
+        Theory::Enhanced | Theory::Naive => {
+            let mut zero = Subst::new(&zero_orientation());
+            let eps0 = eps.map(|c| zero.apply(c));
+            for j in jets {
+                let s = j.symbol();
+                let deps0 = eps.map(|c| zero.apply(c.diff(s)));
+                out.push((j, checked(virtual_work(&eps0, &deps0))?));
+            }
+        }
+        Theory::Exact => {
+            for j in jets {
+                let s = j.symbol();
+                let deps = eps.map(|c| c.diff(s));
+                out.push((j, checked(virtual_work(&eps, &deps))?));
+            }
+        }
+        Theory::Linear => {
+            let lin = linearised_strain(&eps, fields);
+            for j in jets {
+                let s = j.symbol();
+                let deps = lin.map(|c| c.diff(s));
+                out.push((j, checked(virtual_work(&lin, &deps))?));
+            }
+        }
+    }
+    Ok(out)
+}
