@@ -16,6 +16,7 @@
 pub mod jets;
 pub mod kinematics;
 pub mod kinetic;
+pub mod latex;
 pub mod ordering;
 pub mod report;
 pub mod strain;

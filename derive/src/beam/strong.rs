@@ -11,7 +11,7 @@
 //! the jets `u3, u4, ...`.
 
 use super::jets::{d_s_n, jets_of, Field, Jet};
-use super::{DeriveError, Fields, WeakForm};
+use super::{DeriveError, WeakForm};
 use crate::cas::store::Node;
 use crate::cas::subst::replace_formal;
 use crate::cas::{product, sum, Expr};
@@ -54,6 +54,10 @@ pub fn formal(e: Expr, n: u8) -> Expr {
     if n == 0 {
         return e;
     }
+    if let Some(j) = e.as_symbol().and_then(Jet::from_symbol) {
+        // The derivative of a jet is a jet: D(p, 1) = u2.
+        return j.plus_s(n).value();
+    }
     match e.node() {
         Node::Num(_) => Expr::zero(),
         Node::Add(_, ts) => sum(ts.iter().map(|&(t, k)| Expr::num(k) * formal(t, n))),
@@ -63,11 +67,86 @@ pub fn formal(e: Expr, n: u8) -> Expr {
                 return Expr::zero();
             }
             let k = product(consts.iter().map(|&(b, x)| b.pow(x)));
+            if let [(inner, x)] = rest.as_slice() {
+                if x.is_one() && matches!(inner.node(), Node::Add(..)) {
+                    // c k (a + b) -> c k (D a + D b)
+                    return Expr::num(c) * k * formal(*inner, n);
+                }
+            }
             let f = product(rest.iter().map(|&(b, x)| b.pow(x)));
             Expr::num(c) * k * f.formal_ds(n)
         }
         _ if is_constant(e) => Expr::zero(),
         _ => e.formal_ds(n),
+    }
+}
+
+/// The terms of `e` as `(constant coefficient, jet-dependent rest)`, distributing jet-free
+/// factors over sums (`E (a + b) -> E a + E b`).
+pub fn split_terms(e: Expr) -> Vec<(Expr, Expr)> {
+    match e.node() {
+        Node::Num(_) => vec![(e, Expr::one())],
+        Node::Add(c, ts) => {
+            let mut out = Vec::new();
+            if !c.is_zero() {
+                out.push((Expr::num(c), Expr::one()));
+            }
+            for &(t, k) in ts.iter() {
+                for (kc, r) in split_terms(t) {
+                    out.push((Expr::num(k) * kc, r));
+                }
+            }
+            out
+        }
+        Node::Mul(c, fs) => {
+            let (consts, rest): (Vec<_>, Vec<_>) = fs.iter().partition(|(b, _)| is_constant(*b));
+            let k = Expr::num(c) * product(consts.iter().map(|&(b, x)| b.pow(x)));
+            if let [(inner, x)] = rest.as_slice() {
+                if x.is_one() && matches!(inner.node(), Node::Add(..)) {
+                    return split_terms(*inner)
+                        .into_iter()
+                        .map(|(kc, r)| (k * kc, r))
+                        .collect();
+                }
+            }
+            vec![(k, product(rest.iter().map(|&(b, x)| b.pow(x))))]
+        }
+        _ if is_constant(e) => vec![(e, Expr::one())],
+        _ => vec![(Expr::one(), e)],
+    }
+}
+
+/// Collect the terms of `e` by their jet-dependent part: `G Iy X + E (-Iy X + Y)` becomes
+/// `(G Iy - E Iy) X + E Y`, so each formal derivative `< ... >'` appears once with its
+/// constant coefficient (the paper's grouping, e.g. `(G - E) I <gamma' w''/p^2>'`).
+pub fn collect_constants(e: Expr) -> Expr {
+    let mut groups: Vec<(Expr, Vec<Expr>)> = Vec::new();
+    for (k, r) in split_terms(e) {
+        match groups.iter_mut().find(|(g, _)| *g == r) {
+            Some((_, ks)) => ks.push(k),
+            None => groups.push((r, vec![k])),
+        }
+    }
+    sum(groups
+        .into_iter()
+        .map(|(r, ks)| sum(ks.into_iter().flat_map(flatten_numeric)) * r))
+}
+
+/// The terms of a sum with numeric coefficients distributed (`-(a + b) -> -a - b`).
+fn flatten_numeric(e: Expr) -> Vec<Expr> {
+    match e.node() {
+        Node::Add(c, ts) => {
+            let mut v = vec![Expr::num(c)];
+            for &(t, k) in ts.iter() {
+                v.extend(flatten_numeric(t).into_iter().map(|x| Expr::num(k) * x));
+            }
+            v
+        }
+        Node::Mul(c, fs) if fs.len() == 1 && fs[0].1.is_one() => flatten_numeric(fs[0].0)
+            .into_iter()
+            .map(|x| Expr::num(c) * x)
+            .collect(),
+        _ => vec![e],
     }
 }
 
@@ -111,14 +190,14 @@ pub fn strong_form(wf: &WeakForm) -> Result<StrongForm, DeriveError> {
     let mut bb_inertia = [z; 3];
     by_parts(&wf.inertia, &mut a_inertia, &mut b_inertia, &mut bb_inertia);
     debug_assert!(bb_inertia.iter().all(|e| e.is_zero()));
-    let _ = Fields::ALL;
     for e in a
-        .iter()
-        .chain(&a_inertia)
-        .chain(&b)
-        .chain(&b_inertia)
-        .chain(&b_bar)
+        .iter_mut()
+        .chain(&mut a_inertia)
+        .chain(&mut b)
+        .chain(&mut b_inertia)
+        .chain(&mut b_bar)
     {
+        *e = collect_constants(*e);
         e.check()?;
     }
     Ok(StrongForm {
