@@ -56,38 +56,33 @@ pub fn linearised_strain(eps: &Strain, fields: Fields) -> Strain {
     })
 }
 
+/// `N_j = ∫_A sigma(eps) : (d eps / d jet_j) dA` for the jets of `fields`, with the zero
+/// orientation substituted after the variation if `zero` (Enhanced, Naive) or not (Exact).
+pub fn stresses_from_strain(
+    eps: &Strain,
+    fields: Fields,
+    zero: bool,
+) -> Result<Vec<(Jet, Expr)>, DeriveError> {
+    let jets = fields.stress_jets();
+    let mut out = Vec::with_capacity(jets.len());
+    let mut sub = Subst::new(if zero { zero_orientation() } else { Vec::new() }.as_slice());
+    let eps0 = eps.map(|c| sub.apply(c));
+    for j in jets {
+        let s = j.symbol();
+        let deps0 = eps.map(|c| sub.apply(c.diff(s)));
+        out.push((j, checked(virtual_work(&eps0, &deps0))?));
+    }
+    Ok(out)
+}
+
 /// The generalized stresses `N_j` of `theory` on `fields`, in kernel order
-/// ([`Fields::stress_jets`]).
+/// ([`Fields::stress_jets`]): Eq. 13 (Enhanced), Eq. 15-17 (Naive), Eq. 39 (Linear).
 pub fn stresses(theory: Theory, fields: Fields) -> Result<Vec<(Jet, Expr)>, DeriveError> {
     let kin = Kinematics::new(fields);
     let eps = theory_strain(theory, &kin);
-    let jets = fields.stress_jets();
-    let mut out = Vec::with_capacity(jets.len());
     match theory {
-        Theory::Enhanced | Theory::Naive => {
-            let mut zero = Subst::new(&zero_orientation());
-            let eps0 = eps.map(|c| zero.apply(c));
-            for j in jets {
-                let s = j.symbol();
-                let deps0 = eps.map(|c| zero.apply(c.diff(s)));
-                out.push((j, checked(virtual_work(&eps0, &deps0))?));
-            }
-        }
-        Theory::Exact => {
-            for j in jets {
-                let s = j.symbol();
-                let deps = eps.map(|c| c.diff(s));
-                out.push((j, checked(virtual_work(&eps, &deps))?));
-            }
-        }
-        Theory::Linear => {
-            let lin = linearised_strain(&eps, fields);
-            for j in jets {
-                let s = j.symbol();
-                let deps = lin.map(|c| c.diff(s));
-                out.push((j, checked(virtual_work(&lin, &deps))?));
-            }
-        }
+        Theory::Enhanced | Theory::Naive => stresses_from_strain(&eps, fields, true),
+        Theory::Exact => stresses_from_strain(&eps, fields, false),
+        Theory::Linear => stresses_from_strain(&linearised_strain(&eps, fields), fields, false),
     }
-    Ok(out)
 }
