@@ -143,6 +143,14 @@ fn delta(j: Jet) -> String {
 /// An `align*` row `lhs &= rhs`, breaking the top-level sum of `rhs` into lines.
 fn row(lhs: &str, rhs: Expr, tag: Option<&str>) -> String {
     let terms = sum_terms(rhs);
+    let total: usize = terms.iter().map(String::len).sum();
+    let widest = terms.iter().map(String::len).max().unwrap_or(0);
+    if total > TYPESET_LIMIT || widest > TERM_LIMIT {
+        return format!(
+            "{lhs} &= \\text{{(not typeset: {} characters of \\LaTeX; see \\texttt{{equations.json}})}}",
+            total
+        );
+    }
     let mut lines: Vec<String> = Vec::new();
     let mut cur = String::new();
     for t in terms {
@@ -165,6 +173,11 @@ fn row(lhs: &str, rhs: Expr, tag: Option<&str>) -> String {
     }
     s
 }
+
+/// Longest expression typeset (LaTeX characters); longer ones are referred to the JSON.
+const TYPESET_LIMIT: usize = 3000;
+/// Widest single term typeset (a term cannot be broken across lines).
+const TERM_LIMIT: usize = 600;
 
 fn align(rows: &[String]) -> String {
     format!(
