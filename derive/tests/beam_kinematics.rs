@@ -1,6 +1,8 @@
 //! Kinematics: Eq. 5 (first row of R), Eq. 7/12 (kappa and its variation at zero
 //! orientation), Eq. 8-9 (Omega and C), Euler angles against their trigonometric form.
 
+#![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
+
 mod beam_common;
 use beam_common::*;
 use enbeam_derive::beam::kinematics::{matmul, r1, r2, r3, Kinematics};

@@ -5,6 +5,8 @@
 //! each jet are compared with the CAS stresses: the Exact theory at random states, the
 //! Enhanced theory at zero orientation.
 
+#![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
+
 mod beam_common;
 use beam_common::*;
 use enbeam_derive::beam::{weak_form, Fields, Theory};

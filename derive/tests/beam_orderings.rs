@@ -1,6 +1,8 @@
 //! The orderings: the enhanced stresses (Eq. 13), the terms (14), naive (Eq. 15-17),
 //! planar coincidence, linear (Eq. 39), exact at zero orientation, printed vs full strain.
 
+#![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
+
 mod beam_common;
 use beam_common::*;
 use enbeam_derive::beam::kinematics::Kinematics;

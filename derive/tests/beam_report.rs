@@ -2,14 +2,16 @@
 //! fresh store in another thread), SymPy parses it (if python3 with sympy is installed),
 //! and the LaTeX document compiles with pdflatex (if installed).
 
+#![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
+
 use enbeam_derive::beam::{equations_json, equations_latex};
 use std::process::Command;
 
 const ALLOWED: [&str; 45] = [
     "u1", "u2", "u3", "u4", "v1", "v2", "v3", "v4", "w1", "w2", "w3", "w4", "g0", "g1", "g2",
     "u_tt", "v_tt", "w_tt", "u1_t", "u1_tt", "v1_t", "v1_tt", "w1_t", "w1_tt", "g0_t", "g0_tt",
-    "u2_t", "u2_tt", "v2_t", "v2_tt", "w2_t", "w2_tt", "g1_t", "g1_tt", "E", "G", "A", "Iy",
-    "Iz", "rho", "g", "sqrt", "sin", "cos", "D",
+    "u2_t", "u2_tt", "v2_t", "v2_tt", "w2_t", "w2_tt", "g1_t", "g1_tt", "E", "G", "A", "Iy", "Iz",
+    "rho", "g", "sqrt", "sin", "cos", "D",
 ];
 
 fn identifiers(s: &str) -> Vec<String> {
@@ -25,7 +27,9 @@ fn identifiers(s: &str) -> Vec<String> {
     if !cur.is_empty() {
         out.push(cur);
     }
-    out.into_iter().filter(|t| !t.chars().next().unwrap().is_ascii_digit()).collect()
+    out.into_iter()
+        .filter(|t| !t.chars().next().unwrap().is_ascii_digit())
+        .collect()
 }
 
 #[test]
@@ -56,7 +60,10 @@ fn json_schema_symbols_and_determinism() {
             }
             let v = v.trim_end_matches(',').trim_end_matches('"');
             for id in identifiers(v) {
-                assert!(ALLOWED.contains(&id.as_str()), "symbol `{id}` in {key}: {v:.200}");
+                assert!(
+                    ALLOWED.contains(&id.as_str()),
+                    "symbol `{id}` in {key}: {v:.200}"
+                );
             }
         }
     }
@@ -121,10 +128,19 @@ fn latex_document_is_deterministic_labelled_and_compiles() {
     let tex = equations_latex();
     assert_eq!(tex, equations_latex(), "byte-identical");
     assert!(tex.starts_with("\\documentclass"));
-    for tag in ["\\tag{14}", "\\tag{35}", "\\tag{36}", "\\tag{37}", "\\tag{38}"] {
+    for tag in [
+        "\\tag{14}",
+        "\\tag{35}",
+        "\\tag{36}",
+        "\\tag{37}",
+        "\\tag{38}",
+    ] {
         assert!(tex.contains(tag), "{tag}");
     }
-    assert!(tex.contains("\\left\\langle"), "the paper's < ... >' grouping");
+    assert!(
+        tex.contains("\\left\\langle"),
+        "the paper's < ... >' grouping"
+    );
     let have = Command::new("pdflatex").arg("--version").output().is_ok();
     if !have {
         eprintln!("pdflatex not installed: compilation skipped");
@@ -134,12 +150,20 @@ fn latex_document_is_deterministic_labelled_and_compiles() {
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("equations.tex"), &tex).unwrap();
     let out = Command::new("pdflatex")
-        .args(["-halt-on-error", "-interaction=nonstopmode", "equations.tex"])
+        .args([
+            "-halt-on-error",
+            "-interaction=nonstopmode",
+            "equations.tex",
+        ])
         .current_dir(&dir)
         .output()
         .unwrap();
     let ok = out.status.success() && dir.join("equations.pdf").exists();
     let log = String::from_utf8_lossy(&out.stdout).to_string();
     let _ = std::fs::remove_dir_all(&dir);
-    assert!(ok, "pdflatex failed:\n{}", &log[log.len().saturating_sub(3000)..]);
+    assert!(
+        ok,
+        "pdflatex failed:\n{}",
+        &log[log.len().saturating_sub(3000)..]
+    );
 }

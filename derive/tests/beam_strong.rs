@@ -3,6 +3,8 @@
 //! (pointwise as an exact identity, and integrated over [0, 1] for polynomial fields in
 //! exact rational arithmetic).
 
+#![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
+
 mod beam_common;
 use beam_common::*;
 use enbeam_derive::beam::jets::{d_s, p};

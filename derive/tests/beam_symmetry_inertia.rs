@@ -1,6 +1,8 @@
 //! The paper's asymmetry claim (after Eq. 12, and its conclusions) and the inertia
 //! (Eq. 19-20): trace form vs the paper's Omega form.
 
+#![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
+
 mod beam_common;
 use beam_common::*;
 use enbeam_derive::beam::jets::d_t;
