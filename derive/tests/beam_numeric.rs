@@ -122,10 +122,11 @@ fn check(theory: Theory, q: &Q) {
         );
         // Error budget: both nested fourth-order differences with h = 1e-3 truncate at
         // ~h^4 = 1e-12 (times O(1) derivatives); rounding: 1e-16 / 1e-3 in the strains,
-        // then / 1e-3 again in W's difference: ~1e-10. 1e-7 leaves a wide margin and is
-        // still far below any missing or wrong term (O(0.01) and up at these states).
+        // then / 1e-3 again in W's difference: ~1e-10 at worst. Observed: below 3e-11.
+        // 1e-9 keeps a margin of 30 over that and is far below any missing or wrong term
+        // (O(0.01) and up at these states).
         assert!(
-            (cas - fd).abs() <= 1e-7 * (1.0 + cas.abs()),
+            (cas - fd).abs() <= 1e-9 * (1.0 + cas.abs()),
             "{} N_{}: CAS {cas} vs finite differences {fd} at {q:?}",
             theory.name(),
             jet.name()
