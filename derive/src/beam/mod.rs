@@ -205,6 +205,9 @@ pub fn weak_form(theory: Theory, fields: Fields) -> Result<WeakForm, DeriveError
     let stresses = ordering::stresses(theory, fields)?;
     let inertia = kinetic::inertia(theory, fields)?;
     let gravity = kinetic::gravity(fields);
+    for (_, e) in stresses.iter().chain(&inertia).chain(&gravity) {
+        validate_symbols(*e)?;
+    }
     Ok(WeakForm {
         theory,
         fields,
@@ -212,6 +215,18 @@ pub fn weak_form(theory: Theory, fields: Fields) -> Result<WeakForm, DeriveError
         inertia,
         gravity,
     })
+}
+
+/// Check that `e` is written in the jets (`p` for `u1`, never `u1` itself) and the
+/// constants `E, G, A, Iy, Iz, rho, g` only.
+pub fn validate_symbols(e: Expr) -> Result<(), DeriveError> {
+    let consts = section_constants();
+    for s in crate::cas::walk::symbols(e) {
+        if !consts.contains(&s) && Jet::from_symbol(s).is_none() {
+            return Err(DeriveError::UnexpectedSymbol(s.name()));
+        }
+    }
+    Ok(())
 }
 
 /// `Ok(e)` or the CAS error `e` carries.

@@ -127,9 +127,38 @@ pub fn collect_constants(e: Expr) -> Expr {
             None => groups.push((r, vec![k])),
         }
     }
-    sum(groups
-        .into_iter()
-        .map(|(r, ks)| sum(ks.into_iter().flat_map(flatten_numeric)) * r))
+    sum(groups.into_iter().map(|(r, ks)| {
+        // The constant coefficient expanded (a polynomial in the constants), then its
+        // common factors pulled out.
+        let k = crate::cas::expand::expand(sum(ks));
+        factor_common(&flatten_numeric(k)) * r
+    }))
+}
+
+/// `sum(terms)` with the factors common to every term pulled out: `E Iy - G Iy` becomes
+/// `(E - G) Iy` (the paper's coefficients).
+fn factor_common(terms: &[Expr]) -> Expr {
+    let factors = |t: Expr| -> Vec<(Expr, crate::cas::Rational)> {
+        match t.node() {
+            Node::Mul(_, fs) => fs.to_vec(),
+            Node::Num(_) => Vec::new(),
+            _ => vec![(t, crate::cas::Rational::ONE)],
+        }
+    };
+    let nonzero: Vec<Expr> = terms.iter().copied().filter(|t| !t.is_zero()).collect();
+    if nonzero.len() < 2 {
+        return sum(nonzero);
+    }
+    let mut common = factors(nonzero[0]);
+    for &t in &nonzero[1..] {
+        let f = factors(t);
+        common.retain(|c| f.contains(c));
+    }
+    if common.is_empty() {
+        return sum(nonzero);
+    }
+    let c = product(common.iter().map(|&(b, x)| b.pow(x)));
+    c * sum(nonzero.iter().map(|&t| t / c))
 }
 
 /// The terms of a sum with numeric coefficients distributed (`-(a + b) -> -a - b`).
