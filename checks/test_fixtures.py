@@ -1,0 +1,45 @@
+"""The committed fixture file tests/data/reference_stress.json is consistent with the jax route.
+
+(Byte-freshness against the sympy route is `checks/make_fixtures.py --check`, ~1-2 min, not run
+by default.)
+"""
+import json
+import pathlib
+
+import numpy as np
+import pytest
+
+import exact_theory as et
+
+FIXTURE = pathlib.Path(__file__).resolve().parent.parent / "tests" / "data" / "reference_stress.json"
+
+
+def load():
+    return json.loads(FIXTURE.read_text())
+
+
+def test_fixture_schema():
+    doc = load()
+    assert doc["generator"] == "checks/make_fixtures.py"
+    seen = set()
+    for c in doc["cases"]:
+        planar = c["fields"] == "planar"
+        n = len(et.jets_of(planar))
+        assert c["jets"] == list(et.jets_of(planar))
+        assert set(c["section"]) == set(et.SECTION_KEYS)
+        assert len(c["states"]) == len(c["stress"]) == len(c["tangent"]) >= 20
+        assert all(len(s) == n for s in c["stress"])
+        assert all(len(T) == n and all(len(r) == n for r in T) for T in c["tangent"])
+        seen.add((c["theory"], c["fields"], c["section"]["Iy"] == c["section"]["Iz"]))
+    assert len(seen) == 16  # 4 theories x {3d, planar} x {non-circular, circular}
+
+
+@pytest.mark.parametrize("index", range(16))
+def test_fixture_matches_jax_route(index):
+    c = load()["cases"][index]
+    planar = c["fields"] == "planar"
+    for st, N, T in zip(c["states"], c["stress"], c["tangent"]):
+        Nj, Tj = et.jax_eval(c["theory"], st, c["section"], planar)
+        N, T = np.array(N), np.array(T)
+        assert np.abs(Nj - N).max() <= 1e-13 * np.abs(N).max()
+        assert np.abs(Tj - T).max() <= 1e-13 * np.abs(T).max()
