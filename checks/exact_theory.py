@@ -252,29 +252,35 @@ def jax_functions():
 def _jax_functions():
     jax, jnp = _jax()
 
+    # Explicit scalar 3x3 products: under vmap, `@` on 3x3 blocks becomes a batched dot that
+    # XLA:CPU runs as one tiny GEMM per point (two orders of magnitude slower).
+    def mm(a, b):
+        return [[a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j] for j in range(3)] for i in range(3)]
+
     def R3(a):
         c, s = jnp.cos(a), jnp.sin(a)
-        return jnp.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        return [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]
 
     def R2(b):
         c, s = jnp.cos(b), jnp.sin(b)
-        return jnp.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
+        return [[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]]
 
     def R1(g):
         c, s = jnp.cos(g), jnp.sin(g)
-        return jnp.array([[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]])
+        return [[1.0, 0.0, 0.0], [0.0, c, s], [0.0, -s, c]]
 
     def rotation(o):
-        """o = (u1, v1, w1, g0)."""
+        """o = (u1, v1, w1, g0) -> R (3x3 array)."""
         u1, v1, w1, g0 = o[0], o[1], o[2], o[3]
         p = 1.0 + u1
         alpha = jnp.arctan2(v1, p)
         r = jnp.sqrt(p * p + v1 * v1)
         beta = -jnp.arctan(w1 / r)
-        return R1(g0) @ R2(beta) @ R3(alpha)
+        R = mm(mm(R1(g0), R2(beta)), R3(alpha))
+        return jnp.stack([jnp.stack([jnp.asarray(x, dtype=jnp.float64) * jnp.ones_like(u1) for x in row]) for row in R])
 
     def orient(q):
-        return jnp.array([q[0], q[2], q[4], q[6]]), jnp.array([q[1], q[3], q[5], q[7]])
+        return jnp.stack([q[0], q[2], q[4], q[6]]), jnp.stack([q[1], q[3], q[5], q[7]])
 
     def R_and_Rs(q):
         o, ods = orient(q)
@@ -282,8 +288,11 @@ def _jax_functions():
 
     def kinematics(q):
         R, Rs = R_and_Rs(q)
-        K = R @ Rs.T
-        kappa = jnp.array([K[2, 1], K[0, 2], K[1, 0]])
+
+        def K(i, j):  # (R Rs^T)[i, j]
+            return R[i, 0] * Rs[j, 0] + R[i, 1] * Rs[j, 1] + R[i, 2] * Rs[j, 2]
+
+        kappa = jnp.stack([K(2, 1), K(0, 2), K(1, 0)])
         e = jnp.sqrt((1.0 + q[0]) ** 2 + q[2] ** 2 + q[4] ** 2) - 1.0
         return R, Rs, kappa, e
 
@@ -307,7 +316,12 @@ def _jax_functions():
         E, G, A, Iy, Iz = sec[0], sec[1], sec[2], sec[3], sec[4]
         return (E * A * q[0] ** 2 + E * Iz * q[3] ** 2 + E * Iy * q[5] ** 2 + G * (Iy + Iz) * q[7] ** 2) / 2
 
-    zero_mask = jnp.array([1.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0])
+    def zero(q):
+        """Zero orientation v1 = w1 = g0 = 0, as literal constants (XLA folds sin(0), ...)."""
+        return jnp.stack([q[0], q[1], 0.0, q[3], 0.0, q[5], 0.0, q[7]])
+
+    def zero_planar(q4):
+        return jnp.stack([q4[0], q4[1], 0.0, q4[3]])
     planar_idx = jnp.array([0, 1, 2, 3])
 
     def embed(q4):
@@ -321,14 +335,14 @@ def _jax_functions():
         g3 = jax.grad(W, argnums=0)
         if substituted[th]:
             def N3(q, sec, g3=g3):
-                return g3(q * zero_mask, sec)
+                return g3(zero(q), sec)
         else:
             N3 = g3
 
         def NP(q4, sec, W=W, sub=substituted[th]):
             g = jax.grad(lambda x, s: W(embed(x), s))
             if sub:
-                q4 = q4 * jnp.array([1.0, 1.0, 0.0, 1.0])
+                q4 = zero_planar(q4)
             return g(q4, sec)
 
         for planar, N in ((False, N3), (True, NP)):

@@ -252,19 +252,22 @@ def test_jax_stress_matches_closed_forms(theory, section):
 @pytest.mark.parametrize("planar", [False, True])
 @pytest.mark.parametrize("theory", et.THEORIES)
 def test_jax_route_matches_sympy_route(theory, planar):
+    """(The exact tangent is compared through the fixtures: test_fixtures.py, 16 x 20 states.)"""
     sec = SECTIONS["rect"]
+    tangent = theory != "exact"
     for st in states(4, planar):
-        Ns, Ts = et.sympy_eval(theory, st, sec, planar)
+        Ns, Ts = et.sympy_eval(theory, st, sec, planar, with_tangent=tangent)
         Nj, Tj = et.jax_eval(theory, st, sec, planar)
         assert np.allclose(Nj, Ns, rtol=1e-13, atol=1e-14 * np.abs(Ns).max())
-        assert np.allclose(Tj, Ts, rtol=1e-13, atol=1e-14 * np.abs(Ts).max())
+        if tangent:
+            assert np.allclose(Tj, Ts, rtol=1e-13, atol=1e-14 * np.abs(Ts).max())
 
 
 @pytest.mark.parametrize("planar", [False, True])
 @pytest.mark.parametrize("theory", et.THEORIES)
 def test_tangent_matches_central_differences(theory, planar):
     sec = SECTIONS["rect"]
-    f = et.jax_functions()[(theory, planar)]["stress"]
+    f = et.jax_functions()[(theory, planar)]["both"]  # same compiled function as jax_eval
     s = et._secvec(sec)
     h = 1e-5
     for st in states(4, planar):
@@ -274,7 +277,7 @@ def test_tangent_matches_central_differences(theory, planar):
         for k in range(len(q)):
             dq = np.zeros_like(q)
             dq[k] = h
-            fd[:, k] = (np.asarray(f(q + dq, s)) - np.asarray(f(q - dq, s))) / (2 * h)
+            fd[:, k] = (np.asarray(f(q + dq, s)[0]) - np.asarray(f(q - dq, s)[0])) / (2 * h)
         assert np.allclose(T, fd, rtol=1e-7, atol=1e-8 * np.abs(T).max())
 
 
