@@ -186,8 +186,10 @@ def load_equations():
     if not EQUATIONS.exists():
         raise Missing(f"{EQUATIONS} does not exist")
     doc = json.loads(EQUATIONS.read_text())
-    if not isinstance(doc, list) or not doc:
-        raise RuntimeError("generated/equations.json: expected a non-empty array")
+    if not isinstance(doc, list):
+        raise RuntimeError(f"{EQUATIONS}: expected an array of objects")
+    if not doc:
+        raise Missing(f"{EQUATIONS} is an empty array (placeholder: nothing generated yet)")
     return doc
 
 
