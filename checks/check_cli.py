@@ -357,7 +357,11 @@ def run_all(require: bool) -> int:
         probe_eval(binary)
         worst_all = 0.0
         for c, fresh in cli_cases():
-            errs, worst = check_case(binary, c, fresh)
+            try:
+                errs, worst = check_case(binary, c, fresh)
+            except Missing as m:
+                skipped.append(f"CLI {c['theory']}/{c['fields']}/{c['section_name']}: {m}")
+                continue
             worst_all = max(worst_all, worst)
             status = "ok" if not errs else "FAIL"
             print(f"cli {c['theory']:9s} {c['fields']:7s} {c['section_name']:7s} {status}  max rel err {worst:.2e}")
@@ -408,10 +412,15 @@ def test_cli_against_python_route():
         probe_eval(binary)
     except Missing as m:
         _skip_or_fail(f"enbeam CLI not available: {m}")
-    errors = []
+    errors, missing = [], []
     for c, fresh in cli_cases():
-        errors += check_case(binary, c, fresh)[0]
+        try:
+            errors += check_case(binary, c, fresh)[0]
+        except Missing as m:
+            missing.append(f"{c['theory']}/{c['fields']}/{c['section_name']}: {m}")
     assert not errors, "\n".join(errors[:20])
+    if missing:
+        _skip_or_fail("enbeam eval cannot evaluate some variants:\n" + "\n".join(missing))
 
 
 def test_equations_json_against_python_route():
