@@ -447,3 +447,115 @@ def sym_inertia():
 
 def zero_orientation(expr):
     return expr.subs({SYM[k]: 0 for k in ZERO_ORIENTATION})
+
+
+INERTIA_JETS = ("u", "v", "w", "u1", "v1", "w1", "g0")
+INERTIA_JETS_PLANAR = ("u", "v", "u1", "v1")
+
+
+@functools.lru_cache(maxsize=None)
+def sym_inertia_forces(substituted=True, planar=False):
+    """Inertia virtual work density sum_k F_k delta(inertia jet_k) (Eq. 19, trace form).
+
+    F_u, F_v, F_w = rho A (u_tt, v_tt, w_tt); F_{q_i} = rho tr(S R_tt dR/dq_i^T) for
+    q = (u1, v1, w1, g0). ``substituted``: zero orientation (v1 = w1 = g0 = 0; rates not).
+    Returns (jets, forces, vars) with vars = (qd, qv, qa) symbol tuples over the jets
+    (qd of u, v, w: F does not depend on them).
+    """
+    rho = sp.Symbol("rho", positive=True)
+    d = {k: sp.Symbol(k, real=True) for k in ("u", "v", "w")}
+    dt = {k: sp.Symbol(k + "_t", real=True) for k in ("u", "v", "w")}
+    dtt = {k: sp.Symbol(k + "_tt", real=True) for k in ("u", "v", "w")}
+    ine = sym_inertia()
+    rot = dict(zip(ORIENT_JETS, ine["trace"]))
+    forces = {k: rho * SEC["A"] * dtt[k] for k in ("u", "v", "w")}
+    for k in ORIENT_JETS:
+        forces[k] = rho * rot[k]
+    zero = {SYM[k]: 0 for k in ZERO_ORIENTATION}
+    if planar:
+        kill = {SYM["w1"]: 0, SYM["g0"]: 0, ORIENT_T["w1"]: 0, ORIENT_T["g0"]: 0, ORIENT_TT["w1"]: 0, ORIENT_TT["g0"]: 0}
+        forces = {k: forces[k].subs(kill) for k in forces}
+        zero = {SYM["v1"]: 0}
+    if substituted:
+        forces = {k: sp.simplify(forces[k].subs(zero)) for k in forces}
+    jets = INERTIA_JETS_PLANAR if planar else INERTIA_JETS
+    qd = tuple(d[k] if k in d else _internal_var(k) for k in jets)
+    qv = tuple(dt[k] if k in dt else ORIENT_T[k] for k in jets)
+    qa = tuple(dtt[k] if k in dtt else ORIENT_TT[k] for k in jets)
+    return jets, tuple(forces[k] for k in jets), (qd, qv, qa), rho
+
+
+@functools.lru_cache(maxsize=None)
+def _mp_inertia(substituted, planar):
+    jets, F, (qd, qv, qa), rho = sym_inertia_forces(substituted, planar)
+    mats = [[[sp.diff(f, x) for x in xs] for f in F] for xs in (qa, qv, qd)]
+    args = qd + qv + qa + (SEC["A"], SEC["Iy"], SEC["Iz"], rho)
+    return sp.lambdify(args, [list(F)] + mats, modules="mpmath", cse=True)
+
+
+def inertia_eval(state, section, substituted=True, planar=False, dps=40):
+    """state: {jet: value, jet_t: rate, jet_tt: acceleration} over the inertia jets.
+
+    Returns F, dF/dqa (mass), dF/dqv (gyroscopic), dF/dqd (displacement) as float64 arrays;
+    for the u1 column of dF/dqd the derivative is d/dp = d/du1.
+    """
+    import mpmath
+
+    jets = INERTIA_JETS_PLANAR if planar else INERTIA_JETS
+    f = _mp_inertia(substituted, planar)
+    with mpmath.workdps(dps):
+        vals = [mpmath.mpf(float(state.get(k, 0.0))) + (1 if k == "u1" else 0) for k in jets]
+        vals += [mpmath.mpf(float(state.get(k + "_t", 0.0))) for k in jets]
+        vals += [mpmath.mpf(float(state.get(k + "_tt", 0.0))) for k in jets]
+        vals += [mpmath.mpf(float(section[k])) for k in ("A", "Iy", "Iz", "rho")]
+        res = f(*vals)
+        F = np.array([float(x) for x in res[0]])
+        mats = [np.array([[float(x) for x in row] for row in m]) for m in res[1:]]
+    return (F, *mats)
+
+
+@functools.lru_cache(maxsize=None)
+def _jax_inertia(substituted, planar):
+    """jax route of sym_inertia_forces: F(qd, qv, qa) and its three Jacobians (jitted)."""
+    jax, jnp = _jax()
+    rotation = _jax_functions()["rotation"]
+
+    def forces(qd, qv, qa, sec):  # sec = (A, Iy, Iz, rho)
+        A, Iy, Iz, rho = sec[0], sec[1], sec[2], sec[3]
+        if planar:  # (u, v, u1, v1) -> 3D with w = gamma = 0
+            z = 0.0 * qd[0]
+            qd = jnp.stack([qd[0], qd[1], z, qd[2], qd[3], z, z])
+            qv = jnp.stack([qv[0], qv[1], z, qv[2], qv[3], z, z])
+            qa = jnp.stack([qa[0], qa[1], z, qa[2], qa[3], z, z])
+        o, ot, ott = qd[3:], qv[3:], qa[3:]
+        if substituted:
+            zero = jnp.stack([o[0], 0.0 * o[0], 0.0 * o[0], 0.0 * o[0]])
+        else:
+            zero = o
+
+        def Rt_of(x):
+            return jax.jvp(rotation, (x,), (ot,))[1]
+
+        Rtt = jax.jvp(Rt_of, (zero,), (ot,))[1] + jax.jvp(rotation, (zero,), (ott,))[1]
+        dR = jax.jacfwd(rotation)(zero)  # (3, 3, 4)
+        S = jnp.array([0.0, 1.0, 1.0]) * jnp.stack([0.0 * A, Iz, Iy])
+        rot = jnp.einsum("i,ij,ijk->k", S, Rtt, dR)  # tr(S Rtt dR_k^T) = sum_ij S_i Rtt_ij dR_ijk
+        F = jnp.concatenate([rho * A * qa[:3], rho * rot])
+        if planar:
+            F = jnp.stack([F[0], F[1], F[3], F[4]])
+        return F
+
+    def all_(qd, qv, qa, sec):
+        return (forces(qd, qv, qa, sec), jax.jacfwd(forces, 2)(qd, qv, qa, sec),
+                jax.jacfwd(forces, 1)(qd, qv, qa, sec), jax.jacfwd(forces, 0)(qd, qv, qa, sec))
+
+    return jax.jit(all_)
+
+
+def jax_inertia_eval(state, section, substituted=True, planar=False):
+    jets = INERTIA_JETS_PLANAR if planar else INERTIA_JETS
+    qd = np.array([float(state.get(k, 0.0)) for k in jets])
+    qv = np.array([float(state.get(k + "_t", 0.0)) for k in jets])
+    qa = np.array([float(state.get(k + "_tt", 0.0)) for k in jets])
+    sec = np.array([float(section[k]) for k in ("A", "Iy", "Iz", "rho")])
+    return tuple(np.asarray(x) for x in _jax_inertia(substituted, planar)(qd, qv, qa, sec))

@@ -1,4 +1,4 @@
-"""Regenerate tests/data/reference_stress.json (deterministic: fixed seed, fixed sections).
+"""Regenerate tests/data/reference_stress.json and reference_inertia.json (deterministic).
 
     checks/.venv/bin/python checks/make_fixtures.py            # write
     checks/.venv/bin/python checks/make_fixtures.py --check    # fail if the file is stale
@@ -25,6 +25,7 @@ sys.path.insert(0, str(HERE))
 import exact_theory as et  # noqa: E402
 
 OUT = HERE.parent / "tests" / "data" / "reference_stress.json"
+OUT_INERTIA = HERE.parent / "tests" / "data" / "reference_inertia.json"
 SEED = 20080314
 N_STATES = 20
 SECTIONS = [
@@ -83,6 +84,67 @@ def build():
     return {"generator": "checks/make_fixtures.py", "route": ROUTE, "note": NOTE, "seed": SEED, "cases": cases}
 
 
+INERTIA_SECTIONS = [
+    {"name": "rect", "A": 1.7, "Iy": 0.61, "Iz": 0.29, "rho": 1.9},
+    {"name": "circle", "A": 1.3, "Iy": 0.43, "Iz": 0.43, "rho": 0.77},
+]
+N_INERTIA_STATES = 10
+INERTIA_ROUTE = (
+    "sympy: trace form rho [A d_tt . delta d + tr(S R_tt delta R^T)], S = diag(0, Iz, Iy), R_tt the exact "
+    "second time derivative (chain rule through u1, v1, w1, g0 and their rates), then (zero_orientation) "
+    "v1 = w1 = g0 = 0 substituted, rates not; mpmath 40 digits, rounded to double; equal (symbolically at "
+    "zero orientation, numerically in general) to the paper's Omega form; cross-checked against jax "
+    "float64 autodiff to 1e-13 relative"
+)
+INERTIA_NOTE = (
+    "force[i][k] = F_k, the coefficient of delta(jet_k) in the inertia virtual work density int rho "
+    "xi_tt . delta xi dA; mass = dF/d(accelerations jet_tt), gyroscopic = dF/d(rates jet_t), "
+    "displacement = dF/d(jet values) (row k, column l). States give jet (value), jet_t, jet_tt for every "
+    "inertia jet, all random (the values of u, v, w do not enter). zero_orientation is the inertia of the "
+    "enhanced and naive theories (they share it); exact substitutes nothing. planar: w = gamma = 0."
+)
+
+
+def build_inertia():
+    rng = np.random.default_rng(SEED + 1)
+    cases = []
+    for planar in (False, True):
+        jets = et.INERTIA_JETS_PLANAR if planar else et.INERTIA_JETS
+        sts = []
+        for _ in range(N_INERTIA_STATES):
+            st = {}
+            for k in jets:
+                st[k] = float(rng.uniform(-0.3, 0.3))
+                st[k + "_t"] = float(rng.uniform(-0.5, 0.5))
+                st[k + "_tt"] = float(rng.uniform(-0.5, 0.5))
+            sts.append(st)
+        for sec in INERTIA_SECTIONS:
+            section = {k: sec[k] for k in ("A", "Iy", "Iz", "rho")}
+            for ordering, sub in (("zero_orientation", True), ("exact", False)):
+                out = {"force": [], "mass": [], "gyroscopic": [], "displacement": []}
+                for st in sts:
+                    ref = et.inertia_eval(st, section, sub, planar)
+                    chk = et.jax_inertia_eval(st, section, sub, planar)
+                    for a, b in zip(ref, chk):
+                        if not np.abs(a - b).max() <= 1e-13 * max(np.abs(a).max(), 1e-300):
+                            raise SystemExit(f"inertia routes disagree: {ordering} planar={planar} {st}")
+                    out["force"].append([float(x) for x in ref[0]])
+                    for key, m in zip(("mass", "gyroscopic", "displacement"), ref[1:]):
+                        out[key].append([[float(x) for x in row] for row in m])
+                cases.append({
+                    "ordering": ordering,
+                    "theories": ["enhanced", "naive"] if sub else ["exact"],
+                    "fields": "planar" if planar else "3d",
+                    "section_name": sec["name"],
+                    "section": section,
+                    "jets": list(jets),
+                    "states": sts,
+                    **out,
+                })
+    return {"generator": "checks/make_fixtures.py", "route": INERTIA_ROUTE, "note": INERTIA_NOTE,
+            "seed": SEED + 1, "cases": cases}
+
+
 def dumps(doc):
     """JSON with one state / stress vector / tangent row per line (diff-friendly, deterministic)."""
     def flat(x):
@@ -94,20 +156,19 @@ def dumps(doc):
     lines.append('  "cases": [')
     for ci, c in enumerate(doc["cases"]):
         lines.append("    {")
-        for key in ("theory", "fields", "section_name", "section", "jets"):
-            lines.append(f"      {json.dumps(key)}: {flat(c[key])},")
-        lines.append('      "states": [')
-        lines.append(",\n".join("        " + flat(s) for s in c["states"]))
-        lines.append("      ],")
-        lines.append('      "stress": [')
-        lines.append(",\n".join("        " + flat(s) for s in c["stress"]))
-        lines.append("      ],")
-        lines.append('      "tangent": [')
-        mats = []
-        for T in c["tangent"]:
-            mats.append("        [\n" + ",\n".join("          " + flat(r) for r in T) + "\n        ]")
-        lines.append(",\n".join(mats))
-        lines.append("      ]")
+        keys = list(c)
+        vectors = [k for k in keys if k in ("states", "stress", "force")]
+        matrices = [k for k in keys if k in ("tangent", "mass", "gyroscopic", "displacement")]
+        for key in keys:
+            if key not in vectors + matrices:
+                lines.append(f"      {json.dumps(key)}: {flat(c[key])},")
+        blocks = []
+        for key in vectors:
+            blocks.append(f'      "{key}": [\n' + ",\n".join("        " + flat(s) for s in c[key]) + "\n      ]")
+        for key in matrices:
+            mats = ["        [\n" + ",\n".join("          " + flat(r) for r in T) + "\n        ]" for T in c[key]]
+            blocks.append(f'      "{key}": [\n' + ",\n".join(mats) + "\n      ]")
+        lines.append(",\n".join(blocks))
         lines.append("    }" + ("," if ci + 1 < len(doc["cases"]) else ""))
     lines.append("  ]")
     lines.append("}")
@@ -118,19 +179,23 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--check", action="store_true", help="fail if the committed file differs")
     ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--out-inertia", default=str(OUT_INERTIA))
     args = ap.parse_args()
-    text = dumps(build())
-    assert json.loads(text)  # well-formed
-    out = pathlib.Path(args.out)
-    if args.check:
-        if not out.exists() or out.read_text() != text:
-            print(f"{out} is stale: run checks/make_fixtures.py", file=sys.stderr)
-            sys.exit(1)
-        print(f"{out} is up to date")
-        return
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
-    print(f"wrote {out} ({len(text)} bytes)")
+    stale = False
+    for out, builder in ((pathlib.Path(args.out), build), (pathlib.Path(args.out_inertia), build_inertia)):
+        text = dumps(builder())
+        assert json.loads(text)  # well-formed
+        if args.check:
+            if not out.exists() or out.read_text() != text:
+                print(f"{out} is stale: run checks/make_fixtures.py", file=sys.stderr)
+                stale = True
+            else:
+                print(f"{out} is up to date")
+            continue
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        print(f"wrote {out} ({len(text)} bytes)")
+    sys.exit(1 if stale else 0)
 
 
 if __name__ == "__main__":

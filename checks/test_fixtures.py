@@ -43,3 +43,21 @@ def test_fixture_matches_jax_route(index):
         N, T = np.array(N), np.array(T)
         assert np.abs(Nj - N).max() <= 1e-13 * np.abs(N).max()
         assert np.abs(Tj - T).max() <= 1e-13 * np.abs(T).max()
+
+
+INERTIA_FIXTURE = FIXTURE.parent / "reference_inertia.json"
+
+
+def test_inertia_fixture_matches_jax_route():
+    doc = json.loads(INERTIA_FIXTURE.read_text())
+    assert doc["generator"] == "checks/make_fixtures.py"
+    assert len(doc["cases"]) == 8  # {zero_orientation, exact} x {3d, planar} x 2 sections
+    for c in doc["cases"]:
+        planar = c["fields"] == "planar"
+        sub = c["ordering"] == "zero_orientation"
+        assert c["jets"] == list(et.INERTIA_JETS_PLANAR if planar else et.INERTIA_JETS)
+        for i, st in enumerate(c["states"]):
+            got = et.jax_inertia_eval(st, c["section"], sub, planar)
+            for key, g in zip(("force", "mass", "gyroscopic", "displacement"), got):
+                ref = np.array(c[key][i])
+                assert np.abs(g - ref).max() <= 1e-13 * max(np.abs(ref).max(), 1e-300), (key, c["ordering"])
