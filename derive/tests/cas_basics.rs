@@ -3,6 +3,7 @@
 use enbeam_derive::cas::{eval, Expr, Rational, Symbol};
 
 #[test]
+#[allow(clippy::erasing_op)] // `a * 0` is the point of the check
 fn canonical_forms() {
     let a = Expr::sym("a");
     let b = Expr::sym("b");

@@ -61,6 +61,8 @@ fn gcd64(mut a: u64, mut b: u64) -> u64 {
     }
 }
 
+// Checked arithmetic returns `Result`, so these cannot be the `std::ops` traits.
+#[allow(clippy::should_implement_trait)]
 impl Rational {
     /// Zero.
     pub const ZERO: Rational = Rational { num: 0, den: 1 };
@@ -239,12 +241,9 @@ fn int_root(x: i128, q: u32) -> Option<i128> {
         return Some(x);
     }
     let guess = (x as f64).powf(1.0 / q as f64).round() as i128;
-    for c in [guess - 1, guess, guess + 1] {
-        if c >= 0 && c.checked_pow(q) == Some(x) {
-            return Some(c);
-        }
-    }
-    None
+    [guess - 1, guess, guess + 1]
+        .into_iter()
+        .find(|&c| c >= 0 && c.checked_pow(q) == Some(x))
 }
 
 impl PartialOrd for Rational {

@@ -190,11 +190,11 @@ impl Parser {
             match self.peek() {
                 Tok::Plus => {
                     self.bump();
-                    acc = acc + self.product()?;
+                    acc += self.product()?;
                 }
                 Tok::Minus => {
                     self.bump();
-                    acc = acc - self.product()?;
+                    acc -= self.product()?;
                 }
                 _ => return Ok(acc),
             }
@@ -207,7 +207,7 @@ impl Parser {
             match self.peek() {
                 Tok::Star => {
                     self.bump();
-                    acc = acc * self.unary()?;
+                    acc *= self.unary()?;
                 }
                 Tok::Slash => {
                     self.bump();

@@ -119,7 +119,7 @@ fn scale(term: Expr, coef: Rational) -> Expr {
 }
 
 /// The product of canonical factors with coefficient one (`x` itself for `x^1`).
-fn unit_product(fs: Rc<[(Expr, Rational)]>) -> Expr {
+fn unit_product(fs: Terms) -> Expr {
     if fs.len() == 1 && fs[0].1.is_one() {
         fs[0].0
     } else {
@@ -136,8 +136,11 @@ pub fn add_all(args: &[Expr]) -> Expr {
     add_scaled(&scaled)
 }
 
+/// Operand list of a sum or product.
+type Terms = Rc<[(Expr, Rational)]>;
+
 /// The sum behind a product's factors if they are exactly one sum to the power one.
-fn single_sum(fs: &[(Expr, Rational)]) -> Option<(Rational, Rc<[(Expr, Rational)]>)> {
+fn single_sum(fs: &[(Expr, Rational)]) -> Option<(Rational, Terms)> {
     match fs {
         [(b, k)] if k.is_one() => match node(*b) {
             Node::Add(c, ts) => Some((c, ts)),
