@@ -253,22 +253,16 @@ pub(crate) fn mul_pairs(
     let mut out: Vec<(Expr, Rational)> = Vec::with_capacity(merged.len());
     let mut rebuilt = false;
     for (b, e) in merged {
-        if matches!(node(b), Node::Num(_)) && e.is_integer() {
-            let v = match node(b) {
-                Node::Num(r) => tryr!(r.powi(e.numer())),
-                _ => unreachable!(),
-            };
-            coef = tryr!(coef.mul(v));
-            continue;
-        }
-        if let Node::Fun(Func::Abs, x) = node(b) {
-            if e.is_integer() && e.numer() % 2 == 0 {
+        match node(b) {
+            Node::Num(r) if e.is_integer() => {
+                coef = tryr!(coef.mul(tryr!(r.powi(e.numer()))));
+            }
+            Node::Fun(Func::Abs, x) if e.is_integer() && e.numer() % 2 == 0 => {
                 out.push((x[0], e));
                 rebuilt = true;
-                continue;
             }
+            _ => out.push((b, e)),
         }
-        out.push((b, e));
     }
     if rebuilt {
         let mut parts: Vec<Expr> = out.iter().map(|&(b, e)| pow(b, e)).collect();

@@ -111,19 +111,6 @@ impl Hasher for FxHasher {
 /// Hash map with [`FxHasher`].
 pub type FxMap<K, V> = HashMap<K, V, BuildHasherDefault<FxHasher>>;
 
-/// A node with its hash computed once (lookups and rehashing reuse it).
-#[derive(PartialEq, Eq)]
-struct Hashed {
-    hash: u64,
-    node: Node,
-}
-
-impl Hash for Hashed {
-    fn hash<H: Hasher>(&self, state: &mut H) {
-        state.write_u64(self.hash);
-    }
-}
-
 const POSITIVE: u8 = 1;
 const NONNEGATIVE: u8 = 2;
 
@@ -132,7 +119,10 @@ const NONNEGATIVE: u8 = 2;
 pub struct Store {
     nodes: Vec<Node>,
     flags: Vec<u8>,
-    index: FxMap<Hashed, u32>,
+    /// Node hash -> handle of the first node with that hash.
+    index: FxMap<u64, u32>,
+    /// Further handles for hashes shared by several nodes (64-bit collisions: rare).
+    collisions: FxMap<u64, Vec<u32>>,
     symbols: Vec<SymbolInfo>,
     symbol_index: HashMap<String, u32>,
     pub(crate) diff_memo: FxMap<(Expr, Symbol), Expr>,
@@ -144,6 +134,7 @@ impl Default for Store {
             nodes: Vec::new(),
             flags: Vec::new(),
             index: FxMap::default(),
+            collisions: FxMap::default(),
             symbols: Vec::new(),
             symbol_index: HashMap::new(),
             diff_memo: FxMap::default(),
@@ -153,6 +144,12 @@ impl Default for Store {
         debug_assert_eq!((zero, one), (Expr::ZERO, Expr::ONE));
         s
     }
+}
+
+#[cfg(test)]
+thread_local! {
+    /// Tests: fold every hash into four values, so that the collision path is exercised.
+    static FORCE_COLLISIONS: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 thread_local! {
@@ -169,20 +166,36 @@ impl Store {
         let id = u32::try_from(self.nodes.len()).expect("expression store exceeds u32 handles");
         let mut h = FxHasher::default();
         node.hash(&mut h);
-        let key = Hashed {
-            hash: h.finish(),
-            node,
+        let hash = h.finish();
+        #[cfg(test)]
+        let hash = if FORCE_COLLISIONS.with(|c| c.get()) {
+            hash & 3
+        } else {
+            hash
         };
-        match self.index.entry(key) {
-            Entry::Occupied(o) => Expr(*o.get()),
+        // The index keys are hashes only (16-byte buckets); equality is checked on the
+        // stored node, so the table stays small and cache-friendly.
+        match self.index.entry(hash) {
+            Entry::Occupied(o) => {
+                let first = *o.get();
+                if self.nodes[first as usize] == node {
+                    return Expr(first);
+                }
+                if let Some(ids) = self.collisions.get(&hash) {
+                    if let Some(&other) = ids.iter().find(|&&i| self.nodes[i as usize] == node) {
+                        return Expr(other);
+                    }
+                }
+                self.collisions.entry(hash).or_default().push(id);
+            }
             Entry::Vacant(v) => {
-                let flags = compute_flags(&self.flags, &self.symbols, &v.key().node);
-                self.nodes.push(v.key().node.clone());
-                self.flags.push(flags);
                 v.insert(id);
-                Expr(id)
             }
         }
+        let flags = compute_flags(&self.flags, &self.symbols, &node);
+        self.nodes.push(node);
+        self.flags.push(flags);
+        Expr(id)
     }
 }
 
@@ -357,5 +370,31 @@ impl Symbol {
     /// The derivative rules, if given.
     pub fn derivative_rules(self) -> Option<Vec<(Symbol, Expr)>> {
         with_store(|s| s.symbols[self.0 as usize].derivatives.clone())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hash_collisions_still_intern_structurally() {
+        std::thread::spawn(|| {
+            FORCE_COLLISIONS.with(|c| c.set(true));
+            let x = Expr::sym("x");
+            let y = Expr::sym("y");
+            let a = (x + y).powi(2) * x.sin() - y / (x + Expr::one());
+            let b = (y + x).powi(2) * x.sin() - y / (Expr::one() + x);
+            assert_eq!(a, b);
+            assert_ne!(a, a + Expr::one());
+            assert_eq!(x - x, Expr::zero());
+            assert_eq!(Expr::int(1) + Expr::int(1), Expr::int(2));
+            assert_eq!(x * x.recip(), Expr::one());
+            let n = store_len();
+            let _ = (y + x).powi(2) * x.sin() - y / (Expr::one() + x);
+            assert_eq!(store_len(), n, "rebuilding interned nothing new");
+        })
+        .join()
+        .unwrap();
     }
 }
