@@ -129,26 +129,12 @@ fn unit_product(fs: Terms) -> Expr {
 
 /// Canonical sum of `args`.
 pub fn add_all(args: &[Expr]) -> Expr {
-    if let Some(e) = first_error(args) {
-        return e;
-    }
     let scaled: Vec<(Expr, Rational)> = args.iter().map(|&a| (a, Rational::ONE)).collect();
     add_scaled(&scaled)
 }
 
 /// Operand list of a sum or product.
 type Terms = Rc<[(Expr, Rational)]>;
-
-/// The sum behind a product's factors if they are exactly one sum to the power one.
-fn single_sum(fs: &[(Expr, Rational)]) -> Option<(Rational, Terms)> {
-    match fs {
-        [(b, k)] if k.is_one() => match node(*b) {
-            Node::Add(c, ts) => Some((c, ts)),
-            _ => None,
-        },
-        _ => None,
-    }
-}
 
 /// Sort `(expr, _)` pairs by the structural order, in one borrow of the store.
 fn sort_structural(v: &mut [(Expr, Rational)]) {
@@ -161,35 +147,50 @@ fn sort_structural(v: &mut [(Expr, Rational)]) {
 pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
     let mut constant = Rational::ZERO;
     let mut terms: Vec<(Expr, Rational)> = Vec::with_capacity(args.len());
-    for &(a, k) in args {
-        if k.is_zero() {
-            continue;
-        }
-        match node(a) {
-            Node::Error(_) => return a,
-            Node::Num(r) => constant = tryr!(constant.add(tryr!(r.mul(k)))),
-            Node::Add(c, ts) => {
-                constant = tryr!(constant.add(tryr!(c.mul(k))));
-                for &(t, kt) in ts.iter() {
-                    terms.push((t, tryr!(kt.mul(k))));
-                }
+    // Products with a coefficient other than one contribute their unit product, interned
+    // after the store borrow below.
+    let mut units: Vec<(Terms, Rational)> = Vec::new();
+    let gathered: Result<Option<Expr>, CasError> = with_store(|s| {
+        for &(a, k) in args {
+            if k.is_zero() {
+                continue;
             }
-            Node::Mul(c, fs) if !c.is_one() => {
-                let kc = tryr!(c.mul(k));
-                match single_sum(&fs) {
+            match s.node(a) {
+                Node::Error(_) => return Ok(Some(a)),
+                Node::Num(r) => constant = constant.add(r.mul(k)?)?,
+                Node::Add(c, ts) => {
+                    constant = constant.add(c.mul(k)?)?;
+                    for &(t, kt) in ts.iter() {
+                        terms.push((t, kt.mul(k)?));
+                    }
+                }
+                Node::Mul(c, fs) if !c.is_one() => {
+                    let kc = c.mul(k)?;
                     // `c * (sum)` distributes inside a sum: a term is never a sum (else
                     // `(x + 1) - (x + 1)` would not cancel).
-                    Some((c2, ts)) => {
-                        constant = tryr!(constant.add(tryr!(c2.mul(kc))));
-                        for &(t, kt) in ts.iter() {
-                            terms.push((t, tryr!(kt.mul(kc))));
+                    if let [(b, e)] = &fs[..] {
+                        if let (true, Node::Add(c2, ts)) = (e.is_one(), s.node(*b)) {
+                            constant = constant.add(c2.mul(kc)?)?;
+                            for &(t, kt) in ts.iter() {
+                                terms.push((t, kt.mul(kc)?));
+                            }
+                            continue;
                         }
                     }
-                    None => terms.push((unit_product(fs), kc)),
+                    units.push((fs.clone(), kc));
                 }
+                _ => terms.push((a, k)),
             }
-            _ => terms.push((a, k)),
         }
+        Ok(None)
+    });
+    match gathered {
+        Err(err) => return error(err),
+        Ok(Some(e)) => return e,
+        Ok(None) => {}
+    }
+    for (fs, kc) in units {
+        terms.push((unit_product(fs), kc));
     }
     sort_structural(&mut terms);
     let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(terms.len());
@@ -221,18 +222,24 @@ pub(crate) fn mul_pairs(
     mut factors: Vec<(Expr, Rational)>,
     extra: &[Expr],
 ) -> Expr {
-    if let Some(e) = first_error(extra) {
-        return e;
-    }
-    for &a in extra {
-        match node(a) {
-            Node::Num(r) => coef = tryr!(coef.mul(r)),
-            Node::Mul(c, fs) => {
-                coef = tryr!(coef.mul(c));
-                factors.extend(fs.iter().copied());
+    let gathered: Result<Option<Expr>, CasError> = with_store(|s| {
+        for &a in extra {
+            match s.node(a) {
+                Node::Error(_) => return Ok(Some(a)),
+                Node::Num(r) => coef = coef.mul(*r)?,
+                Node::Mul(c, fs) => {
+                    coef = coef.mul(*c)?;
+                    factors.extend(fs.iter().copied());
+                }
+                _ => factors.push((a, Rational::ONE)),
             }
-            _ => factors.push((a, Rational::ONE)),
         }
+        Ok(None)
+    });
+    match gathered {
+        Err(err) => return error(err),
+        Ok(Some(e)) => return e,
+        Ok(None) => {}
     }
     if coef.is_zero() {
         return num(Rational::ZERO);
@@ -252,18 +259,20 @@ pub(crate) fn mul_pairs(
     // every factor whose exponent changed through `pow`.
     let mut out: Vec<(Expr, Rational)> = Vec::with_capacity(merged.len());
     let mut rebuilt = false;
-    for (b, e) in merged {
-        match node(b) {
-            Node::Num(r) if e.is_integer() => {
-                coef = tryr!(coef.mul(tryr!(r.powi(e.numer()))));
+    let folded: Result<(), CasError> = with_store(|s| {
+        for (b, e) in merged {
+            match s.node(b) {
+                Node::Num(r) if e.is_integer() => coef = coef.mul(r.powi(e.numer())?)?,
+                Node::Fun(Func::Abs, x) if e.is_integer() && e.numer() % 2 == 0 => {
+                    out.push((x[0], e));
+                    rebuilt = true;
+                }
+                _ => out.push((b, e)),
             }
-            Node::Fun(Func::Abs, x) if e.is_integer() && e.numer() % 2 == 0 => {
-                out.push((x[0], e));
-                rebuilt = true;
-            }
-            _ => out.push((b, e)),
         }
-    }
+        Ok(())
+    });
+    tryr!(folded);
     if rebuilt {
         let mut parts: Vec<Expr> = out.iter().map(|&(b, e)| pow(b, e)).collect();
         parts.push(num(coef));
