@@ -192,7 +192,7 @@ impl ops::Add for Expr {
 impl ops::Sub for Expr {
     type Output = Expr;
     fn sub(self, o: Expr) -> Expr {
-        simplify::add_all(&[self, simplify::mul_all(&[Expr::int(-1), o])])
+        simplify::add_scaled(&[(self, Rational::ONE), (o, Rational::MINUS_ONE)])
     }
 }
 impl ops::Mul for Expr {
@@ -204,7 +204,14 @@ impl ops::Mul for Expr {
 impl ops::Div for Expr {
     type Output = Expr;
     fn div(self, o: Expr) -> Expr {
-        simplify::mul_all(&[self, o.recip()])
+        // `o^-1` is the single factor `(o, -1)` unless `o` is a number, a product (whose
+        // power distributes) or an error: then go through `pow`.
+        match o.node() {
+            Node::Sym(_) | Node::Add(..) | Node::Fun(..) => {
+                simplify::mul_pairs(Rational::ONE, vec![(o, Rational::MINUS_ONE)], &[self])
+            }
+            _ => simplify::mul_all(&[self, o.recip()]),
+        }
     }
 }
 impl ops::Neg for Expr {
