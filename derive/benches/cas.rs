@@ -6,11 +6,15 @@
 //! second `diff` one memo lookup. So every measured iteration runs on a *fresh thread*,
 //! whose store starts empty (as it does for the real derivation): the iteration really
 //! interns every node and differentiates every node. Only the work inside the thread is
-//! timed (`iter_custom`); spawning the thread and freeing its store afterwards are not. A
-//! second bench (`diff only`) builds the expression untimed in the fresh thread and times
-//! `diff` alone.
+//! timed (`iter_custom`); spawning the thread and freeing its store afterwards are not.
+//! Further benches time the build alone and `diff` alone (after an untimed build in the
+//! fresh thread).
+//!
+//! The times criterion reports are the bench thread's *CPU* time (`CLOCK_THREAD_CPUTIME_ID`):
+//! this machine is shared with other builds, and wall time would mostly measure the load.
+//! One cold run at start-up prints both CPU and wall time, and the DAG sizes.
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, criterion_main, Criterion, SamplingMode};
 use enbeam_derive::cas::{walk, Expr, Symbol};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -112,8 +116,10 @@ fn report_sizes() {
 fn bench(c: &mut Criterion) {
     report_sizes();
     let mut g = c.benchmark_group("cas");
+    // Iterations take a good fraction of a second: ten flat samples of equal size.
     g.sample_size(10);
-    g.measurement_time(Duration::from_secs(8));
+    g.sampling_mode(SamplingMode::Flat);
+    g.measurement_time(Duration::from_secs(6));
     g.bench_function("build+diff nested 1e5-node DAG", |b| {
         b.iter_custom(|iters| {
             let mut total = Duration::ZERO;
