@@ -290,14 +290,17 @@ proptest! {
         }
     }
 
-    /// Print/parse round trip: the same handle.
+    /// Print/parse round trip: the same handle (also through `Abs`, `sign`, `atan2` and
+    /// the formal derivative `D(x, n)`, which the other trees lack).
     #[test]
-    fn print_parse_round_trip(t in tree(true)) {
-        let e = build(&t);
-        prop_assume!(e.check().is_ok());
-        let s = text(e);
-        let back = parse(&s);
-        prop_assert_eq!(back.clone().map_err(|_| ()), Ok(e), "text {} parsed to {:?}", s, back.map(text));
+    fn print_parse_round_trip(t in tree(true), u in tree(true), n in 1u8..6) {
+        let (a, b) = (build(&t), build(&u));
+        for e in [a, a.abs() - b.sign(), a.atan2(b), (a * b).formal_ds(n) + a.formal_ds(1) * b, (a - b).abs().powi(3) / (Expr::one() + b.powi(2))] {
+            prop_assume!(e.check().is_ok());
+            let s = text(e);
+            let back = parse(&s);
+            prop_assert_eq!(back.clone().map_err(|_| ()), Ok(e), "text {} parsed to {:?}", s, back.map(text));
+        }
     }
 
     /// `expand` preserves the value (exactly, by the zero test, for rational functions),
