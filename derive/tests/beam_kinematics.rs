@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
 
 mod beam_common;
+use beam_common::paper;
 use beam_common::*;
 use enbeam_derive::beam::kinematics::{matmul, r1, r2, r3, Kinematics};
 use enbeam_derive::beam::ordering::zero_orientation;
@@ -86,8 +87,8 @@ fn eq12_kappa_and_delta_kappa_at_zero_orientation() {
     let k = Kinematics::new(Fields::Spatial);
     let kap = k.kappa();
     let z = zero_orientation();
-    let (pp, u2, v2, w2, g1) = (x("p"), x("u2"), x("v2"), x("w2"), x("g1"));
-    let want = [g1, -(w2 / pp), v2 / pp];
+    let pp = x("p");
+    let want = paper::kappa_zero();
     for i in 0..3 {
         assert_equiv(
             kap[i].subs(&z),
@@ -113,28 +114,12 @@ fn eq12_kappa_and_delta_kappa_at_zero_orientation() {
     // Eq. 12: delta kappa_x = delta g1 + (v2/p^2) delta w1,
     // delta kappa_y = (1/p)[v2 dg0 - dw2 + (w2 du1 + u2 dw1)/p],
     // delta kappa_z = (1/p)[w2 dg0 + dv2 - (v2 du1 + u2 dv1)/p].
-    let p2 = pp.powi(2);
-    let coef = |i: usize, n: &str| -> Expr {
-        match (i, n) {
-            (0, "g1") => Expr::one(),
-            (0, "w1") => v2 / p2,
-            (1, "g0") => v2 / pp,
-            (1, "w2") => -(pp.recip()),
-            (1, "u1") => w2 / p2,
-            (1, "w1") => u2 / p2,
-            (2, "g0") => w2 / pp,
-            (2, "v2") => pp.recip(),
-            (2, "u1") => -(v2 / p2),
-            (2, "v1") => -(u2 / p2),
-            _ => Expr::zero(),
-        }
-    };
     for i in 0..3 {
         for j in Fields::Spatial.stress_jets() {
             let got = kap[i].diff(j.symbol()).subs(&z);
             assert_equiv(
                 got,
-                coef(i, &j.name()),
+                paper::delta_kappa(i, &j.name()),
                 &format!("d kappa_{i} / d {}", j.name()),
             );
         }

@@ -4,6 +4,7 @@
 #![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
 
 mod beam_common;
+use beam_common::paper;
 use beam_common::*;
 use enbeam_derive::beam::kinematics::Kinematics;
 use enbeam_derive::beam::ordering::{stresses_from_strain, zero_orientation};
@@ -17,47 +18,9 @@ fn n(theory: Theory, fields: Fields, jet: &str) -> Expr {
         .stress(Jet::from_name(jet).unwrap_or_else(|| Jet::s(enbeam_derive::beam::Field::U, 1)))
 }
 
-/// The (*) terms of Eq. 14, general principal section.
-fn terms14(jet: &str) -> Expr {
-    let (e, g, iy, iz, g1, v2, w2, p) = (
-        x("E"),
-        x("G"),
-        x("Iy"),
-        x("Iz"),
-        x("g1"),
-        x("v2"),
-        x("w2"),
-        x("p"),
-    );
-    match jet {
-        "v1" => -((e - g) * iy * g1 * w2 / p.powi(2)),
-        "w1" => (e - g) * iz * g1 * v2 / p.powi(2),
-        _ => Expr::zero(),
-    }
-}
-
 #[test]
 fn eq13_enhanced_stresses_general_section() {
-    let (e, g, a, iy, iz) = (x("E"), x("G"), x("A"), x("Iy"), x("Iz"));
-    let (p, u1, u2, v2, w2, g1) = (x("p"), x("u1"), x("u2"), x("v2"), x("w2"), x("g1"));
-    let p2 = p.powi(2);
-    let p3 = p.powi(3);
-    let want = [
-        (
-            "u1",
-            e * a * u1 - (e * iz * v2.powi(2) + e * iy * w2.powi(2)) / p3,
-        ),
-        ("u2", Expr::zero()),
-        ("v1", -(e * iz * u2 * v2 / p3) - (e - g) * iy * g1 * w2 / p2),
-        ("v2", e * iz * v2 / p2),
-        (
-            "w1",
-            -(e * iy * u2 * w2 / p3) + g * (iy + iz) * g1 * v2 / p2 + (e - g) * iz * g1 * v2 / p2,
-        ),
-        ("w2", e * iy * w2 / p2),
-        ("g0", e * (iz - iy) * v2 * w2 / p2),
-        ("g1", g * (iy + iz) * g1),
-    ];
+    let want = paper::enhanced_stresses();
     let wf = weak_form(Theory::Enhanced, Fields::Spatial).unwrap();
     assert_eq!(wf.stresses.len(), 8);
     for ((jet, got), (name, w)) in wf.stresses.iter().zip(want) {
@@ -70,7 +33,11 @@ fn eq13_enhanced_stresses_general_section() {
 fn eq14_enhanced_minus_naive_is_exactly_the_new_terms() {
     for jet in ["u1", "u2", "v1", "v2", "w1", "w2", "g0", "g1"] {
         let d = n(Theory::Enhanced, Fields::Spatial, jet) - n(Theory::Naive, Fields::Spatial, jet);
-        assert_equiv(d, terms14(jet), &format!("enhanced - naive in N_{jet}"));
+        assert_equiv(
+            d,
+            paper::terms14(jet),
+            &format!("enhanced - naive in N_{jet}"),
+        );
     }
 }
 
@@ -126,17 +93,7 @@ fn planar_enhanced_equals_naive() {
 
 #[test]
 fn eq39_linear_stresses() {
-    let (e, g, a, iy, iz) = (x("E"), x("G"), x("A"), x("Iy"), x("Iz"));
-    let want = [
-        ("u1", e * a * x("u1")),
-        ("u2", Expr::zero()),
-        ("v1", Expr::zero()),
-        ("v2", e * iz * x("v2")),
-        ("w1", Expr::zero()),
-        ("w2", e * iy * x("w2")),
-        ("g0", Expr::zero()),
-        ("g1", g * (iy + iz) * x("g1")),
-    ];
+    let want = paper::linear_stresses();
     let wf = weak_form(Theory::Linear, Fields::Spatial).unwrap();
     for ((_, got), (name, w)) in wf.stresses.iter().zip(want) {
         assert_equiv(*got, w, &format!("linear N_{name}"));

@@ -6,6 +6,7 @@
 #![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
 
 mod beam_common;
+use beam_common::paper;
 use beam_common::*;
 use enbeam_derive::beam::jets::{d_s, p};
 use enbeam_derive::beam::report::circle;
@@ -45,16 +46,14 @@ fn coefficient(e: Expr, target: Expr) -> Expr {
 fn new_terms_35_to_38_with_the_papers_coefficients() {
     let (e, g, i) = (x("E"), x("G"), x("I"));
     let (p, g1, v2, w2) = (x("p"), x("g1"), x("v2"), x("w2"));
+    // (35), (38): (G - E) I; (36), (37): (E - G) I.
+    let (g_e, e_g) = paper::new_term_coefficients();
     let d_gw = (g1 * w2 / p.powi(2)).formal_ds(1);
     let d_gv = (g1 * v2 / p.powi(2)).formal_ds(1);
     let (_, en) = derive(Theory::Enhanced, Fields::Spatial);
     let (_, na) = derive(Theory::Naive, Fields::Spatial);
     // (35): (G - E) I <gamma' w''/p^2>' in A3; none in the naive A3.
-    assert_equiv(
-        coefficient(circ(en.a[2]), d_gw),
-        (g - e) * i,
-        "(35) in enhanced A3",
-    );
+    assert_equiv(coefficient(circ(en.a[2]), d_gw), g_e, "(35) in enhanced A3");
     assert_equiv(
         coefficient(circ(na.a[2]), d_gw),
         Expr::zero(),
@@ -73,19 +72,19 @@ fn new_terms_35_to_38_with_the_papers_coefficients() {
     );
     assert_equiv(
         coefficient(circ(en.a[3]), d_gv) - coefficient(circ(na.a[3]), d_gv),
-        (e - g) * i,
+        e_g,
         "(36) = (E - G) I <gamma' v''/p^2>'",
     );
     // (37), (38): the boundary terms.
     let ex = |x: Expr| expand_formal(circ(x));
     assert_equiv(
         ex(en.b[2]) - ex(na.b[2]),
-        (e - g) * i * g1 * w2 / p.powi(2),
+        e_g * g1 * w2 / p.powi(2),
         "(37) in B3",
     );
     assert_equiv(
         ex(en.b[3]) - ex(na.b[3]),
-        (g - e) * i * g1 * v2 / p.powi(2),
+        g_e * g1 * v2 / p.powi(2),
         "(38) in B4",
     );
     // The naive B3 has no gamma' at all.
@@ -98,24 +97,7 @@ fn new_terms_35_to_38_with_the_papers_coefficients() {
 
 #[test]
 fn eq24_to_34_circular_enhanced_strong_form() {
-    let (e, g, i, a, rho, grav) = (x("E"), x("G"), x("I"), x("A"), x("rho"), x("g"));
-    let (p, u2, v2, w2, g1) = (x("p"), x("u2"), x("v2"), x("w2"), x("g1"));
-    let (p2, p3) = (p.powi(2), p.powi(3));
-    let d = |f: Expr, n: u8| f.formal_ds(n);
-    let want_a = [
-        g * i * Expr::int(2) * d(g1, 1),
-        e * a * u2 - e * i * d((v2.powi(2) + w2.powi(2)) / p3, 1),
-        -(e * i * d(v2 / p2, 2)) - e * i * d(u2 * v2 / p3, 1) + (g - e) * i * d(g1 * w2 / p2, 1),
-        -(e * i * d(w2 / p2, 2)) - e * i * d(u2 * w2 / p3, 1) + (e + g) * i * d(g1 * v2 / p2, 1)
-            - grav * rho * a,
-    ];
-    let want_b: [Expr; 4] = [
-        -(g * i * Expr::int(2) * g1),
-        -(e * a * x("u1")) + e * i * (v2.powi(2) + w2.powi(2)) / p3,
-        e * i * d(v2 / p2, 1) + e * i * u2 * v2 / p3 + (e - g) * i * g1 * w2 / p2,
-        e * i * d(w2 / p2, 1) + e * i * u2 * w2 / p3 - (e + g) * i * g1 * v2 / p2,
-    ];
-    let want_bb = [Expr::zero(), -(e * i * v2 / p2), -(e * i * w2 / p2)];
+    let (want_a, want_b, want_bb) = (paper::circle_a(), paper::circle_b(), paper::circle_b_bar());
     let (_, sf) = derive(Theory::Enhanced, Fields::Spatial);
     let ex = |x: Expr| expand_formal(circ(x));
     for k in 0..4 {
@@ -141,15 +123,9 @@ fn eq24_to_34_circular_enhanced_strong_form() {
 
 #[test]
 fn eq39_40_linear_strong_form() {
-    let (e, g, a, iy, iz, rho, grav) = (x("E"), x("G"), x("A"), x("Iy"), x("Iz"), x("rho"), x("g"));
     let (_, sf) = derive(Theory::Linear, Fields::Spatial);
     let t = sf.expanded().a_total();
-    let want = [
-        g * (iy + iz) * x("g2") - rho * (iy + iz) * x("g0_tt"),
-        e * a * x("u2") - rho * a * x("u_tt"),
-        -(e * iz * x("v4")) - rho * a * x("v_tt") + rho * iz * x("v2_tt"),
-        -(e * iy * x("w4")) - rho * a * x("w_tt") + rho * iy * x("w2_tt") - grav * rho * a,
-    ];
+    let want = paper::linear_a();
     for k in 0..4 {
         assert_equiv(t[k], want[k], &format!("linear A{} (Eq. 39-40)", k + 1));
     }

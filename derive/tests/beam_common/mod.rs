@@ -78,3 +78,4 @@ pub const CONSTS: [(&str, f64); 7] = [
     ("rho", 1.7),
     ("g", 9.81),
 ];
+pub mod paper;
