@@ -55,7 +55,7 @@ fn json_schema_symbols_and_determinism() {
         let line = line.trim();
         if let Some((k, v)) = line.split_once("\": \"") {
             let key = k.trim_start_matches('"');
-            if ["theory", "fields", "strong_derivatives"].contains(&key) {
+            if ["theory", "fields"].contains(&key) {
                 continue;
             }
             let v = v.trim_end_matches(',').trim_end_matches('"');
@@ -91,7 +91,9 @@ names = "u1 u2 u3 u4 v1 v2 v3 v4 w1 w2 w3 w4 g0 g1 g2 E G A Iy Iz rho g".split()
 loc = {n: sp.Symbol(n) for n in names}
 loc["D"] = sp.Function("D")
 for o in d:
-    for sec in ("stress", "inertia", "gravity", "strong"):
+    assert set(o) == {"theory", "fields", "stress", "inertia", "gravity", "strong", "strong_formal"}, o.keys()
+    assert (o["strong"] == {}) == (o["theory"] == "exact" and o["fields"] == "3d")
+    for sec in ("stress", "inertia", "gravity", "strong", "strong_formal"):
         for k, v in o[sec].items():
             if o["theory"] == "exact" and o["fields"] == "3d" and len(v) > 20000:
                 continue  # parsed below by sampling; sympify of 50k chars is slow

@@ -71,65 +71,58 @@ fn json_object(entries: &[(String, String)], indent: &str) -> String {
     format!("{{\n{}\n{indent}}}", body.join(",\n"))
 }
 
-/// Whether the JSON keeps the formal derivatives `D(f, n)` in the strong form: only for the
-/// Exact theory in 3D, whose expanded strong form prints to about 4.7 MB of text (the
-/// printer does not share subexpressions); everything else is expanded.
-pub fn keeps_formal(d: &Derived) -> bool {
+/// Whether the JSON leaves the expanded strong form out (`"strong": {}`): only for the
+/// Exact theory in 3D, whose expanded strong form prints to about 4.7 MB of text (the text
+/// printer does not share subexpressions) that no consumer could parse in reasonable time;
+/// its formal version is in `"strong_formal"` as for every entry.
+pub fn omits_expanded_strong(d: &Derived) -> bool {
     d.weak.theory == Theory::Exact && d.weak.fields == Fields::Spatial
 }
 
 /// The JSON object of one theory and field set (schema of issue 3): all expressions in the
-/// CAS `text` form, in the jets `u1, u2, ...` (`p` printed as `1 + u1`), the strong form
-/// with its total derivatives expanded (`u3, u4, v3, v4, w3, w4, g2`, time jets), except
-/// where [`keeps_formal`]: there `"strong_derivatives": "formal"` and `D(f, n)` is the
-/// n-th total derivative in `s` along the jets (chain rule, `D(u1, 1) = u2`, ...).
+/// CAS `text` form, in the jets `u1, u2, ...` (`p` printed as `1 + u1`):
+/// `"stress"` (`N_j`, kernel order), `"inertia"` (`F_k`), `"gravity"`, `"strong"`
+/// (`A1..A4, B1..B4, B2bar..B4bar`, inertia included, total derivatives expanded into
+/// `u3, u4, v3, v4, w3, w4, g2` and time jets such as `v2_tt`; empty where
+/// [`omits_expanded_strong`]) and `"strong_formal"` (the same with the formal derivatives
+/// `D(f, n)` = the n-th total derivative in `s` along the jets, the paper's `< ... >'`).
 pub fn json_entry(d: &Derived) -> String {
     let mut to_u1 = p_to_u1();
     let mut t = |e: Expr| text(to_u1.apply(e));
-    let stress: Vec<(String, String)> = d
-        .weak
-        .stresses
-        .iter()
-        .map(|(j, e)| (j.name(), t(*e)))
-        .collect();
-    let inertia: Vec<(String, String)> = d
-        .weak
-        .inertia
-        .iter()
-        .map(|(j, e)| (j.name(), t(*e)))
-        .collect();
-    let gravity: Vec<(String, String)> = d
-        .weak
-        .gravity
-        .iter()
-        .map(|(j, e)| (j.name(), t(*e)))
-        .collect();
-    let formal_strong = keeps_formal(d);
-    let strong_form = if formal_strong {
-        d.strong.clone()
-    } else {
-        d.strong.expanded()
+    let mut pairs = |v: &[(Jet, Expr)]| -> Vec<(String, String)> {
+        v.iter().map(|(j, e)| (j.name(), t(*e))).collect()
     };
-    let strong: Vec<(String, String)> = strong_form
-        .named()
-        .into_iter()
-        .map(|(n, e)| (n.to_string(), t(e)))
-        .collect();
+    let stress = pairs(&d.weak.stresses);
+    let inertia = pairs(&d.weak.inertia);
+    let gravity = pairs(&d.weak.gravity);
+    let mut named = |sf: &StrongForm| -> Vec<(String, String)> {
+        sf.named()
+            .into_iter()
+            .map(|(n, e)| (n.to_string(), text(to_u1.apply(e))))
+            .collect()
+    };
+    let strong = if omits_expanded_strong(d) {
+        Vec::new()
+    } else {
+        named(&d.strong.expanded())
+    };
+    let strong_formal = named(&d.strong);
     format!(
-        "  {{\n    \"theory\": {},\n    \"fields\": {},\n    \"strong_derivatives\": {},\n    \"stress\": {},\n    \"inertia\": {},\n    \"gravity\": {},\n    \"strong\": {}\n  }}",
+        "  {{\n    \"theory\": {},\n    \"fields\": {},\n    \"stress\": {},\n    \"inertia\": {},\n    \"gravity\": {},\n    \"strong\": {},\n    \"strong_formal\": {}\n  }}",
         json_str(d.weak.theory.name()),
         json_str(d.weak.fields.name()),
-        json_str(if formal_strong { "formal" } else { "expanded" }),
         json_object(&stress, "    "),
         json_object(&inertia, "    "),
         json_object(&gravity, "    "),
         json_object(&strong, "    "),
+        json_object(&strong_formal, "    "),
     )
 }
 
 /// The JSON array of every theory and field set (`generated/equations.json`):
 /// `[{"theory": "enhanced", "fields": "3d", "stress": {"u1": ..., "g1": ...},
-/// "inertia": {"u": ..., ...}, "gravity": {"w": ...}, "strong": {"A1": ..., "B4bar": ...}}, ...]`.
+/// "inertia": {"u": ..., ...}, "gravity": {"w": ...}, "strong": {"A1": ..., "B4bar": ...},
+/// "strong_formal": {...}}, ...]` (see [`json_entry`]).
 pub fn equations_json() -> String {
     let entries: Vec<String> = derive_all().iter().map(json_entry).collect();
     format!("[\n{}\n]\n", entries.join(",\n"))
