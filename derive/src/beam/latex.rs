@@ -10,7 +10,10 @@ use crate::cas::Expr;
 
 /// Print `e` in LaTeX (math mode).
 pub fn latex(e: Expr) -> String {
-    cas_latex::latex(e)
+    cas_latex::latex_with(e, &|name| match name {
+        "ope" => Some("(1 + e)".into()),
+        _ => None,
+    })
 }
 
 /// The LaTeX of a symbol name (`u2` is `u''`, `g0` is `\gamma`, `v1_t` is `\dot{v}'`).

@@ -133,9 +133,23 @@ fn delta(j: Jet) -> String {
     format!("\\delta {}", super::latex::symbol_latex(&j.name()))
 }
 
+/// For display: the radicals `r = sqrt(p^2 + v1^2)` and `1 + e = sqrt(p^2 + v1^2 + w1^2)`
+/// (Eq. 5-6) as the positive symbols `r` and `ope` (printed `(1 + e)`), so that the exact
+/// theory's powers `(p^2 + v1^2)^(3/2)` print as `r^3`.
+pub fn abbreviate(e: Expr) -> Expr {
+    let pe = p().expr();
+    let v1 = Jet::s(super::Field::V, 1).expr();
+    let w1 = Jet::s(super::Field::W, 1).expr();
+    let r = Symbol::positive("r").expr();
+    let ope = Symbol::positive("ope").expr();
+    let r2 = pe.powi(2) + v1.powi(2);
+    let e2 = r2 + w1.powi(2);
+    Subst::new(&[(r2, r.powi(2)), (e2, ope.powi(2))]).apply(e)
+}
+
 /// An `align*` row `lhs &= rhs`, breaking the top-level sum of `rhs` into lines.
 fn row(lhs: &str, rhs: Expr, tag: Option<&str>) -> String {
-    let terms = sum_terms(rhs);
+    let terms = sum_terms(abbreviate(rhs));
     let total: usize = terms.iter().map(String::len).sum();
     let widest = terms.iter().map(String::len).max().unwrap_or(0);
     if total > TYPESET_LIMIT || widest > TERM_LIMIT {
@@ -181,7 +195,10 @@ fn align(rows: &[String]) -> String {
 
 /// Largest printed size (text form) of the expressions, to decide what is typeset.
 fn max_len(es: &[Expr]) -> usize {
-    es.iter().map(|e| text(*e).len()).max().unwrap_or(0)
+    es.iter()
+        .map(|e| text(abbreviate(*e)).len())
+        .max()
+        .unwrap_or(0)
 }
 
 const PREAMBLE: &str = r"\documentclass[10pt]{article}
@@ -350,16 +367,15 @@ pub fn equations_latex() -> String {
             let mut es: Vec<Expr> = d.weak.stresses.iter().map(|x| x.1).collect();
             es.extend(d.weak.inertia.iter().map(|x| x.1));
             es.extend(d.strong.named().iter().map(|x| x.1));
-            let big = max_len(&es);
-            if big > 4000 {
+            if theory == Theory::Exact {
+                let big = max_len(&es);
                 let size = walk::dag_size(&es);
                 s.push_str(&format!(
-                    "\\subsection{{Weak and strong form ({fname})}}\n\
-                     The exact expressions are too long to typeset (largest printed form {big} characters;\n\
-                     {size} shared DAG nodes in all); they are in \\texttt{{equations.json}}. The\n\
-                     strains are the full symmetric gradient of the displacement field (Eq.~10--11).\n",
+                    "\\paragraph{{Exact theory, {fname}.}} The strains are the full symmetric gradient\n\
+                     of the displacement field (Eq.~10--11), $r$ and $1 + e$ abbreviate the radicals\n\
+                     of Eq.~5--6. Expressions too long to typeset (the largest prints to {big}\n\
+                     characters; {size} shared DAG nodes in all) are in \\texttt{{equations.json}}.\n",
                 ));
-                continue;
             }
             s.push_str(&format!("\\subsection{{Weak form ({fname})}}\n"));
             s.push_str(&weak_latex(d));
