@@ -1,13 +1,15 @@
-//! The derived stresses and their tangents against the independent Python reference
-//! (`tests/data/reference_stress.json`, written by `checks/make_fixtures.py`: SymPy at 40
-//! digits, cross-checked with jax). Skipped when the file is absent (it lives on the
-//! checks branch until merged); `ENBEAM_REFERENCE_STRESS` overrides the path.
+//! The derived stresses, inertia and their derivatives against the independent Python
+//! reference (`tests/data/reference_stress.json`, `tests/data/reference_inertia.json`,
+//! written by `checks/make_fixtures.py`: SymPy at 40 digits, cross-checked with jax).
+//! Skipped when a file is absent; `ENBEAM_REFERENCE_STRESS` / `ENBEAM_REFERENCE_INERTIA`
+//! override the paths.
 
 #![allow(clippy::needless_range_loop)] // index loops over parallel arrays read like the math
 
 mod beam_common;
 use beam_common::*;
-use enbeam_derive::beam::{weak_form, Fields, Theory};
+use enbeam_derive::beam::{weak_form, Fields, Jet, Theory};
+use enbeam_derive::cas::Expr;
 
 /// A minimal JSON value and parser (the fixture needs objects, arrays, strings, numbers).
 #[derive(Debug, Clone)]
@@ -221,6 +223,93 @@ fn stresses_and_tangents_match_the_python_reference() {
                     );
                 }
                 checked += 1;
+            }
+        }
+    }
+    assert!(checked > 0);
+}
+
+/// The CAS symbol name of a fixture value: `u1` is read through `p = 1 + u1`.
+fn value_entry(name: &str, v: f64) -> (String, f64) {
+    if name == "u1" {
+        ("p".into(), 1.0 + v)
+    } else {
+        (name.to_string(), v)
+    }
+}
+
+#[test]
+fn inertia_and_its_derivatives_match_the_python_reference() {
+    let path = std::env::var("ENBEAM_REFERENCE_INERTIA").unwrap_or_else(|_| {
+        format!(
+            "{}/../tests/data/reference_inertia.json",
+            env!("CARGO_MANIFEST_DIR")
+        )
+    });
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("{path} not present: skipped");
+        return;
+    };
+    let doc = P {
+        s: text.as_bytes(),
+        i: 0,
+    }
+    .value();
+    let mut checked = 0;
+    for case in doc.get("cases").arr() {
+        let fields = Fields::from_name(case.get("fields").str()).unwrap();
+        let sec = case.get("section");
+        let jets: Vec<&str> = case.get("jets").arr().iter().map(J::str).collect();
+        for th in case.get("theories").arr() {
+            let theory = Theory::from_name(th.str()).unwrap();
+            let wf = weak_form(theory, fields).unwrap();
+            let names: Vec<String> = wf.inertia.iter().map(|(j, _)| j.name()).collect();
+            assert_eq!(names, jets, "kernel order");
+            for (si, state) in case.get("states").arr().iter().enumerate() {
+                let mut vals: Vec<(String, f64)> = ["A", "Iy", "Iz", "rho"]
+                    .iter()
+                    .map(|k| (k.to_string(), sec.get(k).num()))
+                    .collect();
+                if let J::Obj(kv) = state {
+                    for (k, v) in kv {
+                        vals.push(value_entry(k, v.num()));
+                    }
+                }
+                let named: Vec<(&str, f64)> = vals.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+                let blocks: [(&str, Box<dyn Fn(Jet) -> Jet>); 3] = [
+                    ("mass", Box::new(|j: Jet| Jet::new(j.field, j.ds, 2))),
+                    ("gyroscopic", Box::new(|j: Jet| Jet::new(j.field, j.ds, 1))),
+                    ("displacement", Box::new(|j: Jet| j)),
+                ];
+                for (k, (jk, f)) in wf.inertia.iter().enumerate() {
+                    let got = eval_named(*f, &named);
+                    let want = case.get("force").arr()[si].arr()[k].num();
+                    // Reference exact to double rounding; ours a float64 evaluation of
+                    // O(100)-operation expressions of O(1) values: 1e-12 relative.
+                    assert!(
+                        (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                        "{} {} state {si} F_{}: {got} vs {want}",
+                        theory.name(),
+                        fields.name(),
+                        jk.name()
+                    );
+                    for (block, var) in &blocks {
+                        for (l, (jl, _)) in wf.inertia.iter().enumerate() {
+                            let d: Expr = f.diff(var(*jl).symbol());
+                            let got = eval_named(d, &named);
+                            let want = case.get(block).arr()[si].arr()[k].arr()[l].num();
+                            assert!(
+                                (got - want).abs() <= 1e-11 * (1.0 + want.abs()),
+                                "{} {} state {si} {block} dF_{}/d{}: {got} vs {want}",
+                                theory.name(),
+                                fields.name(),
+                                jk.name(),
+                                jl.name()
+                            );
+                        }
+                    }
+                    checked += 1;
+                }
             }
         }
     }
