@@ -276,11 +276,8 @@ fn inertia_and_its_derivatives_match_the_python_reference() {
                     }
                 }
                 let named: Vec<(&str, f64)> = vals.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-                let blocks: [(&str, Box<dyn Fn(Jet) -> Jet>); 3] = [
-                    ("mass", Box::new(|j: Jet| Jet::new(j.field, j.ds, 2))),
-                    ("gyroscopic", Box::new(|j: Jet| Jet::new(j.field, j.ds, 1))),
-                    ("displacement", Box::new(|j: Jet| j)),
-                ];
+                // (fixture block, time derivative of the inertia jet it differentiates by)
+                let blocks: [(&str, u8); 3] = [("mass", 2), ("gyroscopic", 1), ("displacement", 0)];
                 for (k, (jk, f)) in wf.inertia.iter().enumerate() {
                     let got = eval_named(*f, &named);
                     let want = case.get("force").arr()[si].arr()[k].num();
@@ -295,7 +292,7 @@ fn inertia_and_its_derivatives_match_the_python_reference() {
                     );
                     for (block, var) in &blocks {
                         for (l, (jl, _)) in wf.inertia.iter().enumerate() {
-                            let d: Expr = f.diff(var(*jl).symbol());
+                            let d: Expr = f.diff(Jet::new(jl.field, jl.ds, *var).symbol());
                             let got = eval_named(d, &named);
                             let want = case.get(block).arr()[si].arr()[k].arr()[l].num();
                             assert!(
