@@ -1,1 +1,30 @@
 //! enbeam: the Galerkin finite-element runtime for the enhanced nonlinear 3D Euler-Bernoulli beam.
+//!
+//! Point kernels (generated from the symbolic derivation, see [`kernel`]) map the jets of
+//! the fields at a quadrature point to generalized stresses; this crate discretises the
+//! beam ([`basis`], [`mesh`]), assembles residuals and tangents ([`assembly`]) and solves
+//! static, dynamic and modal problems ([`solve`]). Problems come from TOML scenes
+//! ([`scene`]) or the [`Problem`] builder; results are a typed [`Solution`] and files
+//! ([`output`]).
+#![warn(missing_docs)]
+
+pub mod assembly;
+pub mod basis;
+pub mod error;
+pub mod kernel;
+pub mod mesh;
+pub mod output;
+pub mod problem;
+pub mod scene;
+pub mod solution;
+pub mod solve;
+
+/// The emitted point kernels (`generated/`, written by the code generator).
+#[path = "../generated/mod.rs"]
+#[allow(missing_docs, clippy::all, clippy::pedantic, unused)]
+#[rustfmt::skip]
+pub mod generated;
+
+pub use error::{Error, Result};
+pub use problem::{Analysis, End, Field, FieldsChoice, Initial, PointLoad, Problem, Section, Theory};
+pub use solution::Solution;

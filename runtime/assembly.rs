@@ -1,0 +1,581 @@
+//! Galerkin assembly of residuals and tangents from point kernels.
+//!
+//! Global dof `b * nf + f` is basis function `b` of field `f` (`nf = 4` in 3D: u, v, w,
+//! gamma; `nf = 2` planar: u, v). Every element touches a contiguous range of dofs, so each
+//! column of the (free x free) matrix holds a contiguous range of rows: the CSC pattern is
+//! built once and the position of an entry is `col_ptr[c] + row - first_row[c]`.
+
+use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+
+use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
+use crate::error::{invalid, Error, Result};
+use crate::kernel::{PointKernel, SectionConstants};
+use crate::mesh::Mesh;
+use crate::problem::{Field, Problem};
+
+/// `(field index, derivative order)` of a jet name such as `v2`, `g0` or `u`.
+pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
+    let mut ch = name.chars();
+    let f = match ch.next()? {
+        'u' => 0,
+        'v' => 1,
+        'w' => 2,
+        'g' => 3,
+        _ => return None,
+    };
+    let rest: String = ch.collect();
+    let d = if rest.is_empty() { 0 } else { rest.parse().ok()? };
+    (d <= 2).then_some((f, d))
+}
+
+/// The discretised problem: space, dof numbering, constraints, CSC pattern, loads.
+pub struct Discretization {
+    /// The scalar space shared by all fields.
+    pub space: Space,
+    /// Number of fields (2 or 4).
+    pub nf: usize,
+    /// Total number of dofs.
+    pub ndof: usize,
+    /// Free index of each global dof (`usize::MAX` if fixed).
+    pub free_of: Vec<usize>,
+    /// Global dof of each free index.
+    pub global_of: Vec<usize>,
+    /// Fixed dofs and their (full-load) values.
+    pub fixed: Vec<(usize, f64)>,
+    /// Quadrature points and weights on [-1, 1].
+    pub quad: (Vec<f64>, Vec<f64>),
+    /// CSC column pointers of the free x free pattern.
+    pub col_ptr: Vec<usize>,
+    /// CSC row indices.
+    pub row_idx: Vec<usize>,
+    first_row: Vec<usize>,
+    /// Section constants for the stress kernel.
+    pub consts: SectionConstants,
+    /// The stress kernel (also the inertia kernel when dynamic).
+    pub kernel: &'static dyn PointKernel,
+    jets: Vec<(usize, usize)>,
+    ijets: Vec<(usize, usize)>,
+    rotary: bool,
+    /// Global external load vector at full load.
+    pub f_ext: Vec<f64>,
+}
+
+/// Per-call workspace of the element loop.
+#[derive(Default)]
+struct Work {
+    lb: LocalBasis,
+    c: Vec<f64>,
+    cv: Vec<f64>,
+    ca: Vec<f64>,
+    r: Vec<f64>,
+    k: Vec<f64>,
+    q: Vec<f64>,
+    n: Vec<f64>,
+    t: Vec<f64>,
+    qd: Vec<f64>,
+    qv: Vec<f64>,
+    qa: Vec<f64>,
+    fi: Vec<f64>,
+    m: Vec<f64>,
+    gy: Vec<f64>,
+    st: Vec<f64>,
+}
+
+/// Coefficients of the inertia contributions to the matrix: `cm M + cg G + ck K_inertia`.
+#[derive(Clone, Copy, Debug)]
+pub struct InertiaCoeffs {
+    /// Mass coefficient.
+    pub cm: f64,
+    /// Gyroscopic coefficient.
+    pub cg: f64,
+    /// Inertia-stiffness coefficient.
+    pub ck: f64,
+}
+
+impl Discretization {
+    /// Discretises a problem with the given kernel (its `fields` decide `nf`).
+    pub fn new(p: &Problem, kernel: &'static dyn PointKernel) -> Result<Discretization> {
+        let info = kernel.info();
+        let nf = if info.fields == "3d" { 4 } else { 2 };
+        let mesh = Mesh::graded(p.length, p.elements, p.grading)?;
+        let space = Space::new(p.basis, &mesh);
+        let nb = space.n_basis();
+        let ndof = nb * nf;
+        let nq = p.quadrature.unwrap_or(match p.basis {
+            BasisKind::Hermite => 4,
+            BasisKind::BSpline { degree } => degree + 1,
+        });
+        let quad = gauss_legendre(nq);
+        let jets = info
+            .jets
+            .iter()
+            .map(|j| parse_jet(j).filter(|(f, _)| *f < nf).ok_or_else(|| invalid(format!("kernel {}: unknown jet `{j}`", info.name))))
+            .collect::<Result<Vec<_>>>()?;
+        let ijets = info
+            .inertia_jets
+            .iter()
+            .map(|j| parse_jet(j).filter(|(f, d)| *f < nf && *d <= 1).ok_or_else(|| invalid(format!("kernel {}: unknown inertia jet `{j}`", info.name))))
+            .collect::<Result<Vec<_>>>()?;
+        // Constraints -> fixed dofs.
+        let mut fixed_map: std::collections::BTreeMap<usize, f64> = Default::default();
+        for end in [false, true] {
+            let at = if end { crate::problem::End::End } else { crate::problem::End::Start };
+            for f in 0..nf {
+                let mut val = None;
+                let mut slope = None;
+                for c in p.constraints.iter().filter(|c| c.at == at && c.field as usize == f) {
+                    if c.slope {
+                        slope = Some(c.value);
+                    } else {
+                        val = Some(c.value);
+                    }
+                }
+                let fx = space.end_fix(end, val, slope).map_err(|m| invalid(format!("`bc` on {}: {m}", Field::ALL[f].name())))?;
+                for (b, v) in fx {
+                    fixed_map.insert(b * nf + f, v);
+                }
+            }
+        }
+        let fixed: Vec<(usize, f64)> = fixed_map.into_iter().collect();
+        let mut free_of = vec![0usize; ndof];
+        for &(d, _) in &fixed {
+            free_of[d] = usize::MAX;
+        }
+        let mut global_of = vec![];
+        for (d, slot) in free_of.iter_mut().enumerate() {
+            if *slot != usize::MAX {
+                *slot = global_of.len();
+                global_of.push(d);
+            }
+        }
+        // free_before[g] = number of free dofs < g
+        let mut free_before = vec![0usize; ndof + 1];
+        for g in 0..ndof {
+            free_before[g + 1] = free_before[g] + usize::from(free_of[g] != usize::MAX);
+        }
+        let nl = space.local();
+        let mut lo = vec![usize::MAX; ndof];
+        let mut hi = vec![0usize; ndof];
+        for e in 0..space.n_elements() {
+            let a = space.first(e) * nf;
+            let b = a + nl * nf;
+            for g in a..b {
+                lo[g] = lo[g].min(a);
+                hi[g] = hi[g].max(b);
+            }
+        }
+        let nfree = global_of.len();
+        let mut col_ptr = Vec::with_capacity(nfree + 1);
+        let mut first_row = Vec::with_capacity(nfree);
+        col_ptr.push(0usize);
+        let mut row_idx = vec![];
+        for &g in &global_of {
+            let (r0, r1) = (free_before[lo[g]], free_before[hi[g]]);
+            first_row.push(r0);
+            row_idx.extend(r0..r1);
+            col_ptr.push(row_idx.len());
+        }
+        if nfree == 0 {
+            return Err(invalid("`bc`: every degree of freedom is fixed, nothing to solve"));
+        }
+        let mut d = Discretization {
+            space,
+            nf,
+            ndof,
+            free_of,
+            global_of,
+            fixed,
+            quad,
+            col_ptr,
+            row_idx,
+            first_row,
+            consts: p.section.constants(),
+            kernel,
+            jets,
+            ijets,
+            rotary: p.rotary_inertia,
+            f_ext: vec![],
+        };
+        d.f_ext = d.external_loads(p);
+        Ok(d)
+    }
+
+    /// Number of free dofs.
+    pub fn nfree(&self) -> usize {
+        self.global_of.len()
+    }
+
+    /// Number of structural non-zeros of the free tangent.
+    pub fn nnz(&self) -> usize {
+        self.row_idx.len()
+    }
+
+    /// A global state with the fixed dofs set to `lambda` times their values, free from `free`.
+    pub fn expand(&self, free: &[f64], lambda: f64, q: &mut [f64]) {
+        for (i, &g) in self.global_of.iter().enumerate() {
+            q[g] = free[i];
+        }
+        for &(g, v) in &self.fixed {
+            q[g] = lambda * v;
+        }
+    }
+
+    /// The free part of a global vector.
+    pub fn restrict(&self, q: &[f64], out: &mut [f64]) {
+        for (i, &g) in self.global_of.iter().enumerate() {
+            out[i] = q[g];
+        }
+    }
+
+    #[inline]
+    fn pos(&self, row: usize, col: usize) -> usize {
+        let c = self.free_of[col];
+        let r = self.free_of[row];
+        if c == usize::MAX || r == usize::MAX {
+            usize::MAX
+        } else {
+            self.col_ptr[c] + r - self.first_row[c]
+        }
+    }
+
+    fn quad_points(&self, e: usize) -> impl Iterator<Item = (f64, f64)> + '_ {
+        let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
+        let h = b - a;
+        self.quad.0.iter().zip(&self.quad.1).map(move |(x, w)| (a + 0.5 * h * (x + 1.0), 0.5 * h * w))
+    }
+
+    /// Field values and derivatives `[field][order]` at `s` from global coefficients `q`.
+    pub fn fields_at(&self, q: &[f64], s: f64) -> [[f64; 3]; 4] {
+        let mut lb = LocalBasis::default();
+        let e = self.space.element_of(s);
+        self.space.eval(e, s, &mut lb);
+        let first = self.space.first(e);
+        let mut out = [[0.0; 3]; 4];
+        for (f, o) in out.iter_mut().enumerate().take(self.nf) {
+            for (d, x) in o.iter_mut().enumerate() {
+                *x = (0..self.space.local()).map(|a| q[(first + a) * self.nf + f] * lb.d(d)[a]).sum();
+            }
+        }
+        out
+    }
+
+    /// Stress jets at `s` (in the kernel's order).
+    pub fn jets_at(&self, q: &[f64], s: f64) -> Vec<f64> {
+        let f = self.fields_at(q, s);
+        self.jets.iter().map(|&(fi, d)| f[fi][d]).collect()
+    }
+
+    /// Internal residual `r = int B^T N ds` (global, including fixed rows: reactions) and,
+    /// if `vals` is given, the tangent `int B^T D B ds` scaled by `kscale`, added into `vals`.
+    pub fn assemble(&self, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, kscale: f64) -> Result<()> {
+        r.iter_mut().for_each(|x| *x = 0.0);
+        let info = self.kernel.info();
+        let nf = self.nf;
+        let nl = self.space.local();
+        let nd = nl * nf;
+        let want_k = vals.is_some();
+        let mut vals = vals;
+        let mut w = Work { c: vec![0.0; nd], r: vec![0.0; nd], k: vec![0.0; nd * nd], q: vec![0.0; self.jets.len()], n: vec![0.0; self.jets.len()], t: vec![0.0; info.tangent_pattern.len()], ..Default::default() };
+        let u1_jet = self.jets.iter().position(|&j| j == (0, 1));
+        for e in 0..self.space.n_elements() {
+            let first = self.space.first(e) * nf;
+            w.c.copy_from_slice(&q[first..first + nd]);
+            w.r.iter_mut().for_each(|x| *x = 0.0);
+            if want_k {
+                w.k.iter_mut().for_each(|x| *x = 0.0);
+            }
+            for (s, wt) in self.quad_points(e) {
+                self.space.eval(e, s, &mut w.lb);
+                for (qj, &(f, d)) in w.q.iter_mut().zip(&self.jets) {
+                    let b = w.lb.d(d);
+                    *qj = (0..nl).map(|a| w.c[a * nf + f] * b[a]).sum();
+                }
+                if let Some(i) = u1_jet {
+                    if !(1.0 + w.q[i] > 0.0) {
+                        return Err(Error::Inadmissible { s, what: format!("1 + u' = {} <= 0", 1.0 + w.q[i]) });
+                    }
+                }
+                if want_k {
+                    self.kernel.stress_tangent(&w.q, &self.consts, &mut w.n, &mut w.t);
+                } else {
+                    self.kernel.stress(&w.q, &self.consts, &mut w.n);
+                }
+                if w.n.iter().any(|x| !x.is_finite()) || (want_k && w.t.iter().any(|x| !x.is_finite())) {
+                    return Err(Error::Inadmissible { s, what: "non-finite stress".into() });
+                }
+                for (j, &(f, d)) in self.jets.iter().enumerate() {
+                    let nj = wt * w.n[j];
+                    if nj != 0.0 {
+                        let b = w.lb.d(d);
+                        for a in 0..nl {
+                            w.r[a * nf + f] += nj * b[a];
+                        }
+                    }
+                }
+                if want_k {
+                    for (i, &(j, k)) in info.tangent_pattern.iter().enumerate() {
+                        let tv = wt * w.t[i] * kscale;
+                        if tv == 0.0 {
+                            continue;
+                        }
+                        let (fj, dj) = self.jets[j as usize];
+                        let (fk, dk) = self.jets[k as usize];
+                        let bj = w.lb.d(dj);
+                        let bk = w.lb.d(dk);
+                        for a in 0..nl {
+                            let ta = tv * bj[a];
+                            let row = &mut w.k[(a * nf + fj) * nd..(a * nf + fj + 1) * nd];
+                            for b in 0..nl {
+                                row[b * nf + fk] += ta * bk[b];
+                            }
+                        }
+                    }
+                }
+            }
+            for (i, x) in w.r.iter().enumerate() {
+                r[first + i] += x;
+            }
+            if let Some(v) = vals.as_deref_mut() {
+                self.scatter(first, nd, &w.k, v);
+            }
+        }
+        Ok(())
+    }
+
+    fn scatter(&self, first: usize, nd: usize, k: &[f64], vals: &mut [f64]) {
+        for i in 0..nd {
+            for j in 0..nd {
+                let x = k[i * nd + j];
+                if x != 0.0 {
+                    let p = self.pos(first + i, first + j);
+                    if p != usize::MAX {
+                        vals[p] += x;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Adds the inertia residual `int B^T F(qd, qv, qa) ds` to `r` and, if `vals` is given,
+    /// `cm M + cg G + ck K_inertia` to `vals`. With rotary inertia switched off, the kernel
+    /// is called with `Iy = Iz = 0` and the linear torsional inertia `rho (Iy + Iz) gamma_tt`
+    /// is added here, so torsion keeps its polar inertia.
+    pub fn assemble_inertia(&self, qd: &[f64], qv: &[f64], qa: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, co: InertiaCoeffs) -> Result<()> {
+        let info = self.kernel.info();
+        if !info.dynamic {
+            return Err(invalid(format!("kernel {} has no inertia", info.name)));
+        }
+        let nf = self.nf;
+        let nl = self.space.local();
+        let nd = nl * nf;
+        let nij = self.ijets.len();
+        let want_k = vals.is_some();
+        let mut vals = vals;
+        let mut consts = self.consts;
+        let polar = self.consts.rho * (self.consts.iy + self.consts.iz);
+        if !self.rotary {
+            consts.iy = 0.0;
+            consts.iz = 0.0;
+        }
+        let mut w = Work {
+            c: vec![0.0; nd],
+            cv: vec![0.0; nd],
+            ca: vec![0.0; nd],
+            r: vec![0.0; nd],
+            k: vec![0.0; nd * nd],
+            qd: vec![0.0; nij],
+            qv: vec![0.0; nij],
+            qa: vec![0.0; nij],
+            fi: vec![0.0; nij],
+            m: vec![0.0; info.mass_pattern.len()],
+            gy: vec![0.0; info.gyro_pattern.len()],
+            st: vec![0.0; info.inertia_stiffness_pattern.len()],
+            ..Default::default()
+        };
+        let u1_jet = self.ijets.iter().position(|&j| j == (0, 1));
+        for e in 0..self.space.n_elements() {
+            let first = self.space.first(e) * nf;
+            w.c.copy_from_slice(&qd[first..first + nd]);
+            w.cv.copy_from_slice(&qv[first..first + nd]);
+            w.ca.copy_from_slice(&qa[first..first + nd]);
+            w.r.iter_mut().for_each(|x| *x = 0.0);
+            if want_k {
+                w.k.iter_mut().for_each(|x| *x = 0.0);
+            }
+            for (s, wt) in self.quad_points(e) {
+                self.space.eval(e, s, &mut w.lb);
+                for (j, &(f, d)) in self.ijets.iter().enumerate() {
+                    let b = w.lb.d(d);
+                    let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
+                    for a in 0..nl {
+                        x += w.c[a * nf + f] * b[a];
+                        y += w.cv[a * nf + f] * b[a];
+                        z += w.ca[a * nf + f] * b[a];
+                    }
+                    w.qd[j] = x;
+                    w.qv[j] = y;
+                    w.qa[j] = z;
+                }
+                if let Some(i) = u1_jet {
+                    if !(1.0 + w.qd[i] > 0.0) {
+                        return Err(Error::Inadmissible { s, what: format!("1 + u' = {} <= 0", 1.0 + w.qd[i]) });
+                    }
+                }
+                w.fi.iter_mut().for_each(|x| *x = 0.0);
+                w.m.iter_mut().for_each(|x| *x = 0.0);
+                w.gy.iter_mut().for_each(|x| *x = 0.0);
+                w.st.iter_mut().for_each(|x| *x = 0.0);
+                self.kernel.inertia(&w.qd, &w.qv, &w.qa, &consts, &mut w.fi, &mut w.m, &mut w.gy, &mut w.st);
+                if w.fi.iter().chain(&w.m).chain(&w.gy).chain(&w.st).any(|x| !x.is_finite()) {
+                    return Err(Error::Inadmissible { s, what: "non-finite inertia".into() });
+                }
+                for (j, &(f, d)) in self.ijets.iter().enumerate() {
+                    let fj = wt * w.fi[j];
+                    let b = w.lb.d(d);
+                    for a in 0..nl {
+                        w.r[a * nf + f] += fj * b[a];
+                    }
+                }
+                let torsion_extra = !self.rotary && nf == 4;
+                if torsion_extra {
+                    let b = w.lb.d(0);
+                    let ga: f64 = (0..nl).map(|a| w.ca[a * nf + 3] * b[a]).sum();
+                    for a in 0..nl {
+                        w.r[a * nf + 3] += wt * polar * ga * b[a];
+                    }
+                }
+                if want_k {
+                    let groups: [(&[(u8, u8)], &[f64], f64); 3] = [(info.mass_pattern, &w.m, co.cm), (info.gyro_pattern, &w.gy, co.cg), (info.inertia_stiffness_pattern, &w.st, co.ck)];
+                    for (pat, v, coef) in groups {
+                        if coef == 0.0 {
+                            continue;
+                        }
+                        for (i, &(j, k)) in pat.iter().enumerate() {
+                            let tv = wt * v[i] * coef;
+                            if tv == 0.0 {
+                                continue;
+                            }
+                            let (fj, dj) = self.ijets[j as usize];
+                            let (fk, dk) = self.ijets[k as usize];
+                            let bj = w.lb.d(dj);
+                            let bk = w.lb.d(dk);
+                            for a in 0..nl {
+                                for b in 0..nl {
+                                    w.k[(a * nf + fj) * nd + b * nf + fk] += tv * bj[a] * bk[b];
+                                }
+                            }
+                        }
+                    }
+                    if torsion_extra && co.cm != 0.0 {
+                        let b = w.lb.d(0);
+                        for a in 0..nl {
+                            for c in 0..nl {
+                                w.k[(a * nf + 3) * nd + c * nf + 3] += wt * polar * co.cm * b[a] * b[c];
+                            }
+                        }
+                    }
+                }
+            }
+            for (i, x) in w.r.iter().enumerate() {
+                r[first + i] += x;
+            }
+            if let Some(v) = vals.as_deref_mut() {
+                self.scatter(first, nd, &w.k, v);
+            }
+        }
+        Ok(())
+    }
+
+    /// The external load vector at full load (dead loads: point loads, uniform distributed
+    /// loads, gravity `-rho A g` along z, and the load function).
+    fn external_loads(&self, p: &Problem) -> Vec<f64> {
+        let nf = self.nf;
+        let nl = self.space.local();
+        let mut f = vec![0.0; self.ndof];
+        let mut lb = LocalBasis::default();
+        let dist = [p.distributed[0], p.distributed[1], p.distributed[2] - p.section.rho * p.section.a * p.gravity, p.distributed_torque];
+        let nq = self.quad.0.len() + 3;
+        let (xs, ws) = gauss_legendre(nq);
+        for e in 0..self.space.n_elements() {
+            let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
+            let first = self.space.first(e);
+            for (x, wq) in xs.iter().zip(&ws) {
+                let s = a + 0.5 * (b - a) * (x + 1.0);
+                let wt = 0.5 * (b - a) * wq;
+                let mut load = dist;
+                if let Some(lf) = &p.load_fn {
+                    let extra = lf(s);
+                    for i in 0..4 {
+                        load[i] += extra[i];
+                    }
+                }
+                self.space.eval(e, s, &mut lb);
+                for (fi, l) in load.iter().enumerate().take(nf) {
+                    if *l != 0.0 {
+                        for k in 0..nl {
+                            f[(first + k) * nf + fi] += wt * l * lb.d0[k];
+                        }
+                    }
+                }
+            }
+        }
+        for pl in &p.point_loads {
+            let e = self.space.element_of(pl.s);
+            self.space.eval(e, pl.s, &mut lb);
+            let first = self.space.first(e);
+            for k in 0..nl {
+                let base = (first + k) * nf;
+                f[base] += pl.force[0] * lb.d0[k];
+                f[base + 1] += pl.force[1] * lb.d0[k] + pl.moment[2] * lb.d1[k];
+                if nf == 4 {
+                    f[base + 2] += pl.force[2] * lb.d0[k] - pl.moment[1] * lb.d1[k];
+                    f[base + 3] += pl.moment[0] * lb.d0[k];
+                }
+            }
+        }
+        f
+    }
+}
+
+/// The free x free sparse matrix with its symbolic LU computed once and reused.
+pub struct SparseSystem {
+    sym: SymbolicSparseColMat<usize>,
+    lu_sym: Option<SymbolicLu<usize>>,
+    /// Values on the pattern.
+    pub vals: Vec<f64>,
+    /// Number of numeric factorisations so far.
+    pub factorizations: usize,
+}
+
+impl SparseSystem {
+    /// The system for a discretisation's pattern (values zero).
+    pub fn new(d: &Discretization) -> Result<SparseSystem> {
+        let n = d.nfree();
+        let sym = SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
+        Ok(SparseSystem { sym, lu_sym: None, vals: vec![0.0; d.nnz()], factorizations: 0 })
+    }
+
+    /// Sets all values to zero.
+    pub fn clear(&mut self) {
+        self.vals.iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    /// Solves `A x = rhs` in place (factorises the current values).
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
+        if self.lu_sym.is_none() {
+            self.lu_sym = Some(SymbolicLu::try_new(self.sym.as_ref()).map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?);
+        }
+        let mat = SparseColMatRef::new(self.sym.as_ref(), &self.vals);
+        let lu = Lu::try_new_with_symbolic(self.lu_sym.clone().expect("set above"), mat).map_err(|e| Error::Linear(format!("singular tangent ({e:?}): is the beam restrained against rigid motion?")))?;
+        self.factorizations += 1;
+        use faer::linalg::solvers::SolveCore;
+        let n = rhs.len();
+        let m = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
+        lu.solve_in_place_with_conj(faer::Conj::No, m);
+        if rhs.iter().any(|x| !x.is_finite()) {
+            return Err(Error::Linear("singular tangent (non-finite solution): is the beam restrained against rigid motion?".into()));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,556 @@
+//! The problem definition (what a scene file describes), built in Rust with [`Problem`]'s
+//! builder methods, and the variant selection.
+
+use std::sync::Arc;
+
+use crate::basis::BasisKind;
+use crate::error::{invalid, Error, Result};
+use crate::kernel::{PointKernel, SectionConstants};
+
+/// The beam theory (the ordering of variation and substitution).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Theory {
+    /// The paper's enhanced theory (Eq. 13).
+    Enhanced,
+    /// The usual theory (Eqs. 15-17).
+    Naive,
+    /// Linear theory (Eq. 39).
+    Linear,
+    /// Exact strains, no substitution.
+    Exact,
+}
+
+impl Theory {
+    /// Lower-case name used in variant names and scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Theory::Enhanced => "enhanced",
+            Theory::Naive => "naive",
+            Theory::Linear => "linear",
+            Theory::Exact => "exact",
+        }
+    }
+
+    /// Parses a theory name.
+    pub fn parse(s: &str) -> Option<Theory> {
+        Some(match s {
+            "enhanced" => Theory::Enhanced,
+            "naive" => Theory::Naive,
+            "linear" => Theory::Linear,
+            "exact" => Theory::Exact,
+            _ => return None,
+        })
+    }
+}
+
+/// A displacement field.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Field {
+    /// Axial displacement `u`.
+    U = 0,
+    /// Transverse displacement `v` (along y).
+    V = 1,
+    /// Transverse displacement `w` (along z).
+    W = 2,
+    /// Twist angle `gamma`.
+    Gamma = 3,
+}
+
+impl Field {
+    /// All fields in dof order.
+    pub const ALL: [Field; 4] = [Field::U, Field::V, Field::W, Field::Gamma];
+
+    /// Name used in scenes: `u`, `v`, `w`, `gamma`.
+    pub fn name(&self) -> &'static str {
+        ["u", "v", "w", "gamma"][*self as usize]
+    }
+}
+
+/// Which end of the beam.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum End {
+    /// `s = 0`.
+    Start,
+    /// `s = L`.
+    End,
+}
+
+/// Section and material constants.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Section {
+    /// Young's modulus.
+    pub e: f64,
+    /// Shear modulus.
+    pub g: f64,
+    /// Density.
+    pub rho: f64,
+    /// Area.
+    pub a: f64,
+    /// `Iy = int z^2 dA`.
+    pub iy: f64,
+    /// `Iz = int y^2 dA`.
+    pub iz: f64,
+}
+
+impl Section {
+    /// Solid circular section of the given radius.
+    pub fn circle(e: f64, g: f64, rho: f64, radius: f64) -> Section {
+        let a = std::f64::consts::PI * radius * radius;
+        let i = std::f64::consts::PI * radius.powi(4) / 4.0;
+        Section { e, g, rho, a, iy: i, iz: i }
+    }
+
+    /// Solid rectangle, width `b` along y and height `h` along z.
+    pub fn rectangle(e: f64, g: f64, rho: f64, b: f64, h: f64) -> Section {
+        Section { e, g, rho, a: b * h, iy: b * h.powi(3) / 12.0, iz: h * b.powi(3) / 12.0 }
+    }
+
+    /// The kernel's constants.
+    pub fn constants(&self) -> SectionConstants {
+        SectionConstants { e: self.e, g: self.g, a: self.a, iy: self.iy, iz: self.iz, rho: self.rho }
+    }
+}
+
+/// A prescribed value of a field (`slope = false`) or of its slope `d/ds` at one end.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Constraint {
+    /// Where.
+    pub at: End,
+    /// Which field.
+    pub field: Field,
+    /// Value (false) or slope (true).
+    pub slope: bool,
+    /// Prescribed value (applied with the load factor in statics).
+    pub value: f64,
+}
+
+/// A point force and moment (dead load) at arc length `s`.
+///
+/// The moment is applied as virtual work `Mx dgamma - My dw' + Mz dv'` (rotations at zero
+/// orientation, the theory's own assumption).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointLoad {
+    /// Arc length.
+    pub s: f64,
+    /// Force `[Fx, Fy, Fz]`.
+    pub force: [f64; 3],
+    /// Moment `[Mx, My, Mz]`.
+    pub moment: [f64; 3],
+}
+
+/// A user-supplied distributed load `s -> [f_u, f_v, f_w, m_gamma]` per unit length.
+pub type LoadFn = Arc<dyn Fn(f64) -> [f64; 4] + Send + Sync>;
+
+/// Which set of fields to solve for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FieldsChoice {
+    /// Planar when nothing excites `w` or `gamma` (modal analyses default to 3D).
+    Auto,
+    /// All four fields.
+    ThreeD,
+    /// `u, v` only.
+    Planar,
+}
+
+/// Initial state of a dynamic analysis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Initial {
+    /// At rest, undeformed; the loads act from `t = 0` (step load).
+    Rest,
+    /// Static equilibrium under the loads, which are removed at `t = 0` (free vibration).
+    Static,
+}
+
+/// The analysis to run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Analysis {
+    /// Static equilibrium with load stepping.
+    Static {
+        /// Initial number of load steps (adapted).
+        steps: usize,
+        /// Relative residual tolerance `|R| / |F|`.
+        tolerance: f64,
+        /// Newton iterations per step before the step is cut.
+        max_iterations: usize,
+    },
+    /// Generalized-alpha time integration.
+    Dynamic {
+        /// Time step.
+        dt: f64,
+        /// End time.
+        t_end: f64,
+        /// Spectral radius at infinite frequency, in `[0, 1]`.
+        rho_inf: f64,
+        /// Initial condition.
+        initial: Initial,
+        /// Relative residual tolerance.
+        tolerance: f64,
+    },
+    /// Frequencies and modes, linearised at the undeformed state or at the static
+    /// equilibrium under the loads (`prestress = true`).
+    Modal {
+        /// Number of modes.
+        modes: usize,
+        /// Linearise about the loaded static state.
+        prestress: bool,
+        /// Relative residual tolerance of the prestress solve.
+        tolerance: f64,
+    },
+}
+
+impl Analysis {
+    /// Default static analysis.
+    pub fn statics() -> Analysis {
+        Analysis::Static { steps: 1, tolerance: 1e-10, max_iterations: 30 }
+    }
+
+    /// Default modal analysis with `modes` modes.
+    pub fn modal(modes: usize) -> Analysis {
+        Analysis::Modal { modes, prestress: false, tolerance: 1e-10 }
+    }
+
+    /// Name: `static`, `dynamic` or `modal`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Analysis::Static { .. } => "static",
+            Analysis::Dynamic { .. } => "dynamic",
+            Analysis::Modal { .. } => "modal",
+        }
+    }
+}
+
+/// A complete beam problem. Build with [`Problem::new`] and the builder methods.
+///
+/// ```
+/// use enbeam::{Problem, Section, End, Theory, Analysis};
+/// let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
+/// let sol = Problem::new(1.0, sec)
+///     .elements(8)
+///     .theory(Theory::Linear)
+///     .clamp(End::Start)
+///     .tip_force([0.0, -10.0, 0.0])
+///     .analysis(Analysis::statics())
+///     .solve()
+///     .unwrap();
+/// let exact = -10.0 / (3.0 * sec.e * sec.iz);
+/// assert!((sol.tip()[1] - exact).abs() < 1e-10 * exact.abs());
+/// assert_eq!(sol.variant, "linear_planar_static");
+/// ```
+#[derive(Clone)]
+pub struct Problem {
+    /// Beam length `L`.
+    pub length: f64,
+    /// Section constants.
+    pub section: Section,
+    /// Number of elements.
+    pub elements: usize,
+    /// Basis.
+    pub basis: BasisKind,
+    /// Ratio of last to first element length (1 = uniform).
+    pub grading: f64,
+    /// Gauss points per element (`None`: degree + 1).
+    pub quadrature: Option<usize>,
+    /// Theory.
+    pub theory: Theory,
+    /// Gravity along -z (m/s^2).
+    pub gravity: f64,
+    /// Bending rotary inertia (torsional inertia is always kept).
+    pub rotary_inertia: bool,
+    /// Field set.
+    pub fields: FieldsChoice,
+    /// Prescribed end values and slopes.
+    pub constraints: Vec<Constraint>,
+    /// Point loads.
+    pub point_loads: Vec<PointLoad>,
+    /// Uniform distributed force `[fx, fy, fz]` per unit length.
+    pub distributed: [f64; 3],
+    /// Uniform distributed torque per unit length.
+    pub distributed_torque: f64,
+    /// Additional distributed load function.
+    pub load_fn: Option<LoadFn>,
+    /// The analysis.
+    pub analysis: Analysis,
+}
+
+impl std::fmt::Debug for Problem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Problem")
+            .field("length", &self.length)
+            .field("section", &self.section)
+            .field("elements", &self.elements)
+            .field("basis", &self.basis)
+            .field("theory", &self.theory)
+            .field("constraints", &self.constraints)
+            .field("point_loads", &self.point_loads)
+            .field("analysis", &self.analysis)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Problem {
+    /// A free beam of the given length and section: 20 Hermite elements, enhanced theory,
+    /// no loads, static analysis.
+    pub fn new(length: f64, section: Section) -> Problem {
+        Problem {
+            length,
+            section,
+            elements: 20,
+            basis: BasisKind::Hermite,
+            grading: 1.0,
+            quadrature: None,
+            theory: Theory::Enhanced,
+            gravity: 0.0,
+            rotary_inertia: true,
+            fields: FieldsChoice::Auto,
+            constraints: vec![],
+            point_loads: vec![],
+            distributed: [0.0; 3],
+            distributed_torque: 0.0,
+            load_fn: None,
+            analysis: Analysis::statics(),
+        }
+    }
+
+    /// Number of elements.
+    pub fn elements(mut self, n: usize) -> Self {
+        self.elements = n;
+        self
+    }
+    /// Basis kind.
+    pub fn basis(mut self, b: BasisKind) -> Self {
+        self.basis = b;
+        self
+    }
+    /// Mesh grading (last / first element length).
+    pub fn grading(mut self, r: f64) -> Self {
+        self.grading = r;
+        self
+    }
+    /// Theory.
+    pub fn theory(mut self, t: Theory) -> Self {
+        self.theory = t;
+        self
+    }
+    /// Gravity along -z.
+    pub fn gravity(mut self, g: f64) -> Self {
+        self.gravity = g;
+        self
+    }
+    /// Switch bending rotary inertia on or off.
+    pub fn rotary_inertia(mut self, on: bool) -> Self {
+        self.rotary_inertia = on;
+        self
+    }
+    /// Field set.
+    pub fn fields(mut self, f: FieldsChoice) -> Self {
+        self.fields = f;
+        self
+    }
+    /// Gauss points per element.
+    pub fn quadrature(mut self, n: usize) -> Self {
+        self.quadrature = Some(n);
+        self
+    }
+    /// Clamp an end: all fields and the slopes `v'`, `w'` zero.
+    pub fn clamp(self, at: End) -> Self {
+        self.fix(at, &[(Field::U, false), (Field::V, false), (Field::W, false), (Field::Gamma, false), (Field::V, true), (Field::W, true)])
+    }
+    /// Pin an end: all fields zero, slopes free.
+    pub fn pin(self, at: End) -> Self {
+        self.fix(at, &[(Field::U, false), (Field::V, false), (Field::W, false), (Field::Gamma, false)])
+    }
+    /// Fix fields (`false`) or slopes (`true`) at an end to zero.
+    pub fn fix(mut self, at: End, what: &[(Field, bool)]) -> Self {
+        for &(field, slope) in what {
+            self.constraints.push(Constraint { at, field, slope, value: 0.0 });
+        }
+        self
+    }
+    /// Prescribe a field value or slope at an end.
+    pub fn prescribe(mut self, at: End, field: Field, slope: bool, value: f64) -> Self {
+        self.constraints.push(Constraint { at, field, slope, value });
+        self
+    }
+    /// Force at `s = L`.
+    pub fn tip_force(self, force: [f64; 3]) -> Self {
+        let l = self.length;
+        self.point_load(PointLoad { s: l, force, moment: [0.0; 3] })
+    }
+    /// Moment at `s = L`.
+    pub fn tip_moment(self, moment: [f64; 3]) -> Self {
+        let l = self.length;
+        self.point_load(PointLoad { s: l, force: [0.0; 3], moment })
+    }
+    /// A point load.
+    pub fn point_load(mut self, p: PointLoad) -> Self {
+        self.point_loads.push(p);
+        self
+    }
+    /// Uniform distributed force per unit length.
+    pub fn distributed(mut self, f: [f64; 3]) -> Self {
+        self.distributed = f;
+        self
+    }
+    /// A distributed load function `s -> [f_u, f_v, f_w, m_gamma]`.
+    pub fn load_fn(mut self, f: LoadFn) -> Self {
+        self.load_fn = Some(f);
+        self
+    }
+    /// The analysis.
+    pub fn analysis(mut self, a: Analysis) -> Self {
+        self.analysis = a;
+        self
+    }
+
+    /// Solves the problem (see [`crate::solve::solve`]).
+    pub fn solve(&self) -> Result<crate::Solution> {
+        crate::solve::solve(self)
+    }
+
+    /// Checks every number and option; messages name the scene key.
+    pub fn validate(&self) -> Result<()> {
+        let pos = |x: f64, key: &str| -> Result<()> {
+            if x.is_finite() && x > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(format!("`{key}` must be a positive finite number, got {x}")))
+            }
+        };
+        let fin = |x: f64, key: &str| -> Result<()> {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err(invalid(format!("`{key}` must be a finite number, got {x}")))
+            }
+        };
+        pos(self.length, "beam.length")?;
+        let s = &self.section;
+        pos(s.e, "section.E")?;
+        pos(s.g, "section.G")?;
+        pos(s.a, "section.A")?;
+        pos(s.iy, "section.Iy")?;
+        pos(s.iz, "section.Iz")?;
+        if !(s.rho.is_finite() && s.rho >= 0.0) {
+            return Err(invalid(format!("`section.rho` must be a non-negative finite number, got {}", s.rho)));
+        }
+        if self.elements == 0 {
+            return Err(invalid("`mesh.elements` must be at least 1"));
+        }
+        if self.elements > 50_000_000 {
+            return Err(invalid("`mesh.elements` must be at most 50000000"));
+        }
+        if let BasisKind::BSpline { degree } = self.basis {
+            if !(2..=8).contains(&degree) {
+                return Err(invalid(format!("`mesh.degree` must be in 2..=8 for basis = \"bspline\", got {degree}")));
+            }
+            if self.elements < 2 {
+                return Err(invalid("`mesh.elements` must be at least 2 for basis = \"bspline\""));
+            }
+        }
+        pos(self.grading, "mesh.grading")?;
+        if let Some(q) = self.quadrature {
+            if !(1..=20).contains(&q) {
+                return Err(invalid(format!("`mesh.quadrature` must be in 1..=20, got {q}")));
+            }
+        }
+        fin(self.gravity, "model.gravity")?;
+        for c in &self.constraints {
+            fin(c.value, "bc.values")?;
+        }
+        for p in &self.point_loads {
+            if !(p.s.is_finite() && p.s >= 0.0 && p.s <= self.length) {
+                return Err(invalid(format!("`load.at` must be \"start\", \"end\" or a number in [0, {}], got {}", self.length, p.s)));
+            }
+            for x in p.force {
+                fin(x, "load.force")?;
+            }
+            for x in p.moment {
+                fin(x, "load.moment")?;
+            }
+        }
+        for x in self.distributed {
+            fin(x, "load.distributed")?;
+        }
+        fin(self.distributed_torque, "load.distributed_torque")?;
+        match self.analysis {
+            Analysis::Static { steps, tolerance, max_iterations } => {
+                if steps == 0 {
+                    return Err(invalid("`analysis.steps` must be at least 1"));
+                }
+                pos(tolerance, "analysis.tolerance")?;
+                if max_iterations == 0 {
+                    return Err(invalid("`analysis.max_iterations` must be at least 1"));
+                }
+            }
+            Analysis::Dynamic { dt, t_end, rho_inf, tolerance, .. } => {
+                pos(dt, "analysis.dt")?;
+                pos(t_end, "analysis.t_end")?;
+                pos(tolerance, "analysis.tolerance")?;
+                if !(0.0..=1.0).contains(&rho_inf) {
+                    return Err(invalid(format!("`analysis.rho_inf` must be in [0, 1], got {rho_inf}")));
+                }
+                if t_end / dt > 1e7 {
+                    return Err(invalid("`analysis.t_end / analysis.dt` must be at most 1e7 steps"));
+                }
+                pos(s.rho, "section.rho (a dynamic analysis needs mass)")?;
+            }
+            Analysis::Modal { modes, tolerance, .. } => {
+                if modes == 0 {
+                    return Err(invalid("`analysis.modes` must be at least 1"));
+                }
+                pos(tolerance, "analysis.tolerance")?;
+                pos(s.rho, "section.rho (a modal analysis needs mass)")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether anything excites `w` or `gamma` (then the 3D fields are needed).
+    pub fn excites_out_of_plane(&self) -> bool {
+        let nz = |x: f64| x != 0.0;
+        self.gravity != 0.0
+            || self.load_fn.is_some()
+            || nz(self.distributed[2])
+            || nz(self.distributed_torque)
+            || self.point_loads.iter().any(|p| nz(p.force[2]) || nz(p.moment[0]) || nz(p.moment[1]))
+            || self.constraints.iter().any(|c| matches!(c.field, Field::W | Field::Gamma) && nz(c.value))
+    }
+
+    /// Whether the 3D fields are used (see [`FieldsChoice`]).
+    pub fn is_3d(&self) -> Result<bool> {
+        match self.fields {
+            FieldsChoice::ThreeD => Ok(true),
+            FieldsChoice::Planar => {
+                if self.excites_out_of_plane() {
+                    Err(invalid("`model.fields = \"planar\"` but a load, gravity or boundary condition excites w or gamma; use \"3d\" or \"auto\""))
+                } else {
+                    Ok(false)
+                }
+            }
+            FieldsChoice::Auto => Ok(self.excites_out_of_plane() || matches!(self.analysis, Analysis::Modal { .. })),
+        }
+    }
+
+    /// Name of the smallest kernel variant that represents the problem.
+    pub fn variant_name(&self) -> Result<String> {
+        let fields = if self.is_3d()? { "3d" } else { "planar" };
+        let inertia = if matches!(self.analysis, Analysis::Static { .. }) { "static" } else { "dynamic" };
+        Ok(format!("{}_{}_{}", self.theory.name(), fields, inertia))
+    }
+}
+
+/// Finds an emitted kernel by name or alias.
+pub fn find_kernel(name: &str) -> Result<&'static dyn PointKernel> {
+    for k in crate::generated::KERNELS {
+        let info = k.info();
+        if info.name == name || info.aliases.contains(&name) {
+            return Ok(*k);
+        }
+    }
+    let mut names: Vec<&str> = vec![];
+    for k in crate::generated::KERNELS {
+        names.push(k.info().name);
+        names.extend(k.info().aliases.iter());
+    }
+    Err(Error::UnknownVariant { name: name.to_string(), available: names.join(", ") })
+}

@@ -1,0 +1,173 @@
+//! The typed result of a solve.
+
+use crate::assembly::Discretization;
+
+/// Newton history of one load step or time step.
+#[derive(Clone, Debug, Default)]
+pub struct StepReport {
+    /// Load factor (statics) or time (dynamics) at the end of the step.
+    pub at: f64,
+    /// Newton iterations.
+    pub iterations: usize,
+    /// Relative residual `|R| / |F|` before each iteration and after the last.
+    pub residuals: Vec<f64>,
+    /// Relative increments `|dq| / |q|` of each iteration.
+    pub increments: Vec<f64>,
+    /// Whether the step converged.
+    pub converged: bool,
+    /// Converged at the round-off floor after the residual stopped decreasing.
+    pub stagnated: bool,
+}
+
+/// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModeKind {
+    /// Real positive: a vibration frequency.
+    Stable,
+    /// Real negative: divergence (buckling) of a pre-stressed state.
+    Negative,
+    /// Complex: flutter-type instability (the tangent is not symmetric).
+    Complex,
+}
+
+impl ModeKind {
+    /// Lower-case name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            ModeKind::Stable => "stable",
+            ModeKind::Negative => "negative",
+            ModeKind::Complex => "complex",
+        }
+    }
+}
+
+/// One eigenpair of `K phi = omega^2 M phi`.
+#[derive(Clone, Debug)]
+pub struct Mode {
+    /// `omega^2 = (re, im)`.
+    pub eigenvalue: (f64, f64),
+    /// `omega` (principal square root), rad/s.
+    pub omega: (f64, f64),
+    /// Classification.
+    pub kind: ModeKind,
+    /// Real part of the (phase-normalised) mode shape, global coefficients, max-normalised.
+    pub shape: Vec<f64>,
+}
+
+/// A sample of a dynamic history.
+#[derive(Clone, Copy, Debug)]
+pub struct HistoryPoint {
+    /// Time.
+    pub t: f64,
+    /// `[u, v, w, gamma]` at `s = L`.
+    pub tip: [f64; 4],
+}
+
+/// Wall-clock timings (seconds).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Timings {
+    /// Setup (discretisation, pattern, symbolic analysis).
+    pub setup: f64,
+    /// Assembly of residuals and tangents.
+    pub assembly: f64,
+    /// Linear solves (numeric LU and triangular solves) or eigen solve.
+    pub linear: f64,
+    /// Everything.
+    pub total: f64,
+}
+
+/// Generalized stress resultants at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resultants {
+    /// Axial force `N_u1`.
+    pub axial: f64,
+    /// Torque `N_g1`.
+    pub torque: f64,
+    /// Bending moment about y, `-N_w2`.
+    pub my: f64,
+    /// Bending moment about z, `N_v2`.
+    pub mz: f64,
+}
+
+/// The result of solving a [`crate::Problem`].
+pub struct Solution {
+    /// The kernel variant that ran.
+    pub variant: String,
+    /// `static`, `dynamic` or `modal`.
+    pub analysis: &'static str,
+    /// Whether the analysis completed (all steps converged).
+    pub converged: bool,
+    /// Failure or warning message.
+    pub message: Option<String>,
+    /// Statement of the convergence criterion used.
+    pub criterion: String,
+    /// The discretisation (space, dofs, kernel).
+    pub disc: Discretization,
+    /// Global coefficients of the final (or last converged) state.
+    pub q: Vec<f64>,
+    /// Load factor reached (statics: 1 when converged).
+    pub load_factor: f64,
+    /// Newton history per step.
+    pub steps: Vec<StepReport>,
+    /// Dynamic tip history.
+    pub history: Vec<HistoryPoint>,
+    /// Eigenpairs, ascending by the real part of `omega^2` (none dropped).
+    pub modes: Vec<Mode>,
+    /// Timings.
+    pub timings: Timings,
+}
+
+impl Solution {
+    /// `[u, v, w, gamma]` at `s` (zeros for fields a planar variant does not carry).
+    pub fn fields_at(&self, s: f64) -> [f64; 4] {
+        let f = self.disc.fields_at(&self.q, s);
+        [f[0][0], f[1][0], f[2][0], f[3][0]]
+    }
+
+    /// Values, first and second derivatives `[field][order]` at `s`.
+    pub fn derivatives_at(&self, s: f64) -> [[f64; 3]; 4] {
+        self.disc.fields_at(&self.q, s)
+    }
+
+    /// `[u, v, w, gamma]` at `s = L`.
+    pub fn tip(&self) -> [f64; 4] {
+        self.fields_at(self.length())
+    }
+
+    /// Beam length.
+    pub fn length(&self) -> f64 {
+        *self.disc.space.nodes.last().expect("mesh has nodes")
+    }
+
+    /// Generalized stresses `N_j` at `s` in the kernel's jet order.
+    pub fn stresses_at(&self, s: f64) -> Vec<f64> {
+        let q = self.disc.jets_at(&self.q, s);
+        let mut n = vec![0.0; q.len()];
+        self.disc.kernel.stress(&q, &self.disc.consts, &mut n);
+        n
+    }
+
+    /// Stress resultants at `s`.
+    pub fn resultants_at(&self, s: f64) -> Resultants {
+        let n = self.stresses_at(s);
+        let info = self.disc.kernel.info();
+        let get = |name: &str| info.jets.iter().position(|j| *j == name).map(|i| n[i]).unwrap_or(0.0);
+        Resultants { axial: get("u1"), torque: get("g1"), my: -get("w2"), mz: get("v2") }
+    }
+
+    /// Frequencies `Re(omega)` in rad/s of the computed modes, ascending.
+    pub fn frequencies(&self) -> Vec<f64> {
+        self.modes.iter().map(|m| m.omega.0).collect()
+    }
+
+    /// `[u, v, w, gamma]` of mode `k` at `s`.
+    pub fn mode_at(&self, k: usize, s: f64) -> [f64; 4] {
+        let f = self.disc.fields_at(&self.modes[k].shape, s);
+        [f[0][0], f[1][0], f[2][0], f[3][0]]
+    }
+
+    /// Total Newton iterations.
+    pub fn newton_iterations(&self) -> usize {
+        self.steps.iter().map(|s| s.iterations).sum()
+    }
+}

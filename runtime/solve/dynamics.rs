@@ -1,0 +1,184 @@
+//! Generalized-alpha time integration (Chung and Hulbert 1993).
+//!
+//! With `alpha_m = (2 rho_inf - 1) / (rho_inf + 1)`, `alpha_f = rho_inf / (rho_inf + 1)`,
+//! `gamma = 1/2 - alpha_m + alpha_f`, `beta = (1 - alpha_m + alpha_f)^2 / 4`, the balance
+//! `F_inertia(q_f, v_f, a_m) + R_int(q_f) = F_ext` holds at the intermediate states
+//! `q_f = (1 - alpha_f) q_{n+1} + alpha_f q_n` (same for `v`) and
+//! `a_m = (1 - alpha_m) a_{n+1} + alpha_m a_n`, with Newmark updates for `q_{n+1}`, `v_{n+1}`.
+//! The unknown is `q_{n+1}`; the Jacobian is
+//! `(1 - alpha_f) (K + K_inertia) + (1 - alpha_f) gamma / (beta dt) G + (1 - alpha_m) / (beta dt^2) M`.
+//! Initial accelerations are consistent: `M a_0 = F_ext - R_int(q_0) - F_inertia(q_0, v_0, 0)`.
+
+use super::newton::{newton, roundoff_floor, static_state, NewtonProblem, NewtonSettings};
+use super::norm;
+use crate::assembly::{Discretization, InertiaCoeffs, SparseSystem};
+use crate::error::Result;
+use crate::problem::{Initial, Problem};
+use crate::solution::{HistoryPoint, Solution};
+
+struct Step<'a> {
+    d: &'a Discretization,
+    qn: Vec<f64>,
+    vn: Vec<f64>,
+    an: Vec<f64>,
+    dt: f64,
+    am: f64,
+    af: f64,
+    gamma: f64,
+    beta: f64,
+    load: f64,
+    // scratch (global)
+    q1: Vec<f64>,
+    qf: Vec<f64>,
+    vf: Vec<f64>,
+    amv: Vec<f64>,
+    rg: Vec<f64>,
+    ri: Vec<f64>,
+}
+
+impl Step<'_> {
+    /// Newmark velocity and acceleration of a trial `q_{n+1}` (global vectors).
+    fn kinematics(&self, q1: &[f64], v1: &mut [f64], a1: &mut [f64]) {
+        let (dt, b, g) = (self.dt, self.beta, self.gamma);
+        for i in 0..q1.len() {
+            let a = (q1[i] - self.qn[i] - dt * self.vn[i] - dt * dt * (0.5 - b) * self.an[i]) / (b * dt * dt);
+            a1[i] = a;
+            v1[i] = self.vn[i] + dt * ((1.0 - g) * self.an[i] + g * a);
+        }
+    }
+}
+
+impl NewtonProblem for Step<'_> {
+    fn eval(&mut self, x: &[f64], r: &mut [f64], vals: Option<&mut [f64]>) -> Result<f64> {
+        let d = self.d;
+        let mut q1 = std::mem::take(&mut self.q1);
+        d.expand(x, 1.0, &mut q1);
+        let n = q1.len();
+        let mut v1 = vec![0.0; n];
+        let mut a1 = vec![0.0; n];
+        self.kinematics(&q1, &mut v1, &mut a1);
+        for i in 0..n {
+            self.qf[i] = (1.0 - self.af) * q1[i] + self.af * self.qn[i];
+            self.vf[i] = (1.0 - self.af) * v1[i] + self.af * self.vn[i];
+            self.amv[i] = (1.0 - self.am) * a1[i] + self.am * self.an[i];
+        }
+        self.q1 = q1;
+        let co = InertiaCoeffs {
+            cm: (1.0 - self.am) / (self.beta * self.dt * self.dt),
+            cg: (1.0 - self.af) * self.gamma / (self.beta * self.dt),
+            ck: 1.0 - self.af,
+        };
+        let mut vals = vals;
+        d.assemble(&self.qf, &mut self.rg, vals.as_deref_mut(), 1.0 - self.af)?;
+        let s_int = norm(&self.rg);
+        self.ri.iter_mut().for_each(|x| *x = 0.0);
+        d.assemble_inertia(&self.qf, &self.vf, &self.amv, &mut self.ri, vals, co)?;
+        let s_in = norm(&self.ri);
+        let mut s_ext = 0.0;
+        for i in 0..n {
+            let f = self.load * d.f_ext[i];
+            s_ext += f * f;
+            self.rg[i] += self.ri[i] - f;
+        }
+        d.restrict(&self.rg, r);
+        Ok(s_int.max(s_in).max(s_ext.sqrt()))
+    }
+}
+
+/// Runs the time integration and fills `sol` (final state, tip history, Newton steps).
+#[allow(clippy::too_many_arguments)]
+pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, initial: Initial, tol: f64, progress: bool) -> Result<()> {
+    let d = &sol.disc;
+    let ndof = d.ndof;
+    let am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
+    let af = rho_inf / (rho_inf + 1.0);
+    let gamma = 0.5 - am + af;
+    let beta = 0.25 * (1.0 - am + af).powi(2);
+    let (q0, load) = match initial {
+        Initial::Rest => (vec![0.0; ndof], 1.0),
+        Initial::Static => (static_state(d, tol, 30)?.0, 0.0),
+    };
+    let floor = roundoff_floor(d);
+    let set = NewtonSettings { tol: tol.max(floor), max_iter: 25 };
+    sol.criterion = format!(
+        "generalized-alpha (rho_inf = {rho_inf}, alpha_m = {am:.4}, alpha_f = {af:.4}); per step |R_free|_2 / max(|R_int|, |F_inertia|, |F_ext|) <= max({tol:e}, floor {floor:.3e})"
+    );
+    let mut sys = SparseSystem::new(d)?;
+    // Consistent initial acceleration.
+    let v0 = vec![0.0; ndof];
+    let mut rg = vec![0.0; ndof];
+    d.assemble(&q0, &mut rg, None, 1.0)?;
+    let mut ri = vec![0.0; ndof];
+    sys.clear();
+    d.assemble_inertia(&q0, &v0, &vec![0.0; ndof], &mut ri, Some(&mut sys.vals), InertiaCoeffs { cm: 1.0, cg: 0.0, ck: 0.0 })?;
+    let mut rhs: Vec<f64> = (0..ndof).map(|i| load * d.f_ext[i] - rg[i] - ri[i]).collect();
+    let mut rf = vec![0.0; d.nfree()];
+    d.restrict(&rhs, &mut rf);
+    sys.solve(&mut rf)?;
+    rhs.iter_mut().for_each(|x| *x = 0.0);
+    let mut a0 = vec![0.0; ndof];
+    for (i, &g) in d.global_of.iter().enumerate() {
+        a0[g] = rf[i];
+    }
+    let mut st = Step {
+        d,
+        qn: q0.clone(),
+        vn: v0,
+        an: a0,
+        dt,
+        am,
+        af,
+        gamma,
+        beta,
+        load,
+        q1: vec![0.0; ndof],
+        qf: vec![0.0; ndof],
+        vf: vec![0.0; ndof],
+        amv: vec![0.0; ndof],
+        rg: vec![0.0; ndof],
+        ri: vec![0.0; ndof],
+    };
+    let nsteps = (t_end / dt).round().max(1.0) as usize;
+    let tip = |q: &[f64]| {
+        let f = d.fields_at(q, *d.space.nodes.last().expect("nodes"));
+        [f[0][0], f[1][0], f[2][0], f[3][0]]
+    };
+    sol.history.push(HistoryPoint { t: 0.0, tip: tip(&q0) });
+    let mut times = (0.0, 0.0);
+    let pb = super::bar(nsteps as u64, progress, "time");
+    let mut x = vec![0.0; d.nfree()];
+    sol.converged = true;
+    for k in 1..=nsteps {
+        // Predictor: constant acceleration.
+        let mut pred = vec![0.0; ndof];
+        for (i, p) in pred.iter_mut().enumerate() {
+            *p = st.qn[i] + dt * st.vn[i] + 0.5 * dt * dt * st.an[i];
+        }
+        d.restrict(&pred, &mut x);
+        let mut rep = newton(&mut sys, &mut st, &mut x, set, &mut times);
+        rep.at = k as f64 * dt;
+        let ok = rep.converged;
+        sol.steps.push(rep);
+        if !ok {
+            sol.converged = false;
+            sol.message = Some(format!("no convergence in time step {k} (t = {:.6e}); the last converged state (t = {:.6e}) is reported", k as f64 * dt, (k - 1) as f64 * dt));
+            break;
+        }
+        let mut q1 = vec![0.0; ndof];
+        d.expand(&x, 1.0, &mut q1);
+        let mut v1 = vec![0.0; ndof];
+        let mut a1 = vec![0.0; ndof];
+        st.kinematics(&q1, &mut v1, &mut a1);
+        st.qn = q1;
+        st.vn = v1;
+        st.an = a1;
+        sol.history.push(HistoryPoint { t: k as f64 * dt, tip: tip(&st.qn) });
+        pb.inc(1);
+    }
+    pb.finish_and_clear();
+    sol.q = st.qn.clone();
+    sol.load_factor = load;
+    sol.timings.assembly = times.0;
+    sol.timings.linear = times.1;
+    Ok(())
+}

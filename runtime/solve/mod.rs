@@ -1,0 +1,81 @@
+//! Solvers: Newton with line search and adaptive load stepping (statics), generalized-alpha
+//! (dynamics), and the general eigenproblem of the linearised system (modal).
+
+pub mod dynamics;
+pub mod modal;
+pub mod newton;
+
+use std::time::Instant;
+
+use crate::assembly::Discretization;
+use crate::error::Result;
+use crate::problem::{find_kernel, Analysis, Problem};
+use crate::solution::{Solution, Timings};
+
+/// Options that do not change the answer.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveOptions {
+    /// Show progress bars on stderr (only honoured when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// Solves a problem without progress output.
+pub fn solve(p: &Problem) -> Result<Solution> {
+    solve_with(p, SolveOptions::default())
+}
+
+/// Solves a problem: validates it, selects the variant, discretises and runs the analysis.
+/// Non-convergence is reported in the solution (`converged = false`, last converged state).
+pub fn solve_with(p: &Problem, opts: SolveOptions) -> Result<Solution> {
+    let t0 = Instant::now();
+    p.validate()?;
+    let variant = p.variant_name()?;
+    let kernel = find_kernel(&variant)?;
+    let disc = Discretization::new(p, kernel)?;
+    let mut sol = Solution {
+        variant: kernel.info().name.to_string(),
+        analysis: p.analysis.name(),
+        converged: false,
+        message: None,
+        criterion: String::new(),
+        q: vec![0.0; disc.ndof],
+        disc,
+        load_factor: 0.0,
+        steps: vec![],
+        history: vec![],
+        modes: vec![],
+        timings: Timings { setup: t0.elapsed().as_secs_f64(), ..Default::default() },
+    };
+    let progress = opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr());
+    match p.analysis {
+        Analysis::Static { steps, tolerance, max_iterations } => {
+            newton::statics(&mut sol, p, steps, tolerance, max_iterations, progress)?;
+        }
+        Analysis::Dynamic { dt, t_end, rho_inf, initial, tolerance } => {
+            dynamics::run(&mut sol, p, dt, t_end, rho_inf, initial, tolerance, progress)?;
+        }
+        Analysis::Modal { modes, prestress, tolerance } => {
+            modal::run(&mut sol, p, modes, prestress, tolerance)?;
+        }
+    }
+    sol.timings.total = t0.elapsed().as_secs_f64();
+    Ok(sol)
+}
+
+/// A progress bar that is hidden unless requested.
+pub(crate) fn bar(n: u64, on: bool, what: &str) -> indicatif::ProgressBar {
+    if on {
+        let b = indicatif::ProgressBar::new(n);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}} {{msg}}")) {
+            b.set_style(style);
+        }
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    }
+}
+
+/// Euclidean norm.
+pub(crate) fn norm(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum::<f64>().sqrt()
+}

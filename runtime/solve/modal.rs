@@ -1,0 +1,109 @@
+//! Modal analysis: `K phi = omega^2 M phi` linearised at the undeformed state or at a
+//! pre-stressed static equilibrium.
+//!
+//! The enhanced and naive tangents are not symmetric, so the problem is solved as a general
+//! (dense) eigenproblem of `M^-1 K`; every eigenvalue is kept and classified as stable
+//! (real positive), negative (divergence) or complex (flutter), never dropped. An
+//! eigenvalue counts as real when `|Im| <= 1e-8 |lambda|`.
+
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+
+use super::newton::static_state;
+use crate::assembly::{InertiaCoeffs, SparseSystem};
+use crate::error::{Error, Result};
+use crate::problem::Problem;
+use crate::solution::{Mode, ModeKind, Solution};
+
+/// Computes the lowest `modes` eigenpairs and fills `sol`.
+pub fn run(sol: &mut Solution, _p: &Problem, modes: usize, prestress: bool, tol: f64) -> Result<()> {
+    let d = &sol.disc;
+    let t0 = std::time::Instant::now();
+    let q0 = if prestress {
+        let (q, reps) = static_state(d, tol, 30)?;
+        sol.steps = reps;
+        q
+    } else {
+        vec![0.0; d.ndof]
+    };
+    let n = d.nfree();
+    if n > 6000 {
+        return Err(Error::Invalid(format!("modal analysis is dense: {n} free dofs is too many (at most 6000); use fewer `mesh.elements`")));
+    }
+    let mut sys = SparseSystem::new(d)?;
+    let mut r = vec![0.0; d.ndof];
+    d.assemble(&q0, &mut r, Some(&mut sys.vals), 1.0)?;
+    let kd = dense(d, &sys.vals);
+    sys.clear();
+    let z = vec![0.0; d.ndof];
+    d.assemble_inertia(&q0, &z, &z, &mut r, Some(&mut sys.vals), InertiaCoeffs { cm: 1.0, cg: 0.0, ck: 0.0 })?;
+    let md = dense(d, &sys.vals);
+    sol.timings.assembly = t0.elapsed().as_secs_f64();
+    let t1 = std::time::Instant::now();
+    let a = md.partial_piv_lu().solve(&kd);
+    if (0..n).any(|i| (0..n).any(|j| !a[(i, j)].is_finite())) {
+        return Err(Error::Linear("singular mass matrix".into()));
+    }
+    let eig = a.eigen().map_err(|e| Error::Linear(format!("eigen solver: {e:?}")))?;
+    let s = eig.S();
+    let u = eig.U();
+    let mut idx: Vec<usize> = (0..n).collect();
+    let lam = |i: usize| (s[i].re, s[i].im);
+    idx.sort_by(|&i, &j| lam(i).0.partial_cmp(&lam(j).0).unwrap_or(std::cmp::Ordering::Equal).then(lam(i).1.partial_cmp(&lam(j).1).unwrap_or(std::cmp::Ordering::Equal)));
+    for &i in idx.iter().take(modes) {
+        let (re, im) = lam(i);
+        let mag = (re * re + im * im).sqrt();
+        let kind = if im.abs() > 1e-8 * mag {
+            ModeKind::Complex
+        } else if re < 0.0 {
+            ModeKind::Negative
+        } else {
+            ModeKind::Stable
+        };
+        // principal sqrt of re + i im
+        let r_ = mag.sqrt();
+        let th = 0.5 * im.atan2(re);
+        let omega = if kind == ModeKind::Stable { (re.max(0.0).sqrt(), 0.0) } else { (r_ * th.cos(), r_ * th.sin()) };
+        // phase-normalise the eigenvector by its largest component
+        let mut best = 0;
+        let mut bm = 0.0;
+        for k in 0..n {
+            let c = u[(k, i)];
+            let m = c.re * c.re + c.im * c.im;
+            if m > bm {
+                bm = m;
+                best = k;
+            }
+        }
+        let p = u[(best, i)];
+        let pm = bm.sqrt().max(1e-300);
+        let mut shape = vec![0.0; d.ndof];
+        for k in 0..n {
+            let c = u[(k, i)];
+            // Re(c * conj(p) / |p|) / |p|
+            shape[d.global_of[k]] = (c.re * p.re + c.im * p.im) / (pm * pm);
+        }
+        sol.modes.push(Mode { eigenvalue: (re, im), omega, kind, shape });
+    }
+    sol.timings.linear = t1.elapsed().as_secs_f64();
+    sol.q = q0;
+    sol.load_factor = if prestress { 1.0 } else { 0.0 };
+    sol.converged = true;
+    let unstable = sol.modes.iter().filter(|m| m.kind != ModeKind::Stable).count();
+    sol.criterion = format!("dense general eigenproblem of M^-1 K ({n} free dofs); |Im lambda| <= 1e-8 |lambda| counts as real");
+    if unstable > 0 {
+        sol.message = Some(format!("{unstable} of the {} lowest eigenvalues are negative or complex: the linearised state is unstable", sol.modes.len()));
+    }
+    Ok(())
+}
+
+fn dense(d: &crate::assembly::Discretization, vals: &[f64]) -> Mat<f64> {
+    let n = d.nfree();
+    let mut m = Mat::<f64>::zeros(n, n);
+    for c in 0..n {
+        for p in d.col_ptr[c]..d.col_ptr[c + 1] {
+            m[(d.row_idx[p], c)] = vals[p];
+        }
+    }
+    m
+}

@@ -1,0 +1,257 @@
+//! Newton's method with a backtracking line search, and static load stepping.
+//!
+//! Convergence criterion (stated in every output): the relative residual
+//! `|R_free|_2 / max(|R_int|_2, |lambda F_ext|_2)` (`R_int` including the reactions at fixed
+//! dofs) must fall below `max(tolerance, floor)`, where the round-off floor of a
+//! fourth-order problem is `floor = 200 eps (L / h_min)^3` (Hermite measured: 3e-11 at 16
+//! elements, 4e-7 at 256). If the residual stops decreasing within 1000 x the effective
+//! tolerance and the increment is below 1e-10 relative, the step is accepted as stagnated
+//! at the floor (reported); elsewhere stagnation is a failure.
+
+use std::time::Instant;
+
+use super::norm;
+use crate::assembly::{Discretization, SparseSystem};
+use crate::error::{Error, Result};
+use crate::problem::Problem;
+use crate::solution::{Solution, StepReport};
+
+/// What the Newton loop needs from a problem.
+pub trait NewtonProblem {
+    /// Free residual `r` at free state `x` (and the tangent into `vals` if given);
+    /// returns the scale `|F|` of the relative residual.
+    fn eval(&mut self, x: &[f64], r: &mut [f64], vals: Option<&mut [f64]>) -> Result<f64>;
+}
+
+/// Effective tolerance and iteration limit.
+#[derive(Clone, Copy, Debug)]
+pub struct NewtonSettings {
+    /// Effective relative residual tolerance (already `max(tol, floor)`).
+    pub tol: f64,
+    /// Maximum iterations.
+    pub max_iter: usize,
+}
+
+/// Round-off floor of the relative residual for a mesh.
+pub fn roundoff_floor(d: &Discretization) -> f64 {
+    let l = *d.space.nodes.last().expect("nodes");
+    let hmin = d.space.nodes.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+    200.0 * f64::EPSILON * (l / hmin).powi(3)
+}
+
+/// Runs Newton from `x`; on success `x` holds the solution. Time spent is added to `t`.
+pub fn newton(
+    sys: &mut SparseSystem,
+    prob: &mut dyn NewtonProblem,
+    x: &mut Vec<f64>,
+    set: NewtonSettings,
+    t: &mut (f64, f64),
+) -> StepReport {
+    let n = x.len();
+    let mut rep = StepReport::default();
+    let mut r = vec![0.0; n];
+    let ta = Instant::now();
+    sys.clear();
+    let scale = match prob.eval(x, &mut r, Some(&mut sys.vals)) {
+        Ok(s) => s,
+        Err(_) => return rep,
+    };
+    t.0 += ta.elapsed().as_secs_f64();
+    let mut rel = norm(&r) / scale.max(1e-300);
+    rep.residuals.push(rel);
+    let mut xt = vec![0.0; n];
+    let mut rt = vec![0.0; n];
+    let mut dx = vec![0.0; n];
+    for _it in 0..set.max_iter {
+        if rel <= set.tol {
+            rep.converged = true;
+            return rep;
+        }
+        if !rel.is_finite() {
+            return rep;
+        }
+        for i in 0..n {
+            dx[i] = -r[i];
+        }
+        let tl = Instant::now();
+        let solved = sys.solve(&mut dx);
+        t.1 += tl.elapsed().as_secs_f64();
+        if solved.is_err() {
+            return rep;
+        }
+        let xnorm = norm(x);
+        // Backtracking line search on the residual norm (the tangent is recomputed at each trial
+        // point, so the accepted trial leaves it ready for the next iteration).
+        let mut alpha = 1.0;
+        let mut accepted = None;
+        for _ls in 0..12 {
+            for i in 0..n {
+                xt[i] = x[i] + alpha * dx[i];
+            }
+            let ta = Instant::now();
+            sys.clear();
+            let res = prob.eval(&xt, &mut rt, Some(&mut sys.vals));
+            t.0 += ta.elapsed().as_secs_f64();
+            if let Ok(s) = res {
+                let relt = norm(&rt) / s.max(1e-300);
+                if relt.is_finite() && (relt <= (1.0 - 1e-4 * alpha) * rel || relt <= set.tol) {
+                    accepted = Some(relt);
+                    break;
+                }
+                // Near the round-off floor the residual cannot decrease: take the full step.
+                if relt.is_finite() && rel <= 1e3 * set.tol && alpha == 1.0 && relt <= 10.0 * rel {
+                    accepted = Some(relt);
+                    break;
+                }
+            }
+            alpha *= 0.5;
+        }
+        let Some(relt) = accepted else {
+            return rep;
+        };
+        std::mem::swap(x, &mut xt);
+        std::mem::swap(&mut r, &mut rt);
+        let inc = alpha * norm(&dx) / xnorm.max(norm(x)).max(1e-300);
+        rep.iterations += 1;
+        rep.increments.push(inc);
+        rel = relt;
+        rep.residuals.push(rel);
+        if rel <= set.tol {
+            rep.converged = true;
+            return rep;
+        }
+        let k = rep.residuals.len();
+        if k >= 4 && rel > 0.5 * rep.residuals[k - 4] {
+            if rel <= 1e3 * set.tol && inc <= 1e-10 {
+                rep.converged = true;
+                rep.stagnated = true;
+            }
+            return rep;
+        }
+    }
+    rep
+}
+
+struct Statics<'a> {
+    d: &'a Discretization,
+    lambda: f64,
+    q: Vec<f64>,
+    rg: Vec<f64>,
+}
+
+impl NewtonProblem for Statics<'_> {
+    fn eval(&mut self, x: &[f64], r: &mut [f64], vals: Option<&mut [f64]>) -> Result<f64> {
+        self.d.expand(x, self.lambda, &mut self.q);
+        self.d.assemble(&self.q, &mut self.rg, vals, 1.0)?;
+        let s_int = norm(&self.rg);
+        let mut s_ext = 0.0;
+        for (rg, f) in self.rg.iter_mut().zip(&self.d.f_ext) {
+            let fl = self.lambda * f;
+            s_ext += fl * fl;
+            *rg -= fl;
+        }
+        self.d.restrict(&self.rg, r);
+        Ok(s_int.max(s_ext.sqrt()))
+    }
+}
+
+/// Static equilibrium by adaptive load stepping (cut the step on failure, grow it after
+/// fast convergence). Fills `sol` (state, steps, convergence).
+pub fn statics(sol: &mut Solution, _p: &Problem, steps: usize, tol: f64, max_iter: usize, progress: bool) -> Result<()> {
+    let d = &sol.disc;
+    let floor = roundoff_floor(d);
+    let set = NewtonSettings { tol: tol.max(floor), max_iter };
+    sol.criterion = format!(
+        "|R_free|_2 / max(|R_int|_2, |lambda F_ext|_2) <= max(tolerance = {tol:e}, round-off floor 200 eps (L/h_min)^3 = {floor:.3e}); stagnation within 1e3 x of it with |dq|/|q| <= 1e-10 is accepted and flagged"
+    );
+    let mut sys = SparseSystem::new(d)?;
+    let nfree = d.nfree();
+    let mut x = vec![0.0; nfree];
+    let mut st = Statics { d, lambda: 0.0, q: vec![0.0; d.ndof], rg: vec![0.0; d.ndof] };
+    let mut lam = 0.0;
+    let mut dlam = 1.0 / steps as f64;
+    let min_dlam = 1e-4 / steps as f64;
+    let mut times = (0.0, 0.0);
+    let pb = super::bar(1000, progress, "load");
+    let mut last_err: Option<String> = None;
+    while lam < 1.0 {
+        let target = (lam + dlam).min(1.0);
+        st.lambda = target;
+        let mut xt = x.clone();
+        let rep = newton(&mut sys, &mut st, &mut xt, set, &mut times);
+        if rep.converged {
+            lam = target;
+            x = xt;
+            let fast = rep.iterations <= 4;
+            let mut rep = rep;
+            rep.at = lam;
+            sol.steps.push(rep);
+            if fast {
+                dlam *= 1.5;
+            }
+            pb.set_position((lam * 1000.0) as u64);
+        } else {
+            let mut rep = rep;
+            rep.at = target;
+            let last = rep.residuals.last().copied().unwrap_or(f64::NAN);
+            last_err = Some(format!("Newton failed at load factor {target:.6} after {} iterations (|R|/|F| = {last:.3e}, tolerance {:.3e})", rep.iterations, set.tol));
+            sol.steps.push(rep);
+            dlam *= 0.5;
+            if dlam < min_dlam {
+                break;
+            }
+        }
+    }
+    pb.finish_and_clear();
+    st.lambda = lam;
+    d.expand(&x, lam, &mut sol.q);
+    sol.load_factor = lam;
+    sol.converged = lam >= 1.0;
+    sol.timings.assembly = times.0;
+    sol.timings.linear = times.1;
+    if !sol.converged {
+        sol.message = Some(format!(
+            "no convergence: {}; load step cut below {min_dlam:e}; the last converged state (load factor {lam:.6}) is reported",
+            last_err.unwrap_or_default()
+        ));
+    } else if sol.steps.iter().any(|s| s.stagnated) {
+        sol.message = Some("converged; some steps stagnated at the round-off floor (see `stagnated`)".into());
+    }
+    Ok(())
+}
+
+/// Helper for the dynamics and modal modules: a static solve of `d` at full load from zero.
+pub(crate) fn static_state(d: &Discretization, tol: f64, max_iter: usize) -> Result<(Vec<f64>, Vec<StepReport>)> {
+    let floor = roundoff_floor(d);
+    let set = NewtonSettings { tol: tol.max(floor), max_iter };
+    let mut sys = SparseSystem::new(d)?;
+    let mut st = Statics { d, lambda: 0.0, q: vec![0.0; d.ndof], rg: vec![0.0; d.ndof] };
+    let mut x = vec![0.0; d.nfree()];
+    let mut lam: f64 = 0.0;
+    let mut dlam: f64 = 0.25;
+    let mut times = (0.0, 0.0);
+    let mut reps = vec![];
+    while lam < 1.0 {
+        let target = (lam + dlam).min(1.0);
+        st.lambda = target;
+        let mut xt = x.clone();
+        let mut rep = newton(&mut sys, &mut st, &mut xt, set, &mut times);
+        rep.at = target;
+        if rep.converged {
+            lam = target;
+            x = xt;
+            if rep.iterations <= 4 {
+                dlam *= 1.5;
+            }
+        } else {
+            dlam *= 0.5;
+            if dlam < 1e-5 {
+                return Err(Error::Invalid(format!("the static (initial / prestress) state did not converge beyond load factor {lam}")));
+            }
+        }
+        reps.push(rep);
+    }
+    let mut q = vec![0.0; d.ndof];
+    d.expand(&x, 1.0, &mut q);
+    Ok((q, reps))
+}
