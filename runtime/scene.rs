@@ -1,1 +1,355 @@
-//! Scene files (TOML).
+//! Scene files (TOML): parsing and validation with messages that name the key and the
+//! allowed values.
+//!
+//! ```toml
+//! [beam]     length = 1.0
+//! [section]  E = 2.1e11  G = 8.1e10  rho = 7850.0  A = 3.14e-4  Iy = 7.85e-9  Iz = 7.85e-9
+//!            # or shape = "circle", radius = 0.01  /  shape = "rectangle", b = .., h = ..
+//! [mesh]     elements = 20   basis = "hermite"      # or "bspline", degree = 3; grading, quadrature
+//! [model]    theory = "enhanced"                    # naive | linear | exact
+//!            gravity = 9.81  rotary_inertia = true  fields = "auto"  # | "3d" | "planar"
+//! [[bc]]     at = "start"  kind = "clamped"         # pinned | free, or fix = ["u", "v", "v'"], values = [..]
+//! [[load]]   at = "end"  force = [0.0, 0.0, -100.0]  moment = [0.0, 0.0, 0.0]
+//! [[load]]   distributed = [0.0, 0.0, -1.0]          # per unit length; distributed_torque = 0.0
+//! [analysis] kind = "static"  steps = 10  tolerance = 1e-10  max_iterations = 30
+//!            # dynamic: dt, t_end, rho_inf = 0.9, initial = "rest" | "static"; modal: modes = 6, prestress = false
+//! [output]   dir = "out"
+//! ```
+//!
+//! ```
+//! let scene = enbeam::scene::Scene::parse(r#"
+//! [beam]
+//! length = 1.0
+//! [section]
+//! E = 2.1e11
+//! G = 8.1e10
+//! rho = 7850.0
+//! shape = "circle"
+//! radius = 0.01
+//! [[bc]]
+//! at = "start"
+//! kind = "clamped"
+//! [[load]]
+//! at = "end"
+//! force = [0.0, -10.0, 0.0]
+//! "#).unwrap();
+//! assert_eq!(scene.problem.variant_name().unwrap(), "enhanced_planar_static");
+//! let err = enbeam::scene::Scene::parse("[beam]\nlength = 1.0\n[mesh]\nbasis = \"lagrange\"\n").unwrap_err();
+//! assert!(err.to_string().contains("mesh.basis"));
+//! ```
+
+use std::path::Path;
+
+use toml::{Table, Value};
+
+use crate::basis::BasisKind;
+use crate::error::{invalid, Error, Result};
+use crate::problem::{Analysis, Constraint, End, Field, FieldsChoice, Initial, PointLoad, Problem, Section, Theory};
+
+/// A parsed scene: the problem and the output settings.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The problem.
+    pub problem: Problem,
+    /// `[output] dir`, if given.
+    pub output_dir: Option<String>,
+}
+
+fn type_name(v: &Value) -> &'static str {
+    match v {
+        Value::String(_) => "a string",
+        Value::Integer(_) => "an integer",
+        Value::Float(_) => "a number",
+        Value::Boolean(_) => "a boolean",
+        Value::Datetime(_) => "a date",
+        Value::Array(_) => "an array",
+        Value::Table(_) => "a table",
+    }
+}
+
+struct T<'a> {
+    t: &'a Table,
+    path: String,
+}
+
+impl<'a> T<'a> {
+    fn key(&self, k: &str) -> String {
+        if self.path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{}.{k}", self.path)
+        }
+    }
+    fn allow(&self, keys: &[&str]) -> Result<()> {
+        for k in self.t.keys() {
+            if !keys.contains(&k.as_str()) {
+                return Err(invalid(format!("unknown key `{}`; allowed keys here: {}", self.key(k), keys.join(", "))));
+            }
+        }
+        Ok(())
+    }
+    fn num(v: &Value, key: &str) -> Result<f64> {
+        let x = match v {
+            Value::Float(x) => *x,
+            Value::Integer(i) => *i as f64,
+            other => return Err(invalid(format!("`{key}` must be a number, found {}", type_name(other)))),
+        };
+        if !x.is_finite() {
+            return Err(invalid(format!("`{key}` must be a finite number, found {x}")));
+        }
+        Ok(x)
+    }
+    fn f64_opt(&self, k: &str) -> Result<Option<f64>> {
+        self.t.get(k).map(|v| Self::num(v, &self.key(k))).transpose()
+    }
+    fn f64_req(&self, k: &str) -> Result<f64> {
+        self.f64_opt(k)?.ok_or_else(|| invalid(format!("missing key `{}` (a number)", self.key(k))))
+    }
+    fn f64_or(&self, k: &str, d: f64) -> Result<f64> {
+        Ok(self.f64_opt(k)?.unwrap_or(d))
+    }
+    fn usize_or(&self, k: &str, d: usize) -> Result<usize> {
+        match self.t.get(k) {
+            None => Ok(d),
+            Some(Value::Integer(i)) if *i >= 0 => Ok(*i as usize),
+            Some(Value::Integer(i)) => Err(invalid(format!("`{}` must be a non-negative integer, found {i}", self.key(k)))),
+            Some(other) => Err(invalid(format!("`{}` must be an integer, found {}", self.key(k), type_name(other)))),
+        }
+    }
+    fn bool_or(&self, k: &str, d: bool) -> Result<bool> {
+        match self.t.get(k) {
+            None => Ok(d),
+            Some(Value::Boolean(b)) => Ok(*b),
+            Some(other) => Err(invalid(format!("`{}` must be true or false, found {}", self.key(k), type_name(other)))),
+        }
+    }
+    fn str_opt(&self, k: &str) -> Result<Option<&'a str>> {
+        match self.t.get(k) {
+            None => Ok(None),
+            Some(Value::String(s)) => Ok(Some(s.as_str())),
+            Some(other) => Err(invalid(format!("`{}` must be a string, found {}", self.key(k), type_name(other)))),
+        }
+    }
+    fn choice(&self, k: &str, allowed: &[&str], d: &'a str) -> Result<&'a str> {
+        let s = self.str_opt(k)?.unwrap_or(d);
+        if allowed.contains(&s) {
+            Ok(s)
+        } else {
+            Err(invalid(format!("`{}` = \"{s}\" is not allowed; allowed values: {}", self.key(k), allowed.iter().map(|a| format!("\"{a}\"")).collect::<Vec<_>>().join(", "))))
+        }
+    }
+    fn vec3(&self, k: &str) -> Result<Option<[f64; 3]>> {
+        match self.t.get(k) {
+            None => Ok(None),
+            Some(Value::Array(a)) if a.len() == 3 => {
+                let mut out = [0.0; 3];
+                for (i, v) in a.iter().enumerate() {
+                    out[i] = Self::num(v, &format!("{}[{i}]", self.key(k)))?;
+                }
+                Ok(Some(out))
+            }
+            Some(Value::Array(a)) => Err(invalid(format!("`{}` must be an array of 3 numbers, found {} elements", self.key(k), a.len()))),
+            Some(other) => Err(invalid(format!("`{}` must be an array of 3 numbers, found {}", self.key(k), type_name(other)))),
+        }
+    }
+    fn sub(&self, k: &str) -> Result<Option<T<'a>>> {
+        match self.t.get(k) {
+            None => Ok(None),
+            Some(Value::Table(t)) => Ok(Some(T { t, path: self.key(k) })),
+            Some(other) => Err(invalid(format!("`{}` must be a table ([{k}]), found {}", self.key(k), type_name(other)))),
+        }
+    }
+    fn array_of_tables(&self, k: &str) -> Result<Vec<T<'a>>> {
+        match self.t.get(k) {
+            None => Ok(vec![]),
+            Some(Value::Array(a)) => a
+                .iter()
+                .enumerate()
+                .map(|(i, v)| match v {
+                    Value::Table(t) => Ok(T { t, path: format!("{k}[{i}]") }),
+                    other => Err(invalid(format!("`{k}[{i}]` must be a table ([[{k}]]), found {}", type_name(other)))),
+                })
+                .collect(),
+            Some(Value::Table(t)) => Ok(vec![T { t, path: k.to_string() }]),
+            Some(other) => Err(invalid(format!("`{k}` must be an array of tables ([[{k}]]), found {}", type_name(other)))),
+        }
+    }
+}
+
+fn show(v: &Value) -> String {
+    match v {
+        Value::String(s) => format!("\"{s}\""),
+        Value::Integer(i) => i.to_string(),
+        Value::Float(x) => x.to_string(),
+        Value::Boolean(b) => b.to_string(),
+        other => type_name(other).to_string(),
+    }
+}
+
+impl Scene {
+    /// Reads and parses a scene file.
+    pub fn from_file(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        Scene::parse(&text).map_err(|e| match e {
+            Error::Invalid(m) => Error::Invalid(format!("{}: {m}", path.display())),
+            other => other,
+        })
+    }
+
+    /// Parses and validates a scene.
+    pub fn parse(text: &str) -> Result<Scene> {
+        let root: Table = toml::from_str(text).map_err(|e| invalid(format!("TOML syntax: {e}")))?;
+        let r = T { t: &root, path: String::new() };
+        let empty_table = Table::new();
+        let e_t: &Table = &empty_table;
+        r.allow(&["beam", "section", "mesh", "model", "bc", "load", "analysis", "output"])?;
+        let beam = r.sub("beam")?.ok_or_else(|| invalid("missing table [beam] (with `length`)"))?;
+        beam.allow(&["length"])?;
+        let length = beam.f64_req("length")?;
+
+        let sec = r.sub("section")?.ok_or_else(|| invalid("missing table [section]"))?;
+        sec.allow(&["E", "G", "rho", "A", "Iy", "Iz", "shape", "radius", "b", "h"])?;
+        let e = sec.f64_req("E")?;
+        let g = sec.f64_req("G")?;
+        let rho = sec.f64_or("rho", 0.0)?;
+        let section = match sec.choice("shape", &["none", "circle", "rectangle"], "none")? {
+            "circle" => Section::circle(e, g, rho, sec.f64_req("radius")?),
+            "rectangle" => Section::rectangle(e, g, rho, sec.f64_req("b")?, sec.f64_req("h")?),
+            _ => Section { e, g, rho, a: sec.f64_req("A")?, iy: sec.f64_req("Iy")?, iz: sec.f64_req("Iz")? },
+        };
+        let mut p = Problem::new(length, section);
+
+        let empty = T { t: e_t, path: "mesh".into() };
+        let mesh = r.sub("mesh")?.unwrap_or(empty);
+        mesh.allow(&["elements", "basis", "degree", "grading", "quadrature"])?;
+        p.elements = mesh.usize_or("elements", 20)?;
+        p.basis = match mesh.choice("basis", &["hermite", "bspline"], "hermite")? {
+            "bspline" => BasisKind::BSpline { degree: mesh.usize_or("degree", 3)? },
+            _ => {
+                if mesh.t.contains_key("degree") && mesh.usize_or("degree", 3)? != 3 {
+                    return Err(invalid("`mesh.degree` must be 3 for basis = \"hermite\" (use basis = \"bspline\" for other degrees)"));
+                }
+                BasisKind::Hermite
+            }
+        };
+        p.grading = mesh.f64_or("grading", 1.0)?;
+        if mesh.t.contains_key("quadrature") {
+            p.quadrature = Some(mesh.usize_or("quadrature", 4)?);
+        }
+
+        let empty = T { t: e_t, path: "model".into() };
+        let model = r.sub("model")?.unwrap_or(empty);
+        model.allow(&["theory", "gravity", "rotary_inertia", "fields"])?;
+        p.theory = Theory::parse(model.choice("theory", &["enhanced", "naive", "linear", "exact"], "enhanced")?).expect("validated");
+        p.gravity = model.f64_or("gravity", 0.0)?;
+        p.rotary_inertia = model.bool_or("rotary_inertia", true)?;
+        p.fields = match model.choice("fields", &["auto", "3d", "planar"], "auto")? {
+            "3d" => FieldsChoice::ThreeD,
+            "planar" => FieldsChoice::Planar,
+            _ => FieldsChoice::Auto,
+        };
+
+        for bc in r.array_of_tables("bc")? {
+            bc.allow(&["at", "kind", "fix", "values"])?;
+            let at = match bc.choice("at", &["start", "end"], "")? {
+                "start" => End::Start,
+                _ => End::End,
+            };
+            let fixes: Vec<(Field, bool)> = match (bc.str_opt("kind")?, bc.t.get("fix")) {
+                (Some(_), Some(_)) => return Err(invalid(format!("`{}`: give either `kind` or `fix`, not both", bc.path))),
+                (Some(_), None) => match bc.choice("kind", &["clamped", "pinned", "free"], "free")? {
+                    "clamped" => vec![(Field::U, false), (Field::V, false), (Field::W, false), (Field::Gamma, false), (Field::V, true), (Field::W, true)],
+                    "pinned" => vec![(Field::U, false), (Field::V, false), (Field::W, false), (Field::Gamma, false)],
+                    _ => vec![],
+                },
+                (None, Some(Value::Array(a))) => {
+                    let allowed = ["u", "v", "w", "gamma", "u'", "v'", "w'", "gamma'"];
+                    a.iter()
+                        .enumerate()
+                        .map(|(i, v)| {
+                            let s = v.as_str().unwrap_or("");
+                            let k = allowed.iter().position(|x| *x == s).ok_or_else(|| {
+                                invalid(format!("`{}.fix[{i}]` = {} is not allowed; allowed values: {}", bc.path, show(v), allowed.map(|x| format!("\"{x}\"")).join(", ")))
+                            })?;
+                            Ok((Field::ALL[k % 4], k >= 4))
+                        })
+                        .collect::<Result<_>>()?
+                }
+                (None, Some(other)) => return Err(invalid(format!("`{}.fix` must be an array of strings, found {}", bc.path, type_name(other)))),
+                (None, None) => return Err(invalid(format!("`{}` needs `kind` (\"clamped\", \"pinned\", \"free\") or `fix` (e.g. [\"u\", \"v'\"])", bc.path))),
+            };
+            let values: Vec<f64> = match bc.t.get("values") {
+                None => vec![0.0; fixes.len()],
+                Some(Value::Array(a)) if a.len() == fixes.len() && bc.t.contains_key("fix") => {
+                    a.iter().enumerate().map(|(i, v)| T::num(v, &format!("{}.values[{i}]", bc.path))).collect::<Result<_>>()?
+                }
+                Some(_) => return Err(invalid(format!("`{}.values` must be an array of numbers of the same length as `fix`", bc.path))),
+            };
+            for ((field, slope), value) in fixes.into_iter().zip(values) {
+                p.constraints.push(Constraint { at, field, slope, value });
+            }
+        }
+
+        for ld in r.array_of_tables("load")? {
+            ld.allow(&["at", "force", "moment", "distributed", "distributed_torque"])?;
+            let dist = ld.vec3("distributed")?;
+            let dt = ld.f64_opt("distributed_torque")?;
+            if dist.is_some() || dt.is_some() {
+                if ld.t.contains_key("at") || ld.t.contains_key("force") || ld.t.contains_key("moment") {
+                    return Err(invalid(format!("`{}`: a distributed load takes no `at`, `force` or `moment` (use a separate [[load]])", ld.path)));
+                }
+                let d = dist.unwrap_or([0.0; 3]);
+                for i in 0..3 {
+                    p.distributed[i] += d[i];
+                }
+                p.distributed_torque += dt.unwrap_or(0.0);
+                continue;
+            }
+            let s = match ld.t.get("at") {
+                Some(Value::String(s)) if s == "start" => 0.0,
+                Some(Value::String(s)) if s == "end" => length,
+                Some(v @ (Value::Float(_) | Value::Integer(_))) => T::num(v, &ld.key("at"))?,
+                Some(v) => return Err(invalid(format!("`{}.at` = {} is not allowed; allowed values: \"start\", \"end\" or a number in [0, {length}]", ld.path, show(v)))),
+                None => return Err(invalid(format!("`{}` needs `at` (\"start\", \"end\" or s) or `distributed`", ld.path))),
+            };
+            let force = ld.vec3("force")?.unwrap_or([0.0; 3]);
+            let moment = ld.vec3("moment")?.unwrap_or([0.0; 3]);
+            p.point_loads.push(PointLoad { s, force, moment });
+        }
+
+        let empty = T { t: e_t, path: "analysis".into() };
+        let an = r.sub("analysis")?.unwrap_or(empty);
+        let kind = an.choice("kind", &["static", "dynamic", "modal"], "static")?;
+        p.analysis = match kind {
+            "static" => {
+                an.allow(&["kind", "steps", "tolerance", "max_iterations"])?;
+                Analysis::Static { steps: an.usize_or("steps", 1)?, tolerance: an.f64_or("tolerance", 1e-10)?, max_iterations: an.usize_or("max_iterations", 30)? }
+            }
+            "dynamic" => {
+                an.allow(&["kind", "dt", "t_end", "rho_inf", "initial", "tolerance"])?;
+                Analysis::Dynamic {
+                    dt: an.f64_req("dt")?,
+                    t_end: an.f64_req("t_end")?,
+                    rho_inf: an.f64_or("rho_inf", 0.9)?,
+                    initial: match an.choice("initial", &["rest", "static"], "rest")? {
+                        "static" => Initial::Static,
+                        _ => Initial::Rest,
+                    },
+                    tolerance: an.f64_or("tolerance", 1e-8)?,
+                }
+            }
+            _ => {
+                an.allow(&["kind", "modes", "prestress", "tolerance"])?;
+                Analysis::Modal { modes: an.usize_or("modes", 6)?, prestress: an.bool_or("prestress", false)?, tolerance: an.f64_or("tolerance", 1e-10)? }
+            }
+        };
+
+        let mut output_dir = None;
+        if let Some(out) = r.sub("output")? {
+            out.allow(&["dir"])?;
+            output_dir = out.str_opt("dir")?.map(str::to_string);
+        }
+        p.validate()?;
+        Ok(Scene { problem: p, output_dir })
+    }
+}

@@ -1,0 +1,99 @@
+//! Linear benchmarks with known answers (EQUATIONS.md, "Benchmarks with known answers").
+
+use approx::assert_relative_eq;
+use enbeam::basis::BasisKind;
+use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Theory};
+
+fn section() -> Section {
+    Section::circle(2.1e11, 8.1e10, 7850.0, 0.01)
+}
+
+#[test]
+fn cantilever_tip_load_exact_at_nodes() {
+    // Hermite cubics contain the exact cubic deflection of a tip-loaded cantilever, so the
+    // nodal values are exact up to round-off: 1e-10 relative leaves 1e4 x margin over
+    // eps * cond (about 1e-13 at 10 elements).
+    let sec = section();
+    let (l, p) = (2.0, -50.0);
+    for n in [1, 4, 10] {
+        let sol = Problem::new(l, sec).elements(n).theory(Theory::Linear).clamp(End::Start).tip_force([0.0, p, p]).solve().unwrap();
+        assert!(sol.converged);
+        let d = p * l.powi(3) / (3.0 * sec.e * sec.iz);
+        let tip = sol.tip();
+        assert_relative_eq!(tip[1], d, max_relative = 1e-10);
+        assert_relative_eq!(tip[2], d, max_relative = 1e-10);
+        // tip rotation P L^2 / (2 E I)
+        let slope = sol.derivatives_at(l)[1][1];
+        assert_relative_eq!(slope, p * l * l / (2.0 * sec.e * sec.iz), max_relative = 1e-10);
+        // nodal values along the span: v(s) = P s^2 (3L - s) / (6 E I)
+        for k in 0..=n {
+            let s = l * k as f64 / n as f64;
+            let v = p * s * s * (3.0 * l - s) / (6.0 * sec.e * sec.iz);
+            assert!((sol.fields_at(s)[1] - v).abs() <= 1e-10 * d.abs());
+        }
+    }
+}
+
+fn modal(theory: Theory, rotary: bool, n: usize, basis: BasisKind) -> enbeam::Solution {
+    Problem::new(1.0, section())
+        .elements(n)
+        .basis(basis)
+        .theory(theory)
+        .rotary_inertia(rotary)
+        .fields(FieldsChoice::ThreeD)
+        .clamp(End::Start)
+        .analysis(Analysis::modal(40))
+        .solve()
+        .unwrap()
+}
+
+/// Frequencies of mode family `field` (the mode's largest field component).
+fn family(sol: &enbeam::Solution, field: usize) -> Vec<f64> {
+    let mut out = vec![];
+    for (k, m) in sol.modes.iter().enumerate() {
+        let mut amp = [0.0f64; 4];
+        for i in 0..=40 {
+            let f = sol.mode_at(k, i as f64 / 40.0);
+            for j in 0..4 {
+                amp[j] = amp[j].max(f[j].abs());
+            }
+        }
+        // gamma is an angle: scale by the radius to compare with displacements
+        amp[3] *= 0.01;
+        // v and w modes of a circular section are degenerate (any mix is a mode): one family.
+        amp[1] = amp[1].max(amp[2]);
+        amp[2] = 0.0;
+        let best = (0..4).max_by(|a, b| amp[*a].partial_cmp(&amp[*b]).unwrap()).unwrap();
+        if best == field {
+            out.push(m.omega.0);
+        }
+    }
+    out
+}
+
+#[test]
+fn cantilever_frequencies_without_rotary_inertia() {
+    let sec = section();
+    // Hermite cubics reach 1e-6 only for the first three bending modes at 40 elements
+    // (error ~ (beta h)^4: mode 3 is 1.03e-6 off); quintic B-splines (C4) converge as h^8.
+    let sol = modal(Theory::Linear, false, 40, BasisKind::BSpline { degree: 5 });
+    assert!(sol.modes.iter().all(|m| m.kind == enbeam::solution::ModeKind::Stable));
+    let i = sec.iz;
+    let bl = [1.87510407, 4.69409113, 7.85475744, 10.99554073];
+    let bend: Vec<f64> = bl.iter().map(|b: &f64| b * b * (sec.e * i / (sec.rho * sec.a)).sqrt()).collect();
+    let vw = family(&sol, 1);
+    // Circular section: v and w bending are degenerate, each frequency appears twice.
+    // 1e-6 relative: Hermite eigenvalue error ~ (beta h)^4 / 720 is ~1e-7 for mode 4 at 40
+    // elements, and beta_n L is given to 9 digits (1e-9).
+    for k in 0..4 {
+        assert_relative_eq!(vw[2 * k], bend[k], max_relative = 1e-6);
+        assert_relative_eq!(vw[2 * k + 1], bend[k], max_relative = 1e-6);
+    }
+    let ax = family(&sol, 0);
+    let tor = family(&sol, 3);
+    for k in 0..4 {
+        let c = (2.0 * k as f64 + 1.0) * std::f64::consts::PI / 2.0;
+        assert_relative_eq!(ax[k], c * (sec.e / sec.rho).sqrt(), max_relative = 1e-6);
+        assert_relative_eq!(tor[k], c * (sec.g / sec.rho).sqrt(), max_relative = 1e-6);
+    }
+}
