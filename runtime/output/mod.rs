@@ -1,1 +1,138 @@
-//! Output files.
+//! Output files: `summary.json`, `fields.csv`, `beam.vtk` (ParaView) and `plot.png`.
+
+pub mod plot;
+
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use crate::error::{Error, Result};
+use crate::solution::Solution;
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
+    move |source| Error::Io { path: path.display().to_string(), source }
+}
+
+/// Sample points: every node and the element midpoints.
+fn samples(sol: &Solution) -> Vec<f64> {
+    let nodes = &sol.disc.space.nodes;
+    let mut s = vec![];
+    for w in nodes.windows(2) {
+        s.push(w[0]);
+        s.push(0.5 * (w[0] + w[1]));
+    }
+    s.push(*nodes.last().expect("nodes"));
+    if s.len() > 20001 {
+        let step = s.len() / 10000;
+        let last = *s.last().expect("nonempty");
+        s = s.into_iter().step_by(step).collect();
+        if *s.last().expect("nonempty") != last {
+            s.push(last);
+        }
+    }
+    s
+}
+
+/// The summary as JSON.
+pub fn summary(sol: &Solution) -> Value {
+    let steps: Vec<Value> = sol
+        .steps
+        .iter()
+        .map(|s| json!({"at": s.at, "iterations": s.iterations, "residuals": s.residuals, "increments": s.increments, "converged": s.converged, "stagnated": s.stagnated}))
+        .collect();
+    let eig: Vec<Value> = sol
+        .modes
+        .iter()
+        .map(|m| json!({"lambda": [m.eigenvalue.0, m.eigenvalue.1], "omega": [m.omega.0, m.omega.1], "kind": m.kind.name()}))
+        .collect();
+    let info = sol.disc.kernel.info();
+    let tip_hist: Vec<Value> = if sol.history.len() > 2000 {
+        let step = sol.history.len() / 1000;
+        sol.history.iter().step_by(step).map(|h| json!([h.t, h.tip])).collect()
+    } else {
+        sol.history.iter().map(|h| json!([h.t, h.tip])).collect()
+    };
+    json!({
+        "variant": sol.variant,
+        "theory": info.theory,
+        "fields": info.fields,
+        "analysis": sol.analysis,
+        "converged": sol.converged,
+        "message": sol.message,
+        "tip": sol.tip(),
+        "load_factor": sol.load_factor,
+        "elements": sol.disc.space.n_elements(),
+        "basis": format!("{:?}", sol.disc.space.kind),
+        "dofs": sol.disc.ndof,
+        "free_dofs": sol.disc.nfree(),
+        "criterion": sol.criterion,
+        "newton": {"total_iterations": sol.newton_iterations(), "steps": steps},
+        "frequencies": sol.frequencies(),
+        "eigenvalues": eig,
+        "tip_history": tip_hist,
+        "timings": {"setup_s": sol.timings.setup, "assembly_s": sol.timings.assembly, "linear_s": sol.timings.linear, "total_s": sol.timings.total},
+    })
+}
+
+/// Writes `summary.json`, `fields.csv`, `beam.vtk` and `plot.png` into `dir` (created).
+pub fn write_all(sol: &Solution, dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    let p = dir.join("summary.json");
+    let text = serde_json::to_string_pretty(&summary(sol)).map_err(|e| Error::Invalid(format!("summary: {e}")))?;
+    std::fs::write(&p, text + "\n").map_err(io(&p))?;
+    let p = dir.join("fields.csv");
+    std::fs::write(&p, fields_csv(sol)).map_err(io(&p))?;
+    let p = dir.join("beam.vtk");
+    std::fs::write(&p, vtk(sol)).map_err(io(&p))?;
+    let p = dir.join("plot.png");
+    plot::plot_solution(sol, &p)?;
+    Ok(())
+}
+
+/// `s, u, v, w, gamma, e, kappa_x, kappa_y, kappa_z, N, Mx, My, Mz` (zero orientation:
+/// `e = u'`, `kappa = (gamma', -w''/p, v''/p)`).
+pub fn fields_csv(sol: &Solution) -> String {
+    let mut out = String::from("s,u,v,w,gamma,e,kappa_x,kappa_y,kappa_z,N,Mx,My,Mz\n");
+    for s in samples(sol) {
+        let d = sol.derivatives_at(s);
+        let p = 1.0 + d[0][1];
+        let r = sol.resultants_at(s);
+        out.push_str(&format!(
+            "{s:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e},{:.9e}\n",
+            d[0][0],
+            d[1][0],
+            d[2][0],
+            d[3][0],
+            d[0][1],
+            d[3][1],
+            -d[2][2] / p,
+            d[1][2] / p,
+            r.axial,
+            r.torque,
+            r.my,
+            r.mz
+        ));
+    }
+    out
+}
+
+/// Legacy VTK polyline of the deformed centre line with point data.
+pub fn vtk(sol: &Solution) -> String {
+    let ss = samples(sol);
+    let n = ss.len();
+    let mut out = format!("# vtk DataFile Version 3.0\nenbeam {} deformed centre line\nASCII\nDATASET POLYDATA\nPOINTS {n} double\n", sol.variant);
+    let mut disp = String::new();
+    let mut twist = String::new();
+    for &s in &ss {
+        let f = sol.fields_at(s);
+        out.push_str(&format!("{:.9e} {:.9e} {:.9e}\n", s + f[0], f[1], f[2]));
+        disp.push_str(&format!("{:.9e} {:.9e} {:.9e}\n", f[0], f[1], f[2]));
+        twist.push_str(&format!("{:.9e}\n", f[3]));
+    }
+    out.push_str(&format!("LINES 1 {}\n{n}", n + 1));
+    for i in 0..n {
+        out.push_str(&format!(" {i}"));
+    }
+    out.push_str(&format!("\nPOINT_DATA {n}\nVECTORS displacement double\n{disp}SCALARS twist double 1\nLOOKUP_TABLE default\n{twist}"));
+    out
+}
