@@ -97,3 +97,75 @@ fn cantilever_frequencies_without_rotary_inertia() {
         assert_relative_eq!(tor[k], c * (sec.g / sec.rho).sqrt(), max_relative = 1e-6);
     }
 }
+
+/// Clamped-free Rayleigh beam (bending with rotary inertia `rho I w'_tt`): the determinant
+/// of the end conditions `w'' = 0`, `E I w''' + rho I omega^2 w' = 0` after imposing the clamp.
+fn rayleigh_det(omega: f64, sec: &Section, l: f64) -> f64 {
+    let (ei, ri, ra) = (sec.e * sec.iz, sec.rho * sec.iz, sec.rho * sec.a);
+    let w2 = omega * omega;
+    let disc = ((ri * w2).powi(2) + 4.0 * ei * ra * w2).sqrt();
+    let a = ((-ri * w2 + disc) / (2.0 * ei)).sqrt();
+    let b = ((ri * w2 + disc) / (2.0 * ei)).sqrt();
+    let (ch, sh, c, s) = ((a * l).cosh(), (a * l).sinh(), (b * l).cos(), (b * l).sin());
+    // w = C1 (cosh as - cos bs) + C2 (sinh as - (a/b) sin bs)
+    let m1 = a * a * ch + b * b * c;
+    let m2 = a * a * sh + a * b * s;
+    let v = |d3c: f64, d3s: f64, d1c: f64, d1s: f64| ei * (d3c - d3s) + ri * w2 * (d1c - d1s);
+    let s1 = v(a.powi(3) * sh, b.powi(3) * s, a * sh, -b * s);
+    let s2 = v(a.powi(3) * ch, -(a / b) * b.powi(3) * c, a * ch, (a / b) * b * c);
+    m1 * s2 - m2 * s1
+}
+
+#[test]
+fn cantilever_frequencies_with_rotary_inertia_match_rayleigh_beam() {
+    // A stocky beam (L/r = 20) so that rotary inertia shifts the frequencies well beyond
+    // the tolerance; reference roots by bisection of the exact determinant to 1e-13.
+    let sec = section();
+    let l = 0.2;
+    let sol = Problem::new(l, sec)
+        .elements(40)
+        .basis(BasisKind::BSpline { degree: 5 })
+        .theory(Theory::Linear)
+        .fields(FieldsChoice::ThreeD)
+        .clamp(End::Start)
+        .analysis(Analysis::modal(40))
+        .solve()
+        .unwrap();
+    let bl = [1.87510407, 4.69409113, 7.85475744, 10.99554073];
+    let vw: Vec<f64> = {
+        let mut out = vec![];
+        for (k, m) in sol.modes.iter().enumerate() {
+            let mut amp = [0.0f64; 4];
+            for i in 0..=40 {
+                let f = sol.mode_at(k, l * i as f64 / 40.0);
+                for j in 0..4 {
+                    amp[j] = amp[j].max(f[j].abs());
+                }
+            }
+            if amp[1].max(amp[2]) > amp[0].max(0.01 * amp[3]) {
+                out.push(m.omega.0);
+            }
+        }
+        out
+    };
+    for k in 0..4 {
+        let eb = bl[k] * bl[k] / (l * l) * (sec.e * sec.iz / (sec.rho * sec.a)).sqrt();
+        let (mut lo, mut hi) = (0.8 * eb, 1.0 * eb);
+        let flo = rayleigh_det(lo, &sec, l);
+        assert!(flo * rayleigh_det(hi, &sec, l) < 0.0, "bracket mode {k}");
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if rayleigh_det(mid, &sec, l) * flo > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let rayleigh = 0.5 * (lo + hi);
+        // rotary inertia lowers the frequency by a measurable amount...
+        assert!((eb - rayleigh) / eb > 1e-4, "mode {k}: {eb} vs {rayleigh}");
+        // ...and the FE matches the Rayleigh beam to 1e-6 (quintic B-splines, see above).
+        assert_relative_eq!(vw[2 * k], rayleigh, max_relative = 1e-6);
+        assert_relative_eq!(vw[2 * k + 1], rayleigh, max_relative = 1e-6);
+    }
+}
