@@ -541,6 +541,10 @@ impl Discretization {
 /// The free x free sparse matrix with its symbolic LU computed once and reused.
 pub struct SparseSystem {
     sym: SymbolicSparseColMat<usize>,
+    col_ptr: Vec<usize>,
+    row_idx: Vec<usize>,
+    scaled: Vec<f64>,
+    diag: Vec<f64>,
     lu_sym: Option<SymbolicLu<usize>>,
     /// Values on the pattern.
     pub vals: Vec<f64>,
@@ -553,7 +557,7 @@ impl SparseSystem {
     pub fn new(d: &Discretization) -> Result<SparseSystem> {
         let n = d.nfree();
         let sym = SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
-        Ok(SparseSystem { sym, lu_sym: None, vals: vec![0.0; d.nnz()], factorizations: 0 })
+        Ok(SparseSystem { sym, col_ptr: d.col_ptr.clone(), row_idx: d.row_idx.clone(), scaled: vec![0.0; d.nnz()], diag: vec![1.0; n], lu_sym: None, vals: vec![0.0; d.nnz()], factorizations: 0 })
     }
 
     /// Sets all values to zero.
@@ -561,18 +565,44 @@ impl SparseSystem {
         self.vals.iter_mut().for_each(|x| *x = 0.0);
     }
 
-    /// Solves `A x = rhs` in place (factorises the current values).
+    /// Solves `A x = rhs` in place (factorises the current values). The matrix is
+    /// equilibrated first, `D A D` with `D = |diag A|^(-1/2)`: the dofs mix units (forces,
+    /// moments, Hermite slopes scaled by h), and the scaling keeps LU's round-off at the
+    /// level of the conditioning of the problem rather than of its units.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
         if self.lu_sym.is_none() {
             self.lu_sym = Some(SymbolicLu::try_new(self.sym.as_ref()).map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?);
         }
-        let mat = SparseColMatRef::new(self.sym.as_ref(), &self.vals);
+        let n = self.diag.len();
+        for c in 0..n {
+            self.diag[c] = 1.0;
+            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
+                if self.row_idx[p] == c {
+                    let a = self.vals[p].abs();
+                    if a > 0.0 && a.is_finite() {
+                        self.diag[c] = 1.0 / a.sqrt();
+                    }
+                }
+            }
+        }
+        for c in 0..n {
+            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
+                self.scaled[p] = self.diag[self.row_idx[p]] * self.vals[p] * self.diag[c];
+            }
+        }
+        for (r, d) in rhs.iter_mut().zip(&self.diag) {
+            *r *= d;
+        }
+        let mat = SparseColMatRef::new(self.sym.as_ref(), &self.scaled);
         let lu = Lu::try_new_with_symbolic(self.lu_sym.clone().expect("set above"), mat).map_err(|e| Error::Linear(format!("singular tangent ({e:?}): is the beam restrained against rigid motion?")))?;
         self.factorizations += 1;
         use faer::linalg::solvers::SolveCore;
         let n = rhs.len();
         let m = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
         lu.solve_in_place_with_conj(faer::Conj::No, m);
+        for (r, d) in rhs.iter_mut().zip(&self.diag) {
+            *r *= d;
+        }
         if rhs.iter().any(|x| !x.is_finite()) {
             return Err(Error::Linear("singular tangent (non-finite solution): is the beam restrained against rigid motion?".into()));
         }

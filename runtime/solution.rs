@@ -17,6 +17,8 @@ pub struct StepReport {
     pub converged: bool,
     /// Converged at the round-off floor after the residual stopped decreasing.
     pub stagnated: bool,
+    /// Why the step failed, if it did.
+    pub failure: Option<String>,
 }
 
 /// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.

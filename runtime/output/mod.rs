@@ -38,7 +38,7 @@ pub fn summary(sol: &Solution) -> Value {
     let steps: Vec<Value> = sol
         .steps
         .iter()
-        .map(|s| json!({"at": s.at, "iterations": s.iterations, "residuals": s.residuals, "increments": s.increments, "converged": s.converged, "stagnated": s.stagnated}))
+        .map(|s| json!({"at": s.at, "iterations": s.iterations, "residuals": s.residuals, "increments": s.increments, "converged": s.converged, "stagnated": s.stagnated, "failure": s.failure}))
         .collect();
     let eig: Vec<Value> = sol
         .modes

@@ -99,9 +99,9 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
         Initial::Static => (static_state(d, tol, 30)?.0, 0.0),
     };
     let floor = roundoff_floor(d);
-    let set = NewtonSettings { tol: tol.max(floor), max_iter: 25 };
+    let set = NewtonSettings { tol, floor, max_iter: 25 };
     sol.criterion = format!(
-        "generalized-alpha (rho_inf = {rho_inf}, alpha_m = {am:.4}, alpha_f = {af:.4}); per step |R_free|_2 / max(|R_int|, |F_inertia|, |F_ext|) <= max({tol:e}, floor {floor:.3e})"
+        "generalized-alpha (rho_inf = {rho_inf}, alpha_m = {am:.4}, alpha_f = {af:.4}); per step rel = |R_free|_2 / max(|R_int|, |F_inertia|, |F_ext|) <= {tol:e}, or rel <= max({tol:e}, floor {floor:.3e}) and |dq|/|q| <= 1e-8"
     );
     let mut sys = SparseSystem::new(d)?;
     // Consistent initial acceleration.
@@ -161,7 +161,8 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
         sol.steps.push(rep);
         if !ok {
             sol.converged = false;
-            sol.message = Some(format!("no convergence in time step {k} (t = {:.6e}); the last converged state (t = {:.6e}) is reported", k as f64 * dt, (k - 1) as f64 * dt));
+            let why = sol.steps.last().and_then(|s| s.failure.clone()).unwrap_or_default();
+            sol.message = Some(format!("no convergence in time step {k} (t = {:.6e}): {why}; the last converged state (t = {:.6e}) is reported", k as f64 * dt, (k - 1) as f64 * dt));
             break;
         }
         let mut q1 = vec![0.0; ndof];

@@ -1,12 +1,18 @@
 //! Newton's method with a backtracking line search, and static load stepping.
 //!
-//! Convergence criterion (stated in every output): the relative residual
-//! `|R_free|_2 / max(|R_int|_2, |lambda F_ext|_2)` (`R_int` including the reactions at fixed
-//! dofs) must fall below `max(tolerance, floor)`, where the round-off floor of a
-//! fourth-order problem is `floor = 200 eps (L / h_min)^3` (Hermite measured: 3e-11 at 16
-//! elements, 4e-7 at 256). If the residual stops decreasing within 1000 x the effective
-//! tolerance and the increment is below 1e-10 relative, the step is accepted as stagnated
-//! at the floor (reported); elsewhere stagnation is a failure.
+//! Convergence criterion (stated in every output). The relative residual is
+//! `rel = |R_free|_2 / max(|R_int|_2, |lambda F_ext|_2)` (`R_int` includes the reactions at
+//! fixed dofs) and the relative increment `inc = |dq|_2 / |q|_2`. A step has converged when
+//! - `rel <= tolerance`, or
+//! - after at least one iteration, `rel <= max(tolerance, floor)` and `inc <= 1e-8`, where
+//!   `floor = 200 eps (L / h_min)^3` is the round-off floor of the residual of a
+//!   fourth-order problem (Hermite, measured: 3e-11 at 16 elements, 4e-7 at 256; on fine
+//!   meshes the floor exceeds any useful tolerance and the increment decides), or
+//! - at the floor, the increment stopped decreasing (no halving in 2 iterations) with
+//!   `inc <= 1e-6`, or above it the residual stopped decreasing (no halving in 3
+//!   iterations) within 1000 x of the bound with `inc <= 1e-6`: accepted, flagged `stagnated`.
+//!
+//! Elsewhere, stagnation is reported as a failure with the residual it stalled at.
 
 use std::time::Instant;
 
@@ -23,11 +29,13 @@ pub trait NewtonProblem {
     fn eval(&mut self, x: &[f64], r: &mut [f64], vals: Option<&mut [f64]>) -> Result<f64>;
 }
 
-/// Effective tolerance and iteration limit.
+/// Tolerances and iteration limit.
 #[derive(Clone, Copy, Debug)]
 pub struct NewtonSettings {
-    /// Effective relative residual tolerance (already `max(tol, floor)`).
+    /// Relative residual tolerance.
     pub tol: f64,
+    /// Round-off floor of the relative residual.
+    pub floor: f64,
     /// Maximum iterations.
     pub max_iter: usize,
 }
@@ -54,7 +62,10 @@ pub fn newton(
     sys.clear();
     let scale = match prob.eval(x, &mut r, Some(&mut sys.vals)) {
         Ok(s) => s,
-        Err(_) => return rep,
+        Err(e) => {
+            rep.failure = Some(format!("initial state: {e}"));
+            return rep;
+        }
     };
     t.0 += ta.elapsed().as_secs_f64();
     let mut rel = norm(&r) / scale.max(1e-300);
@@ -68,6 +79,7 @@ pub fn newton(
             return rep;
         }
         if !rel.is_finite() {
+            rep.failure = Some("non-finite residual".into());
             return rep;
         }
         for i in 0..n {
@@ -76,7 +88,8 @@ pub fn newton(
         let tl = Instant::now();
         let solved = sys.solve(&mut dx);
         t.1 += tl.elapsed().as_secs_f64();
-        if solved.is_err() {
+        if let Err(e) = solved {
+            rep.failure = Some(e.to_string());
             return rep;
         }
         let xnorm = norm(x);
@@ -84,6 +97,7 @@ pub fn newton(
         // point, so the accepted trial leaves it ready for the next iteration).
         let mut alpha = 1.0;
         let mut accepted = None;
+        let mut why = String::from("the residual did not decrease along the Newton direction");
         for _ls in 0..12 {
             for i in 0..n {
                 xt[i] = x[i] + alpha * dx[i];
@@ -92,6 +106,9 @@ pub fn newton(
             sys.clear();
             let res = prob.eval(&xt, &mut rt, Some(&mut sys.vals));
             t.0 += ta.elapsed().as_secs_f64();
+            if let Err(e) = &res {
+                why = e.to_string();
+            }
             if let Ok(s) = res {
                 let relt = norm(&rt) / s.max(1e-300);
                 if relt.is_finite() && (relt <= (1.0 - 1e-4 * alpha) * rel || relt <= set.tol) {
@@ -99,7 +116,7 @@ pub fn newton(
                     break;
                 }
                 // Near the round-off floor the residual cannot decrease: take the full step.
-                if relt.is_finite() && rel <= 1e3 * set.tol && alpha == 1.0 && relt <= 10.0 * rel {
+                if relt.is_finite() && rel <= 1e3 * set.tol.max(set.floor) && alpha == 1.0 && relt <= 10.0 * rel {
                     accepted = Some(relt);
                     break;
                 }
@@ -107,6 +124,7 @@ pub fn newton(
             alpha *= 0.5;
         }
         let Some(relt) = accepted else {
+            rep.failure = Some(format!("line search failed (12 halvings): {why}"));
             return rep;
         };
         std::mem::swap(x, &mut xt);
@@ -116,19 +134,36 @@ pub fn newton(
         rep.increments.push(inc);
         rel = relt;
         rep.residuals.push(rel);
-        if rel <= set.tol {
+        let bound = set.tol.max(set.floor);
+        if rel <= set.tol || (rel <= bound && inc <= 1e-8) {
             rep.converged = true;
             return rep;
         }
         let k = rep.residuals.len();
-        if k >= 4 && rel > 0.5 * rep.residuals[k - 4] {
-            if rel <= 1e3 * set.tol && inc <= 1e-10 {
+        let ni = rep.increments.len();
+        if rel <= bound {
+            // At the round-off floor the residual is noise: the increment decides. If it stops
+            // decreasing, accept it when small, flagged.
+            if ni >= 3 && inc > 0.5 * rep.increments[ni - 3] {
+                if inc <= 1e-6 {
+                    rep.converged = true;
+                    rep.stagnated = true;
+                } else {
+                    rep.failure = Some(format!("stagnation at the round-off floor: |R|/|F| = {rel:.3e}, |dq|/|q| = {inc:.3e} stopped decreasing"));
+                }
+                return rep;
+            }
+        } else if k >= 4 && rel > 0.5 * rep.residuals[k - 4] {
+            if rel <= 1e3 * bound && inc <= 1e-6 {
                 rep.converged = true;
                 rep.stagnated = true;
+            } else {
+                rep.failure = Some(format!("stagnation: |R|/|F| = {rel:.3e} did not halve in 3 iterations"));
             }
             return rep;
         }
     }
+    rep.failure = Some(format!("{} iterations without convergence", set.max_iter));
     rep
 }
 
@@ -160,9 +195,9 @@ impl NewtonProblem for Statics<'_> {
 pub fn statics(sol: &mut Solution, _p: &Problem, steps: usize, tol: f64, max_iter: usize, progress: bool) -> Result<()> {
     let d = &sol.disc;
     let floor = roundoff_floor(d);
-    let set = NewtonSettings { tol: tol.max(floor), max_iter };
+    let set = NewtonSettings { tol, floor, max_iter };
     sol.criterion = format!(
-        "|R_free|_2 / max(|R_int|_2, |lambda F_ext|_2) <= max(tolerance = {tol:e}, round-off floor 200 eps (L/h_min)^3 = {floor:.3e}); stagnation within 1e3 x of it with |dq|/|q| <= 1e-10 is accepted and flagged"
+        "rel = |R_free|_2 / max(|R_int|_2, |lambda F_ext|_2) <= {tol:e}, or (after >= 1 iteration) rel <= max({tol:e}, round-off floor 200 eps (L/h_min)^3 = {floor:.3e}) and |dq|/|q| <= 1e-8; stagnation within 1e3 x of that bound with |dq|/|q| <= 1e-6 is accepted and flagged"
     );
     let mut sys = SparseSystem::new(d)?;
     let nfree = d.nfree();
@@ -194,7 +229,12 @@ pub fn statics(sol: &mut Solution, _p: &Problem, steps: usize, tol: f64, max_ite
             let mut rep = rep;
             rep.at = target;
             let last = rep.residuals.last().copied().unwrap_or(f64::NAN);
-            last_err = Some(format!("Newton failed at load factor {target:.6} after {} iterations (|R|/|F| = {last:.3e}, tolerance {:.3e})", rep.iterations, set.tol));
+            last_err = Some(format!(
+                "Newton failed at load factor {target:.6} after {} iterations (|R|/|F| = {last:.3e}, tolerance {:.3e}): {}",
+                rep.iterations,
+                set.tol.max(set.floor),
+                rep.failure.clone().unwrap_or_default()
+            ));
             sol.steps.push(rep);
             dlam *= 0.5;
             if dlam < min_dlam {
@@ -223,7 +263,7 @@ pub fn statics(sol: &mut Solution, _p: &Problem, steps: usize, tol: f64, max_ite
 /// Helper for the dynamics and modal modules: a static solve of `d` at full load from zero.
 pub(crate) fn static_state(d: &Discretization, tol: f64, max_iter: usize) -> Result<(Vec<f64>, Vec<StepReport>)> {
     let floor = roundoff_floor(d);
-    let set = NewtonSettings { tol: tol.max(floor), max_iter };
+    let set = NewtonSettings { tol, floor, max_iter };
     let mut sys = SparseSystem::new(d)?;
     let mut st = Statics { d, lambda: 0.0, q: vec![0.0; d.ndof], rg: vec![0.0; d.ndof] };
     let mut x = vec![0.0; d.nfree()];
