@@ -14,7 +14,11 @@ fn problem(n: usize) -> Problem {
         .theory(Theory::Enhanced)
         .clamp(End::Start)
         .tip_force([0.0, -200.0, 0.0])
-        .analysis(Analysis::Static { steps: 1, tolerance: 1e-8, max_iterations: 30 })
+        .analysis(Analysis::Static {
+            steps: 1,
+            tolerance: 1e-8,
+            max_iterations: 30,
+        })
 }
 
 fn bench(c: &mut Criterion) {
@@ -27,7 +31,9 @@ fn bench(c: &mut Criterion) {
         let mut r = vec![0.0; d.ndof];
         let mut vals = vec![0.0; d.nnz()];
         g.throughput(Throughput::Elements(n as u64));
-        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| b.iter(|| d.assemble(&q, &mut r, Some(&mut vals), 1.0).unwrap()));
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| d.assemble(&q, &mut r, Some(&mut vals), 1.0).unwrap())
+        });
     }
     g.finish();
     let mut g = c.benchmark_group("newton_iteration");
@@ -55,7 +61,9 @@ fn bench(c: &mut Criterion) {
     for n in [10usize, 100, 1_000, 10_000] {
         let p = problem(n);
         g.throughput(Throughput::Elements(n as u64));
-        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| b.iter(|| p.solve().unwrap()));
+        g.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| p.solve().unwrap())
+        });
     }
     g.finish();
 }

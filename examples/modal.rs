@@ -21,12 +21,19 @@ fn main() -> enbeam::Result<()> {
             .solve()?;
         println!("rotary_inertia = {rotary}: variant {}", sol.variant);
         for (k, m) in sol.modes.iter().enumerate() {
-            println!("  mode {k}: omega = {:.6} rad/s ({})", m.omega.0, m.kind.name());
+            println!(
+                "  mode {k}: omega = {:.6} rad/s ({})",
+                m.omega.0,
+                m.kind.name()
+            );
         }
     }
     let bl = [1.87510407, 4.69409113, 7.85475744];
     for (name, i) in [("w (Iy)", s.iy), ("v (Iz)", s.iz)] {
-        let f: Vec<String> = bl.iter().map(|b| format!("{:.6}", b * b / (l * l) * (s.e * i / (s.rho * s.a)).sqrt())).collect();
+        let f: Vec<String> = bl
+            .iter()
+            .map(|b| format!("{:.6}", b * b / (l * l) * (s.e * i / (s.rho * s.a)).sqrt()))
+            .collect();
         println!("Euler-Bernoulli bending in {name}: {}", f.join(", "));
     }
     Ok(())

@@ -11,7 +11,10 @@ use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Theory};
 
 fn slope(xs: &[f64], ys: &[f64]) -> f64 {
     let n = xs.len() as f64;
-    let (lx, ly): (Vec<f64>, Vec<f64>) = (xs.iter().map(|x| x.ln()).collect(), ys.iter().map(|y| y.ln()).collect());
+    let (lx, ly): (Vec<f64>, Vec<f64>) = (
+        xs.iter().map(|x| x.ln()).collect(),
+        ys.iter().map(|y| y.ln()).collect(),
+    );
     let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
     let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
     let sxx: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
@@ -35,7 +38,11 @@ fn main() -> enbeam::Result<()> {
             .theory(Theory::Enhanced)
             .clamp(End::Start)
             .tip_force([0.0, -200.0, if three_d { -100.0 } else { 0.0 }])
-            .analysis(Analysis::Static { steps: 1, tolerance: 1e-8, max_iterations: 30 });
+            .analysis(Analysis::Static {
+                steps: 1,
+                tolerance: 1e-8,
+                max_iterations: 30,
+            });
         if three_d {
             p = p.fields(FieldsChoice::ThreeD).tip_moment([50.0, 0.0, 0.0]);
         }
@@ -68,7 +75,11 @@ fn main() -> enbeam::Result<()> {
         let full = if n <= 10_000 {
             let t0 = Instant::now();
             let sol = p.solve()?;
-            Some((t0.elapsed().as_secs_f64(), sol.newton_iterations(), sol.converged))
+            Some((
+                t0.elapsed().as_secs_f64(),
+                sol.newton_iterations(),
+                sol.converged,
+            ))
         } else {
             None
         };
@@ -76,7 +87,12 @@ fn main() -> enbeam::Result<()> {
             Some((t, its, c)) => format!("{t:.3e} | {its} | {c}"),
             None => "- | - | -".into(),
         };
-        println!("| {n} | {} | {t_asm:.3e} | {:.0} | {t_it:.3e} | {:.0} | {fs} |", d.ndof, t_asm / n as f64 * 1e9, t_it / n as f64 * 1e9);
+        println!(
+            "| {n} | {} | {t_asm:.3e} | {:.0} | {t_it:.3e} | {:.0} | {fs} |",
+            d.ndof,
+            t_asm / n as f64 * 1e9,
+            t_it / n as f64 * 1e9
+        );
         ts.push(t_it);
         ns.push(n as f64);
         ta.push(t_asm);

@@ -14,7 +14,11 @@ fn main() -> enbeam::Result<()> {
             .clamp(End::Start)
             .tip_force([0.0, 0.0, -200.0])
             .tip_moment([100.0, 0.0, 0.0])
-            .analysis(Analysis::Static { steps: 2, tolerance: 1e-10, max_iterations: 30 })
+            .analysis(Analysis::Static {
+                steps: 2,
+                tolerance: 1e-10,
+                max_iterations: 30,
+            })
             .solve()?;
         let [u, v, w, g] = sol.tip();
         let r = sol.resultants_at(0.0);

@@ -25,7 +25,11 @@ pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
         _ => return None,
     };
     let rest: String = ch.collect();
-    let d = if rest.is_empty() { 0 } else { rest.parse().ok()? };
+    let d = if rest.is_empty() {
+        0
+    } else {
+        rest.parse().ok()?
+    };
     (d <= 2).then_some((f, d))
 }
 
@@ -60,6 +64,9 @@ pub struct Discretization {
     /// Global external load vector at full load.
     pub f_ext: Vec<f64>,
 }
+
+/// A sparse kernel output: pattern, values, coefficient.
+type Group<'a> = (&'a [(u8, u8)], &'a [f64], f64);
 
 /// Per-call workspace of the element loop.
 #[derive(Default)]
@@ -110,28 +117,48 @@ impl Discretization {
         let jets = info
             .jets
             .iter()
-            .map(|j| parse_jet(j).filter(|(f, _)| *f < nf).ok_or_else(|| invalid(format!("kernel {}: unknown jet `{j}`", info.name))))
+            .map(|j| {
+                parse_jet(j)
+                    .filter(|(f, _)| *f < nf)
+                    .ok_or_else(|| invalid(format!("kernel {}: unknown jet `{j}`", info.name)))
+            })
             .collect::<Result<Vec<_>>>()?;
         let ijets = info
             .inertia_jets
             .iter()
-            .map(|j| parse_jet(j).filter(|(f, d)| *f < nf && *d <= 1).ok_or_else(|| invalid(format!("kernel {}: unknown inertia jet `{j}`", info.name))))
+            .map(|j| {
+                parse_jet(j)
+                    .filter(|(f, d)| *f < nf && *d <= 1)
+                    .ok_or_else(|| {
+                        invalid(format!("kernel {}: unknown inertia jet `{j}`", info.name))
+                    })
+            })
             .collect::<Result<Vec<_>>>()?;
         // Constraints -> fixed dofs.
         let mut fixed_map: std::collections::BTreeMap<usize, f64> = Default::default();
         for end in [false, true] {
-            let at = if end { crate::problem::End::End } else { crate::problem::End::Start };
+            let at = if end {
+                crate::problem::End::End
+            } else {
+                crate::problem::End::Start
+            };
             for f in 0..nf {
                 let mut val = None;
                 let mut slope = None;
-                for c in p.constraints.iter().filter(|c| c.at == at && c.field as usize == f) {
+                for c in p
+                    .constraints
+                    .iter()
+                    .filter(|c| c.at == at && c.field as usize == f)
+                {
                     if c.slope {
                         slope = Some(c.value);
                     } else {
                         val = Some(c.value);
                     }
                 }
-                let fx = space.end_fix(end, val, slope).map_err(|m| invalid(format!("`bc` on {}: {m}", Field::ALL[f].name())))?;
+                let fx = space
+                    .end_fix(end, val, slope)
+                    .map_err(|m| invalid(format!("`bc` on {}: {m}", Field::ALL[f].name())))?;
                 for (b, v) in fx {
                     fixed_map.insert(b * nf + f, v);
                 }
@@ -177,7 +204,9 @@ impl Discretization {
             col_ptr.push(row_idx.len());
         }
         if nfree == 0 {
-            return Err(invalid("`bc`: every degree of freedom is fixed, nothing to solve"));
+            return Err(invalid(
+                "`bc`: every degree of freedom is fixed, nothing to solve",
+            ));
         }
         let mut d = Discretization {
             space,
@@ -242,7 +271,11 @@ impl Discretization {
     fn quad_points(&self, e: usize) -> impl Iterator<Item = (f64, f64)> + '_ {
         let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
         let h = b - a;
-        self.quad.0.iter().zip(&self.quad.1).map(move |(x, w)| (a + 0.5 * h * (x + 1.0), 0.5 * h * w))
+        self.quad
+            .0
+            .iter()
+            .zip(&self.quad.1)
+            .map(move |(x, w)| (a + 0.5 * h * (x + 1.0), 0.5 * h * w))
     }
 
     /// Field values and derivatives `[field][order]` at `s` from global coefficients `q`.
@@ -254,7 +287,9 @@ impl Discretization {
         let mut out = [[0.0; 3]; 4];
         for (f, o) in out.iter_mut().enumerate().take(self.nf) {
             for (d, x) in o.iter_mut().enumerate() {
-                *x = (0..self.space.local()).map(|a| q[(first + a) * self.nf + f] * lb.d(d)[a]).sum();
+                *x = (0..self.space.local())
+                    .map(|a| q[(first + a) * self.nf + f] * lb.d(d)[a])
+                    .sum();
             }
         }
         out
@@ -268,7 +303,13 @@ impl Discretization {
 
     /// Internal residual `r = int B^T N ds` (global, including fixed rows: reactions) and,
     /// if `vals` is given, the tangent `int B^T D B ds` scaled by `kscale`, added into `vals`.
-    pub fn assemble(&self, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, kscale: f64) -> Result<()> {
+    pub fn assemble(
+        &self,
+        q: &[f64],
+        r: &mut [f64],
+        vals: Option<&mut [f64]>,
+        kscale: f64,
+    ) -> Result<()> {
         r.iter_mut().for_each(|x| *x = 0.0);
         let info = self.kernel.info();
         let nf = self.nf;
@@ -276,7 +317,15 @@ impl Discretization {
         let nd = nl * nf;
         let want_k = vals.is_some();
         let mut vals = vals;
-        let mut w = Work { c: vec![0.0; nd], r: vec![0.0; nd], k: vec![0.0; nd * nd], q: vec![0.0; self.jets.len()], n: vec![0.0; self.jets.len()], t: vec![0.0; info.tangent_pattern.len()], ..Default::default() };
+        let mut w = Work {
+            c: vec![0.0; nd],
+            r: vec![0.0; nd],
+            k: vec![0.0; nd * nd],
+            q: vec![0.0; self.jets.len()],
+            n: vec![0.0; self.jets.len()],
+            t: vec![0.0; info.tangent_pattern.len()],
+            ..Default::default()
+        };
         let u1_jet = self.jets.iter().position(|&j| j == (0, 1));
         for e in 0..self.space.n_elements() {
             let first = self.space.first(e) * nf;
@@ -292,17 +341,26 @@ impl Discretization {
                     *qj = (0..nl).map(|a| w.c[a * nf + f] * b[a]).sum();
                 }
                 if let Some(i) = u1_jet {
-                    if !(1.0 + w.q[i] > 0.0) {
-                        return Err(Error::Inadmissible { s, what: format!("1 + u' = {} <= 0", 1.0 + w.q[i]) });
+                    if (1.0 + w.q[i]).is_nan() || 1.0 + w.q[i] <= 0.0 {
+                        return Err(Error::Inadmissible {
+                            s,
+                            what: format!("1 + u' = {} <= 0", 1.0 + w.q[i]),
+                        });
                     }
                 }
                 if want_k {
-                    self.kernel.stress_tangent(&w.q, &self.consts, &mut w.n, &mut w.t);
+                    self.kernel
+                        .stress_tangent(&w.q, &self.consts, &mut w.n, &mut w.t);
                 } else {
                     self.kernel.stress(&w.q, &self.consts, &mut w.n);
                 }
-                if w.n.iter().any(|x| !x.is_finite()) || (want_k && w.t.iter().any(|x| !x.is_finite())) {
-                    return Err(Error::Inadmissible { s, what: "non-finite stress".into() });
+                if w.n.iter().any(|x| !x.is_finite())
+                    || (want_k && w.t.iter().any(|x| !x.is_finite()))
+                {
+                    return Err(Error::Inadmissible {
+                        s,
+                        what: "non-finite stress".into(),
+                    });
                 }
                 for (j, &(f, d)) in self.jets.iter().enumerate() {
                     let nj = wt * w.n[j];
@@ -361,7 +419,15 @@ impl Discretization {
     /// `cm M + cg G + ck K_inertia` to `vals`. With rotary inertia switched off, the kernel
     /// is called with `Iy = Iz = 0` and the linear torsional inertia `rho (Iy + Iz) gamma_tt`
     /// is added here, so torsion keeps its polar inertia.
-    pub fn assemble_inertia(&self, qd: &[f64], qv: &[f64], qa: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, co: InertiaCoeffs) -> Result<()> {
+    pub fn assemble_inertia(
+        &self,
+        qd: &[f64],
+        qv: &[f64],
+        qa: &[f64],
+        r: &mut [f64],
+        vals: Option<&mut [f64]>,
+        co: InertiaCoeffs,
+    ) -> Result<()> {
         let info = self.kernel.info();
         if !info.dynamic {
             return Err(invalid(format!("kernel {} has no inertia", info.name)));
@@ -418,17 +484,31 @@ impl Discretization {
                     w.qa[j] = z;
                 }
                 if let Some(i) = u1_jet {
-                    if !(1.0 + w.qd[i] > 0.0) {
-                        return Err(Error::Inadmissible { s, what: format!("1 + u' = {} <= 0", 1.0 + w.qd[i]) });
+                    if (1.0 + w.qd[i]).is_nan() || 1.0 + w.qd[i] <= 0.0 {
+                        return Err(Error::Inadmissible {
+                            s,
+                            what: format!("1 + u' = {} <= 0", 1.0 + w.qd[i]),
+                        });
                     }
                 }
                 w.fi.iter_mut().for_each(|x| *x = 0.0);
                 w.m.iter_mut().for_each(|x| *x = 0.0);
                 w.gy.iter_mut().for_each(|x| *x = 0.0);
                 w.st.iter_mut().for_each(|x| *x = 0.0);
-                self.kernel.inertia(&w.qd, &w.qv, &w.qa, &consts, &mut w.fi, &mut w.m, &mut w.gy, &mut w.st);
-                if w.fi.iter().chain(&w.m).chain(&w.gy).chain(&w.st).any(|x| !x.is_finite()) {
-                    return Err(Error::Inadmissible { s, what: "non-finite inertia".into() });
+                self.kernel.inertia(
+                    &w.qd, &w.qv, &w.qa, &consts, &mut w.fi, &mut w.m, &mut w.gy, &mut w.st,
+                );
+                if w.fi
+                    .iter()
+                    .chain(&w.m)
+                    .chain(&w.gy)
+                    .chain(&w.st)
+                    .any(|x| !x.is_finite())
+                {
+                    return Err(Error::Inadmissible {
+                        s,
+                        what: "non-finite inertia".into(),
+                    });
                 }
                 for (j, &(f, d)) in self.ijets.iter().enumerate() {
                     let fj = wt * w.fi[j];
@@ -446,7 +526,11 @@ impl Discretization {
                     }
                 }
                 if want_k {
-                    let groups: [(&[(u8, u8)], &[f64], f64); 3] = [(info.mass_pattern, &w.m, co.cm), (info.gyro_pattern, &w.gy, co.cg), (info.inertia_stiffness_pattern, &w.st, co.ck)];
+                    let groups: [Group; 3] = [
+                        (info.mass_pattern, &w.m, co.cm),
+                        (info.gyro_pattern, &w.gy, co.cg),
+                        (info.inertia_stiffness_pattern, &w.st, co.ck),
+                    ];
                     for (pat, v, coef) in groups {
                         if coef == 0.0 {
                             continue;
@@ -471,7 +555,8 @@ impl Discretization {
                         let b = w.lb.d(0);
                         for a in 0..nl {
                             for c in 0..nl {
-                                w.k[(a * nf + 3) * nd + c * nf + 3] += wt * polar * co.cm * b[a] * b[c];
+                                w.k[(a * nf + 3) * nd + c * nf + 3] +=
+                                    wt * polar * co.cm * b[a] * b[c];
                             }
                         }
                     }
@@ -494,7 +579,12 @@ impl Discretization {
         let nl = self.space.local();
         let mut f = vec![0.0; self.ndof];
         let mut lb = LocalBasis::default();
-        let dist = [p.distributed[0], p.distributed[1], p.distributed[2] - p.section.rho * p.section.a * p.gravity, p.distributed_torque];
+        let dist = [
+            p.distributed[0],
+            p.distributed[1],
+            p.distributed[2] - p.section.rho * p.section.a * p.gravity,
+            p.distributed_torque,
+        ];
         let nq = self.quad.0.len() + 3;
         let (xs, ws) = gauss_legendre(nq);
         for e in 0..self.space.n_elements() {
@@ -556,8 +646,18 @@ impl SparseSystem {
     /// The system for a discretisation's pattern (values zero).
     pub fn new(d: &Discretization) -> Result<SparseSystem> {
         let n = d.nfree();
-        let sym = SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
-        Ok(SparseSystem { sym, col_ptr: d.col_ptr.clone(), row_idx: d.row_idx.clone(), scaled: vec![0.0; d.nnz()], diag: vec![1.0; n], lu_sym: None, vals: vec![0.0; d.nnz()], factorizations: 0 })
+        let sym =
+            SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
+        Ok(SparseSystem {
+            sym,
+            col_ptr: d.col_ptr.clone(),
+            row_idx: d.row_idx.clone(),
+            scaled: vec![0.0; d.nnz()],
+            diag: vec![1.0; n],
+            lu_sym: None,
+            vals: vec![0.0; d.nnz()],
+            factorizations: 0,
+        })
     }
 
     /// Sets all values to zero.
@@ -571,7 +671,10 @@ impl SparseSystem {
     /// level of the conditioning of the problem rather than of its units.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
         if self.lu_sym.is_none() {
-            self.lu_sym = Some(SymbolicLu::try_new(self.sym.as_ref()).map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?);
+            self.lu_sym = Some(
+                SymbolicLu::try_new(self.sym.as_ref())
+                    .map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?,
+            );
         }
         let n = self.diag.len();
         for c in 0..n {
@@ -594,7 +697,13 @@ impl SparseSystem {
             *r *= d;
         }
         let mat = SparseColMatRef::new(self.sym.as_ref(), &self.scaled);
-        let lu = Lu::try_new_with_symbolic(self.lu_sym.clone().expect("set above"), mat).map_err(|e| Error::Linear(format!("singular tangent ({e:?}): is the beam restrained against rigid motion?")))?;
+        let lu = Lu::try_new_with_symbolic(self.lu_sym.clone().expect("set above"), mat).map_err(
+            |e| {
+                Error::Linear(format!(
+                    "singular tangent ({e:?}): is the beam restrained against rigid motion?"
+                ))
+            },
+        )?;
         self.factorizations += 1;
         use faer::linalg::solvers::SolveCore;
         let n = rhs.len();

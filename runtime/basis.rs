@@ -108,12 +108,22 @@ impl Space {
         let nodes = mesh.nodes.clone();
         let ne = nodes.len() - 1;
         match kind {
-            BasisKind::Hermite => Space { kind, n_basis: 2 * (ne + 1), nodes, knots: vec![] },
+            BasisKind::Hermite => Space {
+                kind,
+                n_basis: 2 * (ne + 1),
+                nodes,
+                knots: vec![],
+            },
             BasisKind::BSpline { degree: p } => {
                 let mut knots = vec![nodes[0]; p];
                 knots.extend_from_slice(&nodes);
                 knots.extend(std::iter::repeat_n(nodes[ne], p));
-                Space { kind, n_basis: ne + p, nodes, knots }
+                Space {
+                    kind,
+                    n_basis: ne + p,
+                    nodes,
+                    knots,
+                }
             }
         }
     }
@@ -151,7 +161,12 @@ impl Space {
     /// vector): the end value is the end coefficient and the slope is `p / dx` times the
     /// difference of the last two coefficients, so a slope can only be prescribed together
     /// with the value (a slope alone would be a two-coefficient constraint; refused).
-    pub fn end_fix(&self, end: bool, value: Option<f64>, slope: Option<f64>) -> Result<Vec<(usize, f64)>, &'static str> {
+    pub fn end_fix(
+        &self,
+        end: bool,
+        value: Option<f64>,
+        slope: Option<f64>,
+    ) -> Result<Vec<(usize, f64)>, &'static str> {
         let n = self.n_basis;
         match self.kind {
             BasisKind::Hermite => {
@@ -167,7 +182,12 @@ impl Space {
             }
             BasisKind::BSpline { degree: p } => {
                 let (iv, is, dx, sign) = if end {
-                    (n - 1, n - 2, self.knots[n + p - 1] - self.knots[n - 1], -1.0)
+                    (
+                        n - 1,
+                        n - 2,
+                        self.knots[n + p - 1] - self.knots[n - 1],
+                        -1.0,
+                    )
                 } else {
                     (0, 1, self.knots[p + 1] - self.knots[1], 1.0)
                 };
@@ -184,7 +204,10 @@ impl Space {
     /// Element containing `s` (clamped to the mesh).
     pub fn element_of(&self, s: f64) -> usize {
         let ne = self.n_elements();
-        match self.nodes.binary_search_by(|x| x.partial_cmp(&s).unwrap_or(std::cmp::Ordering::Less)) {
+        match self
+            .nodes
+            .binary_search_by(|x| x.partial_cmp(&s).unwrap_or(std::cmp::Ordering::Less))
+        {
             Ok(i) => i.min(ne - 1),
             Err(i) => i.saturating_sub(1).min(ne - 1),
         }
@@ -267,7 +290,11 @@ impl Space {
                     d = a[s2][0] * ndu[rk as usize][pk];
                 }
                 let j1 = if rk >= -1 { 1 } else { (-rk) as usize };
-                let j2 = if (r as isize - 1) <= pk as isize { k - 1 } else { p - r };
+                let j2 = if (r as isize - 1) <= pk as isize {
+                    k - 1
+                } else {
+                    p - r
+                };
                 for j in j1..=j2 {
                     let idx = (rk + j as isize) as usize;
                     a[s2][j] = (a[s1][j] - a[s1][j - 1]) / ndu[pk + 1][idx];
@@ -301,7 +328,11 @@ mod tests {
 
     #[test]
     fn end_fix_imposes_value_and_slope() {
-        for kind in [BasisKind::Hermite, BasisKind::BSpline { degree: 2 }, BasisKind::BSpline { degree: 4 }] {
+        for kind in [
+            BasisKind::Hermite,
+            BasisKind::BSpline { degree: 2 },
+            BasisKind::BSpline { degree: 4 },
+        ] {
             let mesh = Mesh::graded(2.0, 5, 2.0).unwrap();
             let sp = Space::new(kind, &mesh);
             let mut lb = LocalBasis::default();
@@ -334,8 +365,14 @@ mod tests {
                 let h = 1e-6;
                 sp.eval(e, s + h, &mut lb2);
                 for a in 0..sp.local() {
-                    assert!(((lb2.d0[a] - lb.d0[a]) / h - lb.d1[a]).abs() < 1e-3 * (1.0 + lb.d1[a].abs()));
-                    assert!(((lb2.d1[a] - lb.d1[a]) / h - lb.d2[a]).abs() < 1e-2 * (1.0 + lb.d2[a].abs()));
+                    assert!(
+                        ((lb2.d0[a] - lb.d0[a]) / h - lb.d1[a]).abs()
+                            < 1e-3 * (1.0 + lb.d1[a].abs())
+                    );
+                    assert!(
+                        ((lb2.d1[a] - lb.d1[a]) / h - lb.d2[a]).abs()
+                            < 1e-2 * (1.0 + lb.d2[a].abs())
+                    );
                 }
             }
         }

@@ -7,6 +7,8 @@
 //! ([`scene`]) or the [`Problem`] builder; results are a typed [`Solution`] and files
 //! ([`output`]).
 #![warn(missing_docs)]
+// Index loops over local basis functions read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
 pub mod basis;
@@ -26,5 +28,7 @@ pub mod solve;
 pub mod generated;
 
 pub use error::{Error, Result};
-pub use problem::{Analysis, End, Field, FieldsChoice, Initial, PointLoad, Problem, Section, Theory};
+pub use problem::{
+    Analysis, End, Field, FieldsChoice, Initial, PointLoad, Problem, Section, Theory,
+};
 pub use solution::Solution;

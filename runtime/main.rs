@@ -26,7 +26,11 @@ const EQUATIONS_JSON: &str = include_str!("../generated/equations.json");
 const EQUATIONS_TEX: &str = include_str!("../generated/equations.tex");
 
 #[derive(Parser)]
-#[command(name = "enbeam", version, about = "Enhanced nonlinear 3D Euler-Bernoulli beam: Galerkin FE solver")]
+#[command(
+    name = "enbeam",
+    version,
+    about = "Enhanced nonlinear 3D Euler-Bernoulli beam: Galerkin FE solver"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Option<Cmd>,
@@ -101,12 +105,23 @@ fn main() -> ExitCode {
     let res = match cli.cmd {
         None => solve_default(),
         Some(Cmd::Solve { scene, out }) => solve(scene.as_deref(), out.as_deref()),
-        Some(Cmd::Kernels { cmd: KernelsCmd::List }) => {
+        Some(Cmd::Kernels {
+            cmd: KernelsCmd::List,
+        }) => {
             kernels_list();
             Ok(())
         }
-        Some(Cmd::Eval { theory, planar, input, tangent }) => eval(&theory, planar, &input, tangent).map_err(bad),
-        Some(Cmd::Equations { theory, planar, format }) => equations(&theory, planar, format).map_err(bad),
+        Some(Cmd::Eval {
+            theory,
+            planar,
+            input,
+            tangent,
+        }) => eval(&theory, planar, &input, tangent).map_err(bad),
+        Some(Cmd::Equations {
+            theory,
+            planar,
+            format,
+        }) => equations(&theory, planar, format).map_err(bad),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,
@@ -119,31 +134,76 @@ fn main() -> ExitCode {
 
 fn print_summary(sol: &enbeam::Solution) {
     println!("variant    {}", sol.variant);
-    println!("analysis   {} ({} elements, {} dofs, {:?})", sol.analysis, sol.disc.space.n_elements(), sol.disc.ndof, sol.disc.space.kind);
+    println!(
+        "analysis   {} ({} elements, {} dofs, {:?})",
+        sol.analysis,
+        sol.disc.space.n_elements(),
+        sol.disc.ndof,
+        sol.disc.space.kind
+    );
     println!("converged  {}", sol.converged);
     if let Some(m) = &sol.message {
         println!("message    {m}");
     }
     let t = sol.tip();
-    println!("tip        u = {:.6e}  v = {:.6e}  w = {:.6e}  gamma = {:.6e}", t[0], t[1], t[2], t[3]);
+    println!(
+        "tip        u = {:.6e}  v = {:.6e}  w = {:.6e}  gamma = {:.6e}",
+        t[0], t[1], t[2], t[3]
+    );
     if !sol.steps.is_empty() {
-        let last = sol.steps.iter().rev().find(|s| s.converged).or(sol.steps.last()).expect("nonempty");
-        println!("newton     {} steps, {} iterations, last |R|/|F| = {:.3e}", sol.steps.len(), sol.newton_iterations(), last.residuals.last().copied().unwrap_or(f64::NAN));
+        let last = sol
+            .steps
+            .iter()
+            .rev()
+            .find(|s| s.converged)
+            .or(sol.steps.last())
+            .expect("nonempty");
+        println!(
+            "newton     {} steps, {} iterations, last |R|/|F| = {:.3e}",
+            sol.steps.len(),
+            sol.newton_iterations(),
+            last.residuals.last().copied().unwrap_or(f64::NAN)
+        );
     }
     if !sol.modes.is_empty() {
-        let f: Vec<String> = sol.modes.iter().map(|m| if m.kind == enbeam::solution::ModeKind::Stable { format!("{:.4}", m.omega.0) } else { format!("{}({:.4}{:+.4}i)", m.kind.name(), m.omega.0, m.omega.1) }).collect();
+        let f: Vec<String> = sol
+            .modes
+            .iter()
+            .map(|m| {
+                if m.kind == enbeam::solution::ModeKind::Stable {
+                    format!("{:.4}", m.omega.0)
+                } else {
+                    format!("{}({:.4}{:+.4}i)", m.kind.name(), m.omega.0, m.omega.1)
+                }
+            })
+            .collect();
         println!("omega      {} rad/s", f.join(", "));
     }
-    println!("time       {:.3} s (assembly {:.3} s, linear {:.3} s)", sol.timings.total, sol.timings.assembly, sol.timings.linear);
+    println!(
+        "time       {:.3} s (assembly {:.3} s, linear {:.3} s)",
+        sol.timings.total, sol.timings.assembly, sol.timings.linear
+    );
 }
 
 fn solve_default() -> Result<(), Fail> {
-    let scene = Scene::parse(DEFAULT_SCENE).context("embedded default scene").map_err(bad)?;
-    println!("enbeam {}: default scene (3D cantilever, tip force and tip torque, enhanced theory)", env!("CARGO_PKG_VERSION"));
-    let sol = enbeam::solve::solve_with(&scene.problem, enbeam::solve::SolveOptions { progress: true }).map_err(|e| Fail(1, e.into()))?;
+    let scene = Scene::parse(DEFAULT_SCENE)
+        .context("embedded default scene")
+        .map_err(bad)?;
+    println!(
+        "enbeam {}: default scene (3D cantilever, tip force and tip torque, enhanced theory)",
+        env!("CARGO_PKG_VERSION")
+    );
+    let sol = enbeam::solve::solve_with(
+        &scene.problem,
+        enbeam::solve::SolveOptions { progress: true },
+    )
+    .map_err(|e| Fail(1, e.into()))?;
     print_summary(&sol);
     if !sol.converged {
-        return Err(Fail(1, anyhow!("{}", sol.message.clone().unwrap_or_default())));
+        return Err(Fail(
+            1,
+            anyhow!("{}", sol.message.clone().unwrap_or_default()),
+        ));
     }
     Ok(())
 }
@@ -153,17 +213,35 @@ fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
         Some(p) => Scene::from_file(p).map_err(|e| bad(e.into()))?,
         None => Scene::parse(DEFAULT_SCENE).map_err(|e| bad(e.into()))?,
     };
-    let dir: PathBuf = out.map(Path::to_path_buf).or_else(|| sc.output_dir.as_ref().map(PathBuf::from)).unwrap_or_else(|| PathBuf::from("out"));
-    let sol = match enbeam::solve::solve_with(&sc.problem, enbeam::solve::SolveOptions { progress: true }) {
+    let dir: PathBuf = out
+        .map(Path::to_path_buf)
+        .or_else(|| sc.output_dir.as_ref().map(PathBuf::from))
+        .unwrap_or_else(|| PathBuf::from("out"));
+    let sol = match enbeam::solve::solve_with(
+        &sc.problem,
+        enbeam::solve::SolveOptions { progress: true },
+    ) {
         Ok(s) => s,
-        Err(e @ enbeam::Error::Invalid(_)) | Err(e @ enbeam::Error::UnknownVariant { .. }) => return Err(bad(e.into())),
+        Err(e @ enbeam::Error::Invalid(_)) | Err(e @ enbeam::Error::UnknownVariant { .. }) => {
+            return Err(bad(e.into()))
+        }
         Err(e) => return Err(Fail(1, e.into())),
     };
     print_summary(&sol);
     enbeam::output::write_all(&sol, &dir).map_err(|e| Fail(1, e.into()))?;
-    println!("outputs    {}/{{summary.json, fields.csv, beam.vtk, plot.png}}", dir.display());
+    println!(
+        "outputs    {}/{{summary.json, fields.csv, beam.vtk, plot.png}}",
+        dir.display()
+    );
     if !sol.converged {
-        return Err(Fail(1, anyhow!("{} (written to {})", sol.message.clone().unwrap_or_default(), dir.display())));
+        return Err(Fail(
+            1,
+            anyhow!(
+                "{} (written to {})",
+                sol.message.clone().unwrap_or_default(),
+                dir.display()
+            ),
+        ));
     }
     Ok(())
 }
@@ -172,7 +250,8 @@ fn kernels_list() {
     println!("{:<24} {:<8} {:<7} {:<7} {:>10} {:>10} {:>6} {:>5} {:>5} {:>5}  jets / inertia jets / aliases", "variant", "theory", "fields", "inertia", "ops before", "ops after", "nnz_t", "nnz_m", "nnz_g", "nnz_k");
     for k in enbeam::generated::KERNELS {
         let i = k.info();
-        let ops = |o: &enbeam::kernel::OpCounts| o.adds + o.muls + o.divs + o.sqrts + o.transcendental;
+        let ops =
+            |o: &enbeam::kernel::OpCounts| o.adds + o.muls + o.divs + o.sqrts + o.transcendental;
         println!(
             "{:<24} {:<8} {:<7} {:<7} {:>10} {:>10} {:>6} {:>5} {:>5} {:>5}  [{}] / [{}] / [{}]",
             i.name,
@@ -211,14 +290,19 @@ const THEORIES: [&str; 4] = ["enhanced", "naive", "linear", "exact"];
 
 fn check_theory(t: &str) -> anyhow::Result<()> {
     if !THEORIES.contains(&t) {
-        bail!("`--theory {t}` is not allowed; allowed values: {}", THEORIES.join(", "));
+        bail!(
+            "`--theory {t}` is not allowed; allowed values: {}",
+            THEORIES.join(", ")
+        );
     }
     Ok(())
 }
 
 fn num(v: Option<&Value>, key: &str) -> anyhow::Result<f64> {
     let v = v.ok_or_else(|| anyhow!("missing key `{key}`"))?;
-    let x = v.as_f64().ok_or_else(|| anyhow!("`{key}` must be a number, found {v}"))?;
+    let x = v
+        .as_f64()
+        .ok_or_else(|| anyhow!("`{key}` must be a number, found {v}"))?;
     if !x.is_finite() {
         bail!("`{key}` must be a finite number, found {x}");
     }
@@ -229,11 +313,19 @@ fn eval(theory: &str, planar: bool, input: &Path, want_tangent: bool) -> anyhow:
     check_theory(theory)?;
     let name = format!("{theory}_{}_static", if planar { "planar" } else { "3d" });
     let kernel: &dyn PointKernel = enbeam::problem::find_kernel(&name)?;
-    let text = std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
-    let v: Value = serde_json::from_str(&text).with_context(|| format!("{}: invalid JSON", input.display()))?;
-    let obj = v.as_object().ok_or_else(|| anyhow!("the input must be a JSON object with keys `section` and `states`"))?;
-    let sec = obj.get("section").ok_or_else(|| anyhow!("missing key `section`"))?;
-    let sec = sec.as_object().ok_or_else(|| anyhow!("`section` must be an object"))?;
+    let text =
+        std::fs::read_to_string(input).with_context(|| format!("reading {}", input.display()))?;
+    let v: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: invalid JSON", input.display()))?;
+    let obj = v.as_object().ok_or_else(|| {
+        anyhow!("the input must be a JSON object with keys `section` and `states`")
+    })?;
+    let sec = obj
+        .get("section")
+        .ok_or_else(|| anyhow!("missing key `section`"))?;
+    let sec = sec
+        .as_object()
+        .ok_or_else(|| anyhow!("`section` must be an object"))?;
     let c = enbeam::kernel::SectionConstants {
         e: num(sec.get("E"), "section.E")?,
         g: num(sec.get("G"), "section.G")?,
@@ -245,17 +337,30 @@ fn eval(theory: &str, planar: bool, input: &Path, want_tangent: bool) -> anyhow:
             None => 0.0,
         },
     };
-    let states = obj.get("states").ok_or_else(|| anyhow!("missing key `states`"))?;
-    let states = states.as_array().ok_or_else(|| anyhow!("`states` must be an array"))?;
+    let states = obj
+        .get("states")
+        .ok_or_else(|| anyhow!("missing key `states`"))?;
+    let states = states
+        .as_array()
+        .ok_or_else(|| anyhow!("`states` must be an array"))?;
     let info = kernel.info();
     let nj = info.jets.len();
     let mut stress = vec![];
     let mut tangent = vec![];
     for (i, s) in states.iter().enumerate() {
-        let so = s.as_object().ok_or_else(|| anyhow!("`states[{i}]` must be an object"))?;
-        let q = info.jets.iter().map(|j| num(so.get(*j), &format!("states[{i}].{j}"))).collect::<anyhow::Result<Vec<f64>>>()?;
+        let so = s
+            .as_object()
+            .ok_or_else(|| anyhow!("`states[{i}]` must be an object"))?;
+        let q = info
+            .jets
+            .iter()
+            .map(|j| num(so.get(*j), &format!("states[{i}].{j}")))
+            .collect::<anyhow::Result<Vec<f64>>>()?;
         if q[0] <= -1.0 {
-            bail!("`states[{i}].u1` = {} is inadmissible: 1 + u1 must be > 0", q[0]);
+            bail!(
+                "`states[{i}].u1` = {} is inadmissible: 1 + u1 must be > 0",
+                q[0]
+            );
         }
         let mut n = vec![0.0; nj];
         let mut t = vec![0.0; info.tangent_pattern.len()];
@@ -282,9 +387,19 @@ fn equations(theory: &str, planar: bool, format: Format) -> anyhow::Result<()> {
     check_theory(theory)?;
     let fields = if planar { "planar" } else { "3d" };
     let select = || -> anyhow::Result<Value> {
-        let all: Value = serde_json::from_str(EQUATIONS_JSON).context("generated/equations.json is not valid JSON")?;
-        let arr = all.as_array().ok_or_else(|| anyhow!("generated/equations.json must be an array"))?;
-        let planar_alias = |t: &str| if planar && t == "naive" { "enhanced" } else { t }.to_string();
+        let all: Value = serde_json::from_str(EQUATIONS_JSON)
+            .context("generated/equations.json is not valid JSON")?;
+        let arr = all
+            .as_array()
+            .ok_or_else(|| anyhow!("generated/equations.json must be an array"))?;
+        let planar_alias = |t: &str| {
+            if planar && t == "naive" {
+                "enhanced"
+            } else {
+                t
+            }
+            .to_string()
+        };
         arr.iter()
             .find(|o| o["fields"] == fields && (o["theory"] == theory || (planar && planar_alias(o["theory"].as_str().unwrap_or("")) == planar_alias(theory))))
             .cloned()
@@ -299,7 +414,12 @@ fn equations(theory: &str, planar: bool, format: Format) -> anyhow::Result<()> {
                 if let Some(m) = o[group].as_object() {
                     println!("## {group}");
                     for (k, v) in m {
-                        println!("{k} = {}", v.as_str().map(str::to_string).unwrap_or_else(|| v.to_string()));
+                        println!(
+                            "{k} = {}",
+                            v.as_str()
+                                .map(str::to_string)
+                                .unwrap_or_else(|| v.to_string())
+                        );
                     }
                 }
             }

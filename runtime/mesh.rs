@@ -25,16 +25,24 @@ impl Mesh {
     /// Geometrically graded mesh: the last element is `ratio` times as long as the first.
     pub fn graded(length: f64, elements: usize, ratio: f64) -> Result<Mesh> {
         if !(length.is_finite() && length > 0.0) {
-            return Err(invalid(format!("beam.length must be a positive finite number, got {length}")));
+            return Err(invalid(format!(
+                "beam.length must be a positive finite number, got {length}"
+            )));
         }
         if elements == 0 {
             return Err(invalid("mesh.elements must be at least 1"));
         }
         if !(ratio.is_finite() && ratio > 0.0) {
-            return Err(invalid(format!("mesh.grading must be a positive finite number, got {ratio}")));
+            return Err(invalid(format!(
+                "mesh.grading must be a positive finite number, got {ratio}"
+            )));
         }
         let n = elements;
-        let q = if n > 1 { ratio.powf(1.0 / (n as f64 - 1.0)) } else { 1.0 };
+        let q = if n > 1 {
+            ratio.powf(1.0 / (n as f64 - 1.0))
+        } else {
+            1.0
+        };
         let mut h: Vec<f64> = (0..n).map(|i| q.powi(i as i32)).collect();
         let total: f64 = h.iter().sum();
         h.iter_mut().for_each(|x| *x *= length / total);
@@ -56,6 +64,9 @@ impl Mesh {
 
     /// Smallest element length.
     pub fn h_min(&self) -> f64 {
-        self.nodes.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min)
+        self.nodes
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min)
     }
 }

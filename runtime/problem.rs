@@ -97,17 +97,38 @@ impl Section {
     pub fn circle(e: f64, g: f64, rho: f64, radius: f64) -> Section {
         let a = std::f64::consts::PI * radius * radius;
         let i = std::f64::consts::PI * radius.powi(4) / 4.0;
-        Section { e, g, rho, a, iy: i, iz: i }
+        Section {
+            e,
+            g,
+            rho,
+            a,
+            iy: i,
+            iz: i,
+        }
     }
 
     /// Solid rectangle, width `b` along y and height `h` along z.
     pub fn rectangle(e: f64, g: f64, rho: f64, b: f64, h: f64) -> Section {
-        Section { e, g, rho, a: b * h, iy: b * h.powi(3) / 12.0, iz: h * b.powi(3) / 12.0 }
+        Section {
+            e,
+            g,
+            rho,
+            a: b * h,
+            iy: b * h.powi(3) / 12.0,
+            iz: h * b.powi(3) / 12.0,
+        }
     }
 
     /// The kernel's constants.
     pub fn constants(&self) -> SectionConstants {
-        SectionConstants { e: self.e, g: self.g, a: self.a, iy: self.iy, iz: self.iz, rho: self.rho }
+        SectionConstants {
+            e: self.e,
+            g: self.g,
+            a: self.a,
+            iy: self.iy,
+            iz: self.iz,
+            rho: self.rho,
+        }
     }
 }
 
@@ -201,12 +222,20 @@ pub enum Analysis {
 impl Analysis {
     /// Default static analysis.
     pub fn statics() -> Analysis {
-        Analysis::Static { steps: 1, tolerance: 1e-10, max_iterations: 30 }
+        Analysis::Static {
+            steps: 1,
+            tolerance: 1e-10,
+            max_iterations: 30,
+        }
     }
 
     /// Default modal analysis with `modes` modes.
     pub fn modal(modes: usize) -> Analysis {
-        Analysis::Modal { modes, prestress: false, tolerance: 1e-10 }
+        Analysis::Modal {
+            modes,
+            prestress: false,
+            tolerance: 1e-10,
+        }
     }
 
     /// Name: `static`, `dynamic` or `modal`.
@@ -353,33 +382,69 @@ impl Problem {
     }
     /// Clamp an end: all fields and the slopes `v'`, `w'` zero.
     pub fn clamp(self, at: End) -> Self {
-        self.fix(at, &[(Field::U, false), (Field::V, false), (Field::W, false), (Field::Gamma, false), (Field::V, true), (Field::W, true)])
+        self.fix(
+            at,
+            &[
+                (Field::U, false),
+                (Field::V, false),
+                (Field::W, false),
+                (Field::Gamma, false),
+                (Field::V, true),
+                (Field::W, true),
+            ],
+        )
     }
     /// Pin an end: all fields zero, slopes free.
     pub fn pin(self, at: End) -> Self {
-        self.fix(at, &[(Field::U, false), (Field::V, false), (Field::W, false), (Field::Gamma, false)])
+        self.fix(
+            at,
+            &[
+                (Field::U, false),
+                (Field::V, false),
+                (Field::W, false),
+                (Field::Gamma, false),
+            ],
+        )
     }
     /// Fix fields (`false`) or slopes (`true`) at an end to zero.
     pub fn fix(mut self, at: End, what: &[(Field, bool)]) -> Self {
         for &(field, slope) in what {
-            self.constraints.push(Constraint { at, field, slope, value: 0.0 });
+            self.constraints.push(Constraint {
+                at,
+                field,
+                slope,
+                value: 0.0,
+            });
         }
         self
     }
     /// Prescribe a field value or slope at an end.
     pub fn prescribe(mut self, at: End, field: Field, slope: bool, value: f64) -> Self {
-        self.constraints.push(Constraint { at, field, slope, value });
+        self.constraints.push(Constraint {
+            at,
+            field,
+            slope,
+            value,
+        });
         self
     }
     /// Force at `s = L`.
     pub fn tip_force(self, force: [f64; 3]) -> Self {
         let l = self.length;
-        self.point_load(PointLoad { s: l, force, moment: [0.0; 3] })
+        self.point_load(PointLoad {
+            s: l,
+            force,
+            moment: [0.0; 3],
+        })
     }
     /// Moment at `s = L`.
     pub fn tip_moment(self, moment: [f64; 3]) -> Self {
         let l = self.length;
-        self.point_load(PointLoad { s: l, force: [0.0; 3], moment })
+        self.point_load(PointLoad {
+            s: l,
+            force: [0.0; 3],
+            moment,
+        })
     }
     /// A point load.
     pub fn point_load(mut self, p: PointLoad) -> Self {
@@ -413,7 +478,9 @@ impl Problem {
             if x.is_finite() && x > 0.0 {
                 Ok(())
             } else {
-                Err(invalid(format!("`{key}` must be a positive finite number, got {x}")))
+                Err(invalid(format!(
+                    "`{key}` must be a positive finite number, got {x}"
+                )))
             }
         };
         let fin = |x: f64, key: &str| -> Result<()> {
@@ -431,7 +498,10 @@ impl Problem {
         pos(s.iy, "section.Iy")?;
         pos(s.iz, "section.Iz")?;
         if !(s.rho.is_finite() && s.rho >= 0.0) {
-            return Err(invalid(format!("`section.rho` must be a non-negative finite number, got {}", s.rho)));
+            return Err(invalid(format!(
+                "`section.rho` must be a non-negative finite number, got {}",
+                s.rho
+            )));
         }
         if self.elements == 0 {
             return Err(invalid("`mesh.elements` must be at least 1"));
@@ -441,16 +511,22 @@ impl Problem {
         }
         if let BasisKind::BSpline { degree } = self.basis {
             if !(2..=8).contains(&degree) {
-                return Err(invalid(format!("`mesh.degree` must be in 2..=8 for basis = \"bspline\", got {degree}")));
+                return Err(invalid(format!(
+                    "`mesh.degree` must be in 2..=8 for basis = \"bspline\", got {degree}"
+                )));
             }
             if self.elements < 2 {
-                return Err(invalid("`mesh.elements` must be at least 2 for basis = \"bspline\""));
+                return Err(invalid(
+                    "`mesh.elements` must be at least 2 for basis = \"bspline\"",
+                ));
             }
         }
         pos(self.grading, "mesh.grading")?;
         if let Some(q) = self.quadrature {
             if !(1..=20).contains(&q) {
-                return Err(invalid(format!("`mesh.quadrature` must be in 1..=20, got {q}")));
+                return Err(invalid(format!(
+                    "`mesh.quadrature` must be in 1..=20, got {q}"
+                )));
             }
         }
         fin(self.gravity, "model.gravity")?;
@@ -459,7 +535,10 @@ impl Problem {
         }
         for p in &self.point_loads {
             if !(p.s.is_finite() && p.s >= 0.0 && p.s <= self.length) {
-                return Err(invalid(format!("`load.at` must be \"start\", \"end\" or a number in [0, {}], got {}", self.length, p.s)));
+                return Err(invalid(format!(
+                    "`load.at` must be \"start\", \"end\" or a number in [0, {}], got {}",
+                    self.length, p.s
+                )));
             }
             for x in p.force {
                 fin(x, "load.force")?;
@@ -473,7 +552,11 @@ impl Problem {
         }
         fin(self.distributed_torque, "load.distributed_torque")?;
         match self.analysis {
-            Analysis::Static { steps, tolerance, max_iterations } => {
+            Analysis::Static {
+                steps,
+                tolerance,
+                max_iterations,
+            } => {
                 if steps == 0 {
                     return Err(invalid("`analysis.steps` must be at least 1"));
                 }
@@ -482,19 +565,31 @@ impl Problem {
                     return Err(invalid("`analysis.max_iterations` must be at least 1"));
                 }
             }
-            Analysis::Dynamic { dt, t_end, rho_inf, tolerance, .. } => {
+            Analysis::Dynamic {
+                dt,
+                t_end,
+                rho_inf,
+                tolerance,
+                ..
+            } => {
                 pos(dt, "analysis.dt")?;
                 pos(t_end, "analysis.t_end")?;
                 pos(tolerance, "analysis.tolerance")?;
                 if !(0.0..=1.0).contains(&rho_inf) {
-                    return Err(invalid(format!("`analysis.rho_inf` must be in [0, 1], got {rho_inf}")));
+                    return Err(invalid(format!(
+                        "`analysis.rho_inf` must be in [0, 1], got {rho_inf}"
+                    )));
                 }
                 if t_end / dt > 1e7 {
-                    return Err(invalid("`analysis.t_end / analysis.dt` must be at most 1e7 steps"));
+                    return Err(invalid(
+                        "`analysis.t_end / analysis.dt` must be at most 1e7 steps",
+                    ));
                 }
                 pos(s.rho, "section.rho (a dynamic analysis needs mass)")?;
             }
-            Analysis::Modal { modes, tolerance, .. } => {
+            Analysis::Modal {
+                modes, tolerance, ..
+            } => {
                 if modes == 0 {
                     return Err(invalid("`analysis.modes` must be at least 1"));
                 }
@@ -512,8 +607,14 @@ impl Problem {
             || self.load_fn.is_some()
             || nz(self.distributed[2])
             || nz(self.distributed_torque)
-            || self.point_loads.iter().any(|p| nz(p.force[2]) || nz(p.moment[0]) || nz(p.moment[1]))
-            || self.constraints.iter().any(|c| matches!(c.field, Field::W | Field::Gamma) && nz(c.value))
+            || self
+                .point_loads
+                .iter()
+                .any(|p| nz(p.force[2]) || nz(p.moment[0]) || nz(p.moment[1]))
+            || self
+                .constraints
+                .iter()
+                .any(|c| matches!(c.field, Field::W | Field::Gamma) && nz(c.value))
     }
 
     /// Whether the 3D fields are used (see [`FieldsChoice`]).
@@ -527,14 +628,20 @@ impl Problem {
                     Ok(false)
                 }
             }
-            FieldsChoice::Auto => Ok(self.excites_out_of_plane() || matches!(self.analysis, Analysis::Modal { .. })),
+            FieldsChoice::Auto => {
+                Ok(self.excites_out_of_plane() || matches!(self.analysis, Analysis::Modal { .. }))
+            }
         }
     }
 
     /// Name of the smallest kernel variant that represents the problem.
     pub fn variant_name(&self) -> Result<String> {
         let fields = if self.is_3d()? { "3d" } else { "planar" };
-        let inertia = if matches!(self.analysis, Analysis::Static { .. }) { "static" } else { "dynamic" };
+        let inertia = if matches!(self.analysis, Analysis::Static { .. }) {
+            "static"
+        } else {
+            "dynamic"
+        };
         Ok(format!("{}_{}_{}", self.theory.name(), fields, inertia))
     }
 }
@@ -552,5 +659,8 @@ pub fn find_kernel(name: &str) -> Result<&'static dyn PointKernel> {
         names.push(k.info().name);
         names.extend(k.info().aliases.iter());
     }
-    Err(Error::UnknownVariant { name: name.to_string(), available: names.join(", ") })
+    Err(Error::UnknownVariant {
+        name: name.to_string(),
+        available: names.join(", "),
+    })
 }

@@ -44,7 +44,9 @@ use toml::{Table, Value};
 
 use crate::basis::BasisKind;
 use crate::error::{invalid, Error, Result};
-use crate::problem::{Analysis, Constraint, End, Field, FieldsChoice, Initial, PointLoad, Problem, Section, Theory};
+use crate::problem::{
+    Analysis, Constraint, End, Field, FieldsChoice, Initial, PointLoad, Problem, Section, Theory,
+};
 
 /// A parsed scene: the problem and the output settings.
 #[derive(Clone, Debug)]
@@ -83,7 +85,11 @@ impl<'a> T<'a> {
     fn allow(&self, keys: &[&str]) -> Result<()> {
         for k in self.t.keys() {
             if !keys.contains(&k.as_str()) {
-                return Err(invalid(format!("unknown key `{}`; allowed keys here: {}", self.key(k), keys.join(", "))));
+                return Err(invalid(format!(
+                    "unknown key `{}`; allowed keys here: {}",
+                    self.key(k),
+                    keys.join(", ")
+                )));
             }
         }
         Ok(())
@@ -92,18 +98,29 @@ impl<'a> T<'a> {
         let x = match v {
             Value::Float(x) => *x,
             Value::Integer(i) => *i as f64,
-            other => return Err(invalid(format!("`{key}` must be a number, found {}", type_name(other)))),
+            other => {
+                return Err(invalid(format!(
+                    "`{key}` must be a number, found {}",
+                    type_name(other)
+                )))
+            }
         };
         if !x.is_finite() {
-            return Err(invalid(format!("`{key}` must be a finite number, found {x}")));
+            return Err(invalid(format!(
+                "`{key}` must be a finite number, found {x}"
+            )));
         }
         Ok(x)
     }
     fn f64_opt(&self, k: &str) -> Result<Option<f64>> {
-        self.t.get(k).map(|v| Self::num(v, &self.key(k))).transpose()
+        self.t
+            .get(k)
+            .map(|v| Self::num(v, &self.key(k)))
+            .transpose()
     }
     fn f64_req(&self, k: &str) -> Result<f64> {
-        self.f64_opt(k)?.ok_or_else(|| invalid(format!("missing key `{}` (a number)", self.key(k))))
+        self.f64_opt(k)?
+            .ok_or_else(|| invalid(format!("missing key `{}` (a number)", self.key(k))))
     }
     fn f64_or(&self, k: &str, d: f64) -> Result<f64> {
         Ok(self.f64_opt(k)?.unwrap_or(d))
@@ -112,22 +129,37 @@ impl<'a> T<'a> {
         match self.t.get(k) {
             None => Ok(d),
             Some(Value::Integer(i)) if *i >= 0 => Ok(*i as usize),
-            Some(Value::Integer(i)) => Err(invalid(format!("`{}` must be a non-negative integer, found {i}", self.key(k)))),
-            Some(other) => Err(invalid(format!("`{}` must be an integer, found {}", self.key(k), type_name(other)))),
+            Some(Value::Integer(i)) => Err(invalid(format!(
+                "`{}` must be a non-negative integer, found {i}",
+                self.key(k)
+            ))),
+            Some(other) => Err(invalid(format!(
+                "`{}` must be an integer, found {}",
+                self.key(k),
+                type_name(other)
+            ))),
         }
     }
     fn bool_or(&self, k: &str, d: bool) -> Result<bool> {
         match self.t.get(k) {
             None => Ok(d),
             Some(Value::Boolean(b)) => Ok(*b),
-            Some(other) => Err(invalid(format!("`{}` must be true or false, found {}", self.key(k), type_name(other)))),
+            Some(other) => Err(invalid(format!(
+                "`{}` must be true or false, found {}",
+                self.key(k),
+                type_name(other)
+            ))),
         }
     }
     fn str_opt(&self, k: &str) -> Result<Option<&'a str>> {
         match self.t.get(k) {
             None => Ok(None),
             Some(Value::String(s)) => Ok(Some(s.as_str())),
-            Some(other) => Err(invalid(format!("`{}` must be a string, found {}", self.key(k), type_name(other)))),
+            Some(other) => Err(invalid(format!(
+                "`{}` must be a string, found {}",
+                self.key(k),
+                type_name(other)
+            ))),
         }
     }
     fn choice(&self, k: &str, allowed: &[&str], d: &'a str) -> Result<&'a str> {
@@ -135,7 +167,15 @@ impl<'a> T<'a> {
         if allowed.contains(&s) {
             Ok(s)
         } else {
-            Err(invalid(format!("`{}` = \"{s}\" is not allowed; allowed values: {}", self.key(k), allowed.iter().map(|a| format!("\"{a}\"")).collect::<Vec<_>>().join(", "))))
+            Err(invalid(format!(
+                "`{}` = \"{s}\" is not allowed; allowed values: {}",
+                self.key(k),
+                allowed
+                    .iter()
+                    .map(|a| format!("\"{a}\""))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )))
         }
     }
     fn vec3(&self, k: &str) -> Result<Option<[f64; 3]>> {
@@ -148,15 +188,30 @@ impl<'a> T<'a> {
                 }
                 Ok(Some(out))
             }
-            Some(Value::Array(a)) => Err(invalid(format!("`{}` must be an array of 3 numbers, found {} elements", self.key(k), a.len()))),
-            Some(other) => Err(invalid(format!("`{}` must be an array of 3 numbers, found {}", self.key(k), type_name(other)))),
+            Some(Value::Array(a)) => Err(invalid(format!(
+                "`{}` must be an array of 3 numbers, found {} elements",
+                self.key(k),
+                a.len()
+            ))),
+            Some(other) => Err(invalid(format!(
+                "`{}` must be an array of 3 numbers, found {}",
+                self.key(k),
+                type_name(other)
+            ))),
         }
     }
     fn sub(&self, k: &str) -> Result<Option<T<'a>>> {
         match self.t.get(k) {
             None => Ok(None),
-            Some(Value::Table(t)) => Ok(Some(T { t, path: self.key(k) })),
-            Some(other) => Err(invalid(format!("`{}` must be a table ([{k}]), found {}", self.key(k), type_name(other)))),
+            Some(Value::Table(t)) => Ok(Some(T {
+                t,
+                path: self.key(k),
+            })),
+            Some(other) => Err(invalid(format!(
+                "`{}` must be a table ([{k}]), found {}",
+                self.key(k),
+                type_name(other)
+            ))),
         }
     }
     fn array_of_tables(&self, k: &str) -> Result<Vec<T<'a>>> {
@@ -166,12 +221,24 @@ impl<'a> T<'a> {
                 .iter()
                 .enumerate()
                 .map(|(i, v)| match v {
-                    Value::Table(t) => Ok(T { t, path: format!("{k}[{i}]") }),
-                    other => Err(invalid(format!("`{k}[{i}]` must be a table ([[{k}]]), found {}", type_name(other)))),
+                    Value::Table(t) => Ok(T {
+                        t,
+                        path: format!("{k}[{i}]"),
+                    }),
+                    other => Err(invalid(format!(
+                        "`{k}[{i}]` must be a table ([[{k}]]), found {}",
+                        type_name(other)
+                    ))),
                 })
                 .collect(),
-            Some(Value::Table(t)) => Ok(vec![T { t, path: k.to_string() }]),
-            Some(other) => Err(invalid(format!("`{k}` must be an array of tables ([[{k}]]), found {}", type_name(other)))),
+            Some(Value::Table(t)) => Ok(vec![T {
+                t,
+                path: k.to_string(),
+            }]),
+            Some(other) => Err(invalid(format!(
+                "`{k}` must be an array of tables ([[{k}]]), found {}",
+                type_name(other)
+            ))),
         }
     }
 }
@@ -189,7 +256,10 @@ fn show(v: &Value) -> String {
 impl Scene {
     /// Reads and parses a scene file.
     pub fn from_file(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io { path: path.display().to_string(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.display().to_string(),
+            source,
+        })?;
         Scene::parse(&text).map_err(|e| match e {
             Error::Invalid(m) => Error::Invalid(format!("{}: {m}", path.display())),
             other => other,
@@ -199,32 +269,55 @@ impl Scene {
     /// Parses and validates a scene.
     pub fn parse(text: &str) -> Result<Scene> {
         let root: Table = toml::from_str(text).map_err(|e| invalid(format!("TOML syntax: {e}")))?;
-        let r = T { t: &root, path: String::new() };
+        let r = T {
+            t: &root,
+            path: String::new(),
+        };
         let empty_table = Table::new();
         let e_t: &Table = &empty_table;
-        r.allow(&["beam", "section", "mesh", "model", "bc", "load", "analysis", "output"])?;
-        let beam = r.sub("beam")?.ok_or_else(|| invalid("missing table [beam] (with `length`)"))?;
+        r.allow(&[
+            "beam", "section", "mesh", "model", "bc", "load", "analysis", "output",
+        ])?;
+        let beam = r
+            .sub("beam")?
+            .ok_or_else(|| invalid("missing table [beam] (with `length`)"))?;
         beam.allow(&["length"])?;
         let length = beam.f64_req("length")?;
 
-        let sec = r.sub("section")?.ok_or_else(|| invalid("missing table [section]"))?;
-        sec.allow(&["E", "G", "rho", "A", "Iy", "Iz", "shape", "radius", "b", "h"])?;
+        let sec = r
+            .sub("section")?
+            .ok_or_else(|| invalid("missing table [section]"))?;
+        sec.allow(&[
+            "E", "G", "rho", "A", "Iy", "Iz", "shape", "radius", "b", "h",
+        ])?;
         let e = sec.f64_req("E")?;
         let g = sec.f64_req("G")?;
         let rho = sec.f64_or("rho", 0.0)?;
         let section = match sec.choice("shape", &["none", "circle", "rectangle"], "none")? {
             "circle" => Section::circle(e, g, rho, sec.f64_req("radius")?),
             "rectangle" => Section::rectangle(e, g, rho, sec.f64_req("b")?, sec.f64_req("h")?),
-            _ => Section { e, g, rho, a: sec.f64_req("A")?, iy: sec.f64_req("Iy")?, iz: sec.f64_req("Iz")? },
+            _ => Section {
+                e,
+                g,
+                rho,
+                a: sec.f64_req("A")?,
+                iy: sec.f64_req("Iy")?,
+                iz: sec.f64_req("Iz")?,
+            },
         };
         let mut p = Problem::new(length, section);
 
-        let empty = T { t: e_t, path: "mesh".into() };
+        let empty = T {
+            t: e_t,
+            path: "mesh".into(),
+        };
         let mesh = r.sub("mesh")?.unwrap_or(empty);
         mesh.allow(&["elements", "basis", "degree", "grading", "quadrature"])?;
         p.elements = mesh.usize_or("elements", 20)?;
         p.basis = match mesh.choice("basis", &["hermite", "bspline"], "hermite")? {
-            "bspline" => BasisKind::BSpline { degree: mesh.usize_or("degree", 3)? },
+            "bspline" => BasisKind::BSpline {
+                degree: mesh.usize_or("degree", 3)?,
+            },
             _ => {
                 if mesh.t.contains_key("degree") && mesh.usize_or("degree", 3)? != 3 {
                     return Err(invalid("`mesh.degree` must be 3 for basis = \"hermite\" (use basis = \"bspline\" for other degrees)"));
@@ -237,10 +330,18 @@ impl Scene {
             p.quadrature = Some(mesh.usize_or("quadrature", 4)?);
         }
 
-        let empty = T { t: e_t, path: "model".into() };
+        let empty = T {
+            t: e_t,
+            path: "model".into(),
+        };
         let model = r.sub("model")?.unwrap_or(empty);
         model.allow(&["theory", "gravity", "rotary_inertia", "fields"])?;
-        p.theory = Theory::parse(model.choice("theory", &["enhanced", "naive", "linear", "exact"], "enhanced")?).expect("validated");
+        p.theory = Theory::parse(model.choice(
+            "theory",
+            &["enhanced", "naive", "linear", "exact"],
+            "enhanced",
+        )?)
+        .expect("validated");
         p.gravity = model.f64_or("gravity", 0.0)?;
         p.rotary_inertia = model.bool_or("rotary_inertia", true)?;
         p.fields = match model.choice("fields", &["auto", "3d", "planar"], "auto")? {
@@ -280,13 +381,25 @@ impl Scene {
             };
             let values: Vec<f64> = match bc.t.get("values") {
                 None => vec![0.0; fixes.len()],
-                Some(Value::Array(a)) if a.len() == fixes.len() && bc.t.contains_key("fix") => {
-                    a.iter().enumerate().map(|(i, v)| T::num(v, &format!("{}.values[{i}]", bc.path))).collect::<Result<_>>()?
+                Some(Value::Array(a)) if a.len() == fixes.len() && bc.t.contains_key("fix") => a
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| T::num(v, &format!("{}.values[{i}]", bc.path)))
+                    .collect::<Result<_>>()?,
+                Some(_) => {
+                    return Err(invalid(format!(
+                        "`{}.values` must be an array of numbers of the same length as `fix`",
+                        bc.path
+                    )))
                 }
-                Some(_) => return Err(invalid(format!("`{}.values` must be an array of numbers of the same length as `fix`", bc.path))),
             };
             for ((field, slope), value) in fixes.into_iter().zip(values) {
-                p.constraints.push(Constraint { at, field, slope, value });
+                p.constraints.push(Constraint {
+                    at,
+                    field,
+                    slope,
+                    value,
+                });
             }
         }
 
@@ -295,7 +408,10 @@ impl Scene {
             let dist = ld.vec3("distributed")?;
             let dt = ld.f64_opt("distributed_torque")?;
             if dist.is_some() || dt.is_some() {
-                if ld.t.contains_key("at") || ld.t.contains_key("force") || ld.t.contains_key("moment") {
+                if ld.t.contains_key("at")
+                    || ld.t.contains_key("force")
+                    || ld.t.contains_key("moment")
+                {
                     return Err(invalid(format!("`{}`: a distributed load takes no `at`, `force` or `moment` (use a separate [[load]])", ld.path)));
                 }
                 let d = dist.unwrap_or([0.0; 3]);
@@ -317,13 +433,20 @@ impl Scene {
             p.point_loads.push(PointLoad { s, force, moment });
         }
 
-        let empty = T { t: e_t, path: "analysis".into() };
+        let empty = T {
+            t: e_t,
+            path: "analysis".into(),
+        };
         let an = r.sub("analysis")?.unwrap_or(empty);
         let kind = an.choice("kind", &["static", "dynamic", "modal"], "static")?;
         p.analysis = match kind {
             "static" => {
                 an.allow(&["kind", "steps", "tolerance", "max_iterations"])?;
-                Analysis::Static { steps: an.usize_or("steps", 1)?, tolerance: an.f64_or("tolerance", 1e-10)?, max_iterations: an.usize_or("max_iterations", 30)? }
+                Analysis::Static {
+                    steps: an.usize_or("steps", 1)?,
+                    tolerance: an.f64_or("tolerance", 1e-10)?,
+                    max_iterations: an.usize_or("max_iterations", 30)?,
+                }
             }
             "dynamic" => {
                 an.allow(&["kind", "dt", "t_end", "rho_inf", "initial", "tolerance"])?;
@@ -340,7 +463,11 @@ impl Scene {
             }
             _ => {
                 an.allow(&["kind", "modes", "prestress", "tolerance"])?;
-                Analysis::Modal { modes: an.usize_or("modes", 6)?, prestress: an.bool_or("prestress", false)?, tolerance: an.f64_or("tolerance", 1e-10)? }
+                Analysis::Modal {
+                    modes: an.usize_or("modes", 6)?,
+                    prestress: an.bool_or("prestress", false)?,
+                    tolerance: an.f64_or("tolerance", 1e-10)?,
+                }
             }
         };
 
@@ -350,6 +477,9 @@ impl Scene {
             output_dir = out.str_opt("dir")?.map(str::to_string);
         }
         p.validate()?;
-        Ok(Scene { problem: p, output_dir })
+        Ok(Scene {
+            problem: p,
+            output_dir,
+        })
     }
 }

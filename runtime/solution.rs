@@ -153,8 +153,19 @@ impl Solution {
     pub fn resultants_at(&self, s: f64) -> Resultants {
         let n = self.stresses_at(s);
         let info = self.disc.kernel.info();
-        let get = |name: &str| info.jets.iter().position(|j| *j == name).map(|i| n[i]).unwrap_or(0.0);
-        Resultants { axial: get("u1"), torque: get("g1"), my: -get("w2"), mz: get("v2") }
+        let get = |name: &str| {
+            info.jets
+                .iter()
+                .position(|j| *j == name)
+                .map(|i| n[i])
+                .unwrap_or(0.0)
+        };
+        Resultants {
+            axial: get("u1"),
+            torque: get("g1"),
+            my: -get("w2"),
+            mz: get("v2"),
+        }
     }
 
     /// Frequencies `Re(omega)` in rad/s of the computed modes, ascending.

@@ -25,16 +25,30 @@ fn default_run_solves_and_exits_zero() {
 #[test]
 fn solve_writes_outputs() {
     let d = tmp("solve");
-    let out = enbeam().args(["solve", "scenes/modal.toml", "--out"]).arg(&d).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = enbeam()
+        .args(["solve", "scenes/modal.toml", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     for f in ["summary.json", "fields.csv", "beam.vtk", "plot.png"] {
         assert!(d.join(f).exists(), "{f}");
     }
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     assert_eq!(v["variant"], "enhanced_3d_dynamic");
     assert_eq!(v["converged"], true);
     assert_eq!(v["tip"].as_array().unwrap().len(), 4);
-    let f: Vec<f64> = v["frequencies"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let f: Vec<f64> = v["frequencies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
     assert_eq!(f.len(), 8);
     assert!(f.windows(2).all(|w| w[0] <= w[1]));
 }
@@ -56,9 +70,16 @@ fn non_convergence_exits_nonzero_and_writes_last_state() {
     let p = d.join("fail.toml");
     // a huge axial compression drives 1 + u' <= 0: inadmissible, no convergence
     std::fs::write(&p, "[beam]\nlength = 1.0\n[section]\nE = 1.0\nG = 1.0\nA = 1.0\nIy = 1.0\nIz = 1.0\n[[bc]]\nat = \"start\"\nkind = \"clamped\"\n[[load]]\nat = \"end\"\nforce = [-5.0, 0.0, 0.0]\n[analysis]\nmax_iterations = 8\n").unwrap();
-    let out = enbeam().arg("solve").arg(&p).arg("--out").arg(&d).output().unwrap();
+    let out = enbeam()
+        .arg("solve")
+        .arg(&p)
+        .arg("--out")
+        .arg(&d)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(1));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
     assert_eq!(v["converged"], false);
     assert!(v["load_factor"].as_f64().unwrap() < 1.0);
     assert!(v["message"].as_str().unwrap().contains("no convergence"));
@@ -69,8 +90,16 @@ fn eval_prints_stress_and_tangent() {
     let d = tmp("eval");
     let p = d.join("states.json");
     std::fs::write(&p, r#"{"section": {"E": 2.0, "G": 1.0, "A": 3.0, "Iy": 0.5, "Iz": 0.25}, "states": [{"u1": 0.1, "u2": 0.2, "v1": 0.0, "v2": 0.3, "w1": 0.0, "w2": -0.4, "g0": 0.0, "g1": 0.5}]}"#).unwrap();
-    let out = enbeam().args(["eval", "--theory", "linear", "--tangent", "--input"]).arg(&p).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = enbeam()
+        .args(["eval", "--theory", "linear", "--tangent", "--input"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["theory"], "linear");
     assert_eq!(v["jets"].as_array().unwrap().len(), 8);
@@ -80,11 +109,23 @@ fn eval_prints_stress_and_tangent() {
     assert!((n[7].as_f64().unwrap() - 0.375).abs() < 1e-15);
     assert!((v["tangent"][0][0][0].as_f64().unwrap() - 6.0).abs() < 1e-15);
     // a missing key is named, exit code 2
-    std::fs::write(&p, r#"{"section": {"E": 2.0, "G": 1.0, "A": 3.0, "Iy": 0.5}, "states": []}"#).unwrap();
-    let out = enbeam().args(["eval", "--theory", "linear", "--input"]).arg(&p).output().unwrap();
+    std::fs::write(
+        &p,
+        r#"{"section": {"E": 2.0, "G": 1.0, "A": 3.0, "Iy": 0.5}, "states": []}"#,
+    )
+    .unwrap();
+    let out = enbeam()
+        .args(["eval", "--theory", "linear", "--input"])
+        .arg(&p)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("section.Iz"));
-    let out = enbeam().args(["eval", "--theory", "bogus", "--input"]).arg(&p).output().unwrap();
+    let out = enbeam()
+        .args(["eval", "--theory", "bogus", "--input"])
+        .arg(&p)
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
 

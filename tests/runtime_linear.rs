@@ -16,7 +16,13 @@ fn cantilever_tip_load_exact_at_nodes() {
     let sec = section();
     let (l, p) = (2.0, -50.0);
     for n in [1, 4, 10] {
-        let sol = Problem::new(l, sec).elements(n).theory(Theory::Linear).clamp(End::Start).tip_force([0.0, p, p]).solve().unwrap();
+        let sol = Problem::new(l, sec)
+            .elements(n)
+            .theory(Theory::Linear)
+            .clamp(End::Start)
+            .tip_force([0.0, p, p])
+            .solve()
+            .unwrap();
         assert!(sol.converged);
         let d = p * l.powi(3) / (3.0 * sec.e * sec.iz);
         let tip = sol.tip();
@@ -24,7 +30,11 @@ fn cantilever_tip_load_exact_at_nodes() {
         assert_relative_eq!(tip[2], d, max_relative = 1e-10);
         // tip rotation P L^2 / (2 E I)
         let slope = sol.derivatives_at(l)[1][1];
-        assert_relative_eq!(slope, p * l * l / (2.0 * sec.e * sec.iz), max_relative = 1e-10);
+        assert_relative_eq!(
+            slope,
+            p * l * l / (2.0 * sec.e * sec.iz),
+            max_relative = 1e-10
+        );
         // nodal values along the span: v(s) = P s^2 (3L - s) / (6 E I)
         for k in 0..=n {
             let s = l * k as f64 / n as f64;
@@ -63,7 +73,9 @@ fn family(sol: &enbeam::Solution, field: usize) -> Vec<f64> {
         // v and w modes of a circular section are degenerate (any mix is a mode): one family.
         amp[1] = amp[1].max(amp[2]);
         amp[2] = 0.0;
-        let best = (0..4).max_by(|a, b| amp[*a].partial_cmp(&amp[*b]).unwrap()).unwrap();
+        let best = (0..4)
+            .max_by(|a, b| amp[*a].partial_cmp(&amp[*b]).unwrap())
+            .unwrap();
         if best == field {
             out.push(m.omega.0);
         }
@@ -77,10 +89,16 @@ fn cantilever_frequencies_without_rotary_inertia() {
     // Hermite cubics reach 1e-6 only for the first three bending modes at 40 elements
     // (error ~ (beta h)^4: mode 3 is 1.03e-6 off); quintic B-splines (C4) converge as h^8.
     let sol = modal(Theory::Linear, false, 40, BasisKind::BSpline { degree: 5 });
-    assert!(sol.modes.iter().all(|m| m.kind == enbeam::solution::ModeKind::Stable));
+    assert!(sol
+        .modes
+        .iter()
+        .all(|m| m.kind == enbeam::solution::ModeKind::Stable));
     let i = sec.iz;
     let bl = [1.87510407, 4.69409113, 7.85475744, 10.99554073];
-    let bend: Vec<f64> = bl.iter().map(|b: &f64| b * b * (sec.e * i / (sec.rho * sec.a)).sqrt()).collect();
+    let bend: Vec<f64> = bl
+        .iter()
+        .map(|b: &f64| b * b * (sec.e * i / (sec.rho * sec.a)).sqrt())
+        .collect();
     let vw = family(&sol, 1);
     // Circular section: v and w bending are degenerate, each frequency appears twice.
     // 1e-6 relative: Hermite eigenvalue error ~ (beta h)^4 / 720 is ~1e-7 for mode 4 at 40
@@ -112,7 +130,12 @@ fn rayleigh_det(omega: f64, sec: &Section, l: f64) -> f64 {
     let m2 = a * a * sh + a * b * s;
     let v = |d3c: f64, d3s: f64, d1c: f64, d1s: f64| ei * (d3c - d3s) + ri * w2 * (d1c - d1s);
     let s1 = v(a.powi(3) * sh, b.powi(3) * s, a * sh, -b * s);
-    let s2 = v(a.powi(3) * ch, -(a / b) * b.powi(3) * c, a * ch, (a / b) * b * c);
+    let s2 = v(
+        a.powi(3) * ch,
+        -(a / b) * b.powi(3) * c,
+        a * ch,
+        (a / b) * b * c,
+    );
     m1 * s2 - m2 * s1
 }
 

@@ -22,21 +22,30 @@ fn exact(s: f64) -> [[f64; 3]; 4] {
         [0.002 * sn, 0.002 * cs, -0.002 * sn],
         [0.05 * (1.0 - c2), 0.1 * s2, 0.2 * c2],
         // w = 0.04 s^2 cos s
-        [0.04 * s * s * cs, 0.04 * (2.0 * s * cs - s * s * sn), 0.04 * (2.0 * cs - 4.0 * s * sn - s * s * cs)],
+        [
+            0.04 * s * s * cs,
+            0.04 * (2.0 * s * cs - s * s * sn),
+            0.04 * (2.0 * cs - 4.0 * s * sn - s * s * cs),
+        ],
         [0.3 * s15, 0.45 * c15, -0.675 * s15],
     ]
 }
 
 fn jets(s: f64) -> Vec<f64> {
     let e = exact(s);
-    vec![e[0][1], e[0][2], e[1][1], e[1][2], e[2][1], e[2][2], e[3][0], e[3][1]]
+    vec![
+        e[0][1], e[0][2], e[1][1], e[1][2], e[2][1], e[2][2], e[3][0], e[3][1],
+    ]
 }
 
 /// Strong-form forcing `f_field = sum_j (-1)^d D^d N_j` for the jets of that field, with
 /// `N_j(s)` from the compiled kernel at the exact jets and `D` by 5-point differences
 /// (h = 1e-3: truncation ~1e-13, round-off ~1e-10 relative, far below the discretisation
 /// errors measured, which are >= 1e-8 relative).
-fn forcing(kernel: &'static dyn PointKernel, c: enbeam::kernel::SectionConstants) -> impl Fn(f64) -> [f64; 4] {
+fn forcing(
+    kernel: &'static dyn PointKernel,
+    c: enbeam::kernel::SectionConstants,
+) -> impl Fn(f64) -> [f64; 4] {
     move |s: f64| {
         let n = |x: f64| {
             let mut out = vec![0.0; 8];
@@ -46,7 +55,9 @@ fn forcing(kernel: &'static dyn PointKernel, c: enbeam::kernel::SectionConstants
         let h = 1e-3;
         let (m2, m1, z, p1, p2) = (n(s - 2.0 * h), n(s - h), n(s), n(s + h), n(s + 2.0 * h));
         let d1 = |j: usize| (-p2[j] + 8.0 * p1[j] - 8.0 * m1[j] + m2[j]) / (12.0 * h);
-        let d2 = |j: usize| (-p2[j] + 16.0 * p1[j] - 30.0 * z[j] + 16.0 * m1[j] - m2[j]) / (12.0 * h * h);
+        let d2 = |j: usize| {
+            (-p2[j] + 16.0 * p1[j] - 30.0 * z[j] + 16.0 * m1[j] - m2[j]) / (12.0 * h * h)
+        };
         // jets u1 u2 v1 v2 w1 w2 g0 g1 -> (field, order)
         [-d1(0) + d2(1), -d1(2) + d2(3), -d1(4) + d2(5), z[6] - d1(7)]
     }
@@ -57,11 +68,29 @@ fn mms_error(basis: BasisKind, n: usize) -> f64 {
     let kernel = find_kernel("enhanced_3d_static").unwrap();
     let f = forcing(kernel, sec.constants());
     let e1 = exact(1.0);
-    let mut p = Problem::new(1.0, sec).elements(n).basis(basis).theory(Theory::Enhanced).fields(FieldsChoice::ThreeD).clamp(End::Start).load_fn(Arc::new(f));
+    let mut p = Problem::new(1.0, sec)
+        .elements(n)
+        .basis(basis)
+        .theory(Theory::Enhanced)
+        .fields(FieldsChoice::ThreeD)
+        .clamp(End::Start)
+        .load_fn(Arc::new(f));
     for (k, field) in Field::ALL.iter().enumerate() {
-        p = p.prescribe(End::End, *field, false, e1[k][0]).prescribe(End::End, *field, true, e1[k][1]);
+        p = p.prescribe(End::End, *field, false, e1[k][0]).prescribe(
+            End::End,
+            *field,
+            true,
+            e1[k][1],
+        );
     }
-    let sol = p.analysis(Analysis::Static { steps: 1, tolerance: 1e-12, max_iterations: 30 }).solve().unwrap();
+    let sol = p
+        .analysis(Analysis::Static {
+            steps: 1,
+            tolerance: 1e-12,
+            max_iterations: 30,
+        })
+        .solve()
+        .unwrap();
     assert!(sol.converged, "{:?}", sol.message);
     assert_eq!(sol.variant, "enhanced_3d_static");
     // Sum over fields of the relative L2 errors, 8-point Gauss on every element.
@@ -89,17 +118,25 @@ fn mms_enhanced_3d_l2_rates() {
     // Theory: L2 error O(h^(p+1)) for p >= 3 (Hermite: p = 3). The rate is measured between
     // 8 and 16 elements (asymptotic already; finer meshes approach the round-off floor of the
     // B-spline p = 4 case). Tolerance 0.1 on the rate, as the issue states.
-    for (basis, rate) in [(BasisKind::Hermite, 4.0), (BasisKind::BSpline { degree: 3 }, 4.0), (BasisKind::BSpline { degree: 4 }, 5.0)] {
+    for (basis, rate) in [
+        (BasisKind::Hermite, 4.0),
+        (BasisKind::BSpline { degree: 3 }, 4.0),
+        (BasisKind::BSpline { degree: 4 }, 5.0),
+    ] {
         let e1 = mms_error(basis, 8);
         let e2 = mms_error(basis, 16);
         let r = (e1 / e2).log2();
         eprintln!("MMS {basis:?}: L2 errors {e1:.3e} (8) {e2:.3e} (16), rate {r:.3}");
-        assert!((r - rate).abs() < 0.1, "{basis:?}: errors {e1:e} {e2:e}, rate {r}");
+        assert!(
+            (r - rate).abs() < 0.1,
+            "{basis:?}: errors {e1:e} {e2:e}, rate {r}"
+        );
     }
 }
 
 fn default_scene(theory: &str) -> Problem {
-    let text = include_str!("../scenes/default.toml").replace("theory = \"enhanced\"", &format!("theory = \"{theory}\""));
+    let text = include_str!("../scenes/default.toml")
+        .replace("theory = \"enhanced\"", &format!("theory = \"{theory}\""));
     Scene::parse(&text).unwrap().problem
 }
 
@@ -113,7 +150,11 @@ fn newton_converges_quadratically() {
         l.force = l.force.map(|x| 5.0 * x);
         l.moment = l.moment.map(|x| 5.0 * x);
     }
-    p.analysis = Analysis::Static { steps: 1, tolerance: 1e-13, max_iterations: 30 };
+    p.analysis = Analysis::Static {
+        steps: 1,
+        tolerance: 1e-13,
+        max_iterations: 30,
+    };
     let sol = p.solve().unwrap();
     assert!(sol.converged);
     let r = &sol.steps[0].residuals;
@@ -132,7 +173,11 @@ fn newton_converges_quadratically() {
 fn planar_scene_picks_planar_static_kernel() {
     let sc = Scene::parse(include_str!("../scenes/planar_bending.toml")).unwrap();
     let sol = sc.problem.solve().unwrap();
-    assert!(sol.variant == "naive_planar_static" || sol.variant == "enhanced_planar_static", "{}", sol.variant);
+    assert!(
+        sol.variant == "naive_planar_static" || sol.variant == "enhanced_planar_static",
+        "{}",
+        sol.variant
+    );
     assert_eq!(sol.disc.nf, 2);
     // a tip force along z makes it 3D, a torque too
     let p = sc.problem.clone().tip_force([0.0, 0.0, 1.0]);
@@ -140,7 +185,11 @@ fn planar_scene_picks_planar_static_kernel() {
     let p = sc.problem.clone().tip_moment([1.0, 0.0, 0.0]);
     assert!(p.variant_name().unwrap().contains("_3d_"));
     // forcing planar on an out-of-plane problem is an error naming the key
-    let err = p.fields(FieldsChoice::Planar).variant_name().unwrap_err().to_string();
+    let err = p
+        .fields(FieldsChoice::Planar)
+        .variant_name()
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("model.fields"), "{err}");
 }
 
@@ -152,17 +201,48 @@ fn enhanced_and_naive_differ_out_of_plane_and_agree_in_plane() {
     let (te, tn) = (e.tip(), n.tip());
     // The new terms (E - G) I gamma' w'' / p^2 move the tip: differences far above the
     // solver tolerance (1e-10 relative), here about 2% of |w| in v.
-    assert!((te[1] - tn[1]).abs() > 1e-3 * te[2].abs(), "v: {} vs {}", te[1], tn[1]);
-    assert!((te[2] - tn[2]).abs() > 1e-6 * te[2].abs(), "w: {} vs {}", te[2], tn[2]);
+    assert!(
+        (te[1] - tn[1]).abs() > 1e-3 * te[2].abs(),
+        "v: {} vs {}",
+        te[1],
+        tn[1]
+    );
+    assert!(
+        (te[2] - tn[2]).abs() > 1e-6 * te[2].abs(),
+        "w: {} vs {}",
+        te[2],
+        tn[2]
+    );
     // Circular section: N_g0 = 0 and N_g1 = 2 G I g1 in both, so the twist is the same
     // (up to the solver tolerance).
-    assert!((te[3] - tn[3]).abs() <= 1e-8 * te[3].abs(), "gamma: {} vs {}", te[3], tn[3]);
+    assert!(
+        (te[3] - tn[3]).abs() <= 1e-8 * te[3].abs(),
+        "gamma: {} vs {}",
+        te[3],
+        tn[3]
+    );
     // In the plane the theories coincide exactly (same kernel: planar enhanced = naive).
-    let pl = |t: Theory| Problem::new(1.0, section()).theory(t).clamp(End::Start).tip_force([0.0, -300.0, 0.0]).tip_moment([0.0, 0.0, 20.0]).solve().unwrap();
+    let pl = |t: Theory| {
+        Problem::new(1.0, section())
+            .theory(t)
+            .clamp(End::Start)
+            .tip_force([0.0, -300.0, 0.0])
+            .tip_moment([0.0, 0.0, 20.0])
+            .solve()
+            .unwrap()
+    };
     let (a, b) = (pl(Theory::Enhanced), pl(Theory::Naive));
     assert_eq!(a.tip(), b.tip());
     // and the 3D kernels agree in the plane too (the new terms vanish for w = gamma = 0)
-    let pl3 = |t: Theory| Problem::new(1.0, section()).theory(t).fields(FieldsChoice::ThreeD).clamp(End::Start).tip_force([0.0, -300.0, 0.0]).solve().unwrap();
+    let pl3 = |t: Theory| {
+        Problem::new(1.0, section())
+            .theory(t)
+            .fields(FieldsChoice::ThreeD)
+            .clamp(End::Start)
+            .tip_force([0.0, -300.0, 0.0])
+            .solve()
+            .unwrap()
+    };
     let (a, b) = (pl3(Theory::Enhanced), pl3(Theory::Naive));
     assert_eq!(a.tip(), b.tip());
 }
@@ -171,8 +251,21 @@ fn enhanced_and_naive_differ_out_of_plane_and_agree_in_plane() {
 fn rotary_inertia_off_keeps_torsion() {
     // rotary_inertia = false still gives the torsion frequencies (polar inertia kept).
     let sec = section();
-    let sol = Problem::new(1.0, sec).elements(10).rotary_inertia(false).fields(FieldsChoice::ThreeD).clamp(End::Start).analysis(Analysis::modal(12)).solve().unwrap();
+    let sol = Problem::new(1.0, sec)
+        .elements(10)
+        .rotary_inertia(false)
+        .fields(FieldsChoice::ThreeD)
+        .clamp(End::Start)
+        .analysis(Analysis::modal(12))
+        .solve()
+        .unwrap();
     let tor = std::f64::consts::FRAC_PI_2 * (sec.g / sec.rho).sqrt();
     // 1e-6: the first torsion mode is resolved to ~1e-9 with 10 cubic elements.
-    assert!(sol.frequencies().iter().any(|w| ((w - tor) / tor).abs() < 1e-6), "{:?}", sol.frequencies());
+    assert!(
+        sol.frequencies()
+            .iter()
+            .any(|w| ((w - tor) / tor).abs() < 1e-6),
+        "{:?}",
+        sol.frequencies()
+    );
 }

@@ -10,7 +10,10 @@ use crate::error::{Error, Result};
 use crate::solution::Solution;
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
-    move |source| Error::Io { path: path.display().to_string(), source }
+    move |source| Error::Io {
+        path: path.display().to_string(),
+        source,
+    }
 }
 
 /// Sample points: every node and the element midpoints.
@@ -48,7 +51,11 @@ pub fn summary(sol: &Solution) -> Value {
     let info = sol.disc.kernel.info();
     let tip_hist: Vec<Value> = if sol.history.len() > 2000 {
         let step = sol.history.len() / 1000;
-        sol.history.iter().step_by(step).map(|h| json!([h.t, h.tip])).collect()
+        sol.history
+            .iter()
+            .step_by(step)
+            .map(|h| json!([h.t, h.tip]))
+            .collect()
     } else {
         sol.history.iter().map(|h| json!([h.t, h.tip])).collect()
     };
@@ -78,7 +85,8 @@ pub fn summary(sol: &Solution) -> Value {
 pub fn write_all(sol: &Solution, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let p = dir.join("summary.json");
-    let text = serde_json::to_string_pretty(&summary(sol)).map_err(|e| Error::Invalid(format!("summary: {e}")))?;
+    let text = serde_json::to_string_pretty(&summary(sol))
+        .map_err(|e| Error::Invalid(format!("summary: {e}")))?;
     std::fs::write(&p, text + "\n").map_err(io(&p))?;
     let p = dir.join("fields.csv");
     std::fs::write(&p, fields_csv(sol)).map_err(io(&p))?;

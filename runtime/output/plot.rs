@@ -22,7 +22,11 @@ pub struct Canvas {
 impl Canvas {
     /// A white canvas.
     pub fn new(w: usize, h: usize) -> Canvas {
-        Canvas { w, h, px: vec![255; w * h * 3] }
+        Canvas {
+            w,
+            h,
+            px: vec![255; w * h * 3],
+        }
     }
 
     fn dot(&mut self, x: i64, y: i64, c: [u8; 3]) {
@@ -42,19 +46,29 @@ impl Canvas {
         let n = ((x1 - x0).abs().max((y1 - y0).abs()).ceil() as usize).clamp(1, 100_000);
         for k in 0..=n {
             let t = k as f64 / n as f64;
-            self.dot((x0 + t * (x1 - x0)).round() as i64, (y0 + t * (y1 - y0)).round() as i64, c);
+            self.dot(
+                (x0 + t * (x1 - x0)).round() as i64,
+                (y0 + t * (y1 - y0)).round() as i64,
+                c,
+            );
         }
     }
 
     /// Writes the canvas as an 8-bit RGB PNG.
     pub fn write_png(&self, path: &Path) -> Result<()> {
-        let io = |e: std::io::Error| Error::Io { path: path.display().to_string(), source: e };
+        let io = |e: std::io::Error| Error::Io {
+            path: path.display().to_string(),
+            source: e,
+        };
         let f = std::fs::File::create(path).map_err(io)?;
         let mut enc = png::Encoder::new(std::io::BufWriter::new(f), self.w as u32, self.h as u32);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        let mut wr = enc.write_header().map_err(|e| Error::Invalid(format!("png: {e}")))?;
-        wr.write_image_data(&self.px).map_err(|e| Error::Invalid(format!("png: {e}")))?;
+        let mut wr = enc
+            .write_header()
+            .map_err(|e| Error::Invalid(format!("png: {e}")))?;
+        wr.write_image_data(&self.px)
+            .map_err(|e| Error::Invalid(format!("png: {e}")))?;
         Ok(())
     }
 }
@@ -73,10 +87,10 @@ pub fn plot_curves(curves: &[(Vec<f64>, Vec<f64>, [u8; 3])], path: &Path) -> Res
             }
         }
     }
-    if !(xr.1 > xr.0) {
+    if xr.1.is_nan() || xr.0.is_nan() || xr.1 <= xr.0 {
         xr = (0.0, 1.0);
     }
-    if !(yr.1 > yr.0) {
+    if yr.1.is_nan() || yr.0.is_nan() || yr.1 <= yr.0 {
         yr = (-1.0, 1.0);
     }
     let pad = 0.05 * (yr.1 - yr.0);
@@ -93,7 +107,10 @@ pub fn plot_curves(curves: &[(Vec<f64>, Vec<f64>, [u8; 3])], path: &Path) -> Res
     cv.line(px(xr.0), py(0.0), px(xr.1), py(0.0), grey);
     for (x, y, c) in curves {
         for i in 1..x.len().min(y.len()) {
-            if [x[i - 1], y[i - 1], x[i], y[i]].iter().all(|v| v.is_finite()) {
+            if [x[i - 1], y[i - 1], x[i], y[i]]
+                .iter()
+                .all(|v| v.is_finite())
+            {
                 cv.line(px(x[i - 1]), py(y[i - 1]), px(x[i]), py(y[i]), *c);
             }
         }
@@ -101,7 +118,12 @@ pub fn plot_curves(curves: &[(Vec<f64>, Vec<f64>, [u8; 3])], path: &Path) -> Res
     cv.write_png(path)
 }
 
-const COLOURS: [[u8; 3]; 4] = [[31, 119, 180], [214, 39, 40], [44, 160, 44], [148, 103, 189]];
+const COLOURS: [[u8; 3]; 4] = [
+    [31, 119, 180],
+    [214, 39, 40],
+    [44, 160, 44],
+    [148, 103, 189],
+];
 
 /// The default plot of a solution (see the module docs).
 pub fn plot_solution(sol: &Solution, path: &Path) -> Result<()> {
@@ -110,7 +132,18 @@ pub fn plot_solution(sol: &Solution, path: &Path) -> Result<()> {
     let curves = match sol.analysis {
         "dynamic" => {
             let t: Vec<f64> = sol.history.iter().map(|h| h.t).collect();
-            vec![(t.clone(), sol.history.iter().map(|h| h.tip[1]).collect(), COLOURS[0]), (t, sol.history.iter().map(|h| h.tip[2]).collect(), COLOURS[1])]
+            vec![
+                (
+                    t.clone(),
+                    sol.history.iter().map(|h| h.tip[1]).collect(),
+                    COLOURS[0],
+                ),
+                (
+                    t,
+                    sol.history.iter().map(|h| h.tip[2]).collect(),
+                    COLOURS[1],
+                ),
+            ]
         }
         "modal" => {
             let mut cs = vec![];
@@ -126,14 +159,21 @@ pub fn plot_solution(sol: &Solution, path: &Path) -> Result<()> {
                     }
                 }
                 let amp = amp.max(1e-300);
-                cs.push((ss.clone(), vals.iter().map(|v| v[best] / amp).collect(), COLOURS[k]));
+                cs.push((
+                    ss.clone(),
+                    vals.iter().map(|v| v[best] / amp).collect(),
+                    COLOURS[k],
+                ));
             }
             cs
         }
         _ => {
             let f: Vec<[f64; 4]> = ss.iter().map(|&s| sol.fields_at(s)).collect();
             let x: Vec<f64> = ss.iter().zip(&f).map(|(s, v)| s + v[0]).collect();
-            vec![(x.clone(), f.iter().map(|v| v[1]).collect(), COLOURS[0]), (x, f.iter().map(|v| v[2]).collect(), COLOURS[1])]
+            vec![
+                (x.clone(), f.iter().map(|v| v[1]).collect(), COLOURS[0]),
+                (x, f.iter().map(|v| v[2]).collect(), COLOURS[1]),
+            ]
         }
     };
     plot_curves(&curves, path)

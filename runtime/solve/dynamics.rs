@@ -41,7 +41,8 @@ impl Step<'_> {
     fn kinematics(&self, q1: &[f64], v1: &mut [f64], a1: &mut [f64]) {
         let (dt, b, g) = (self.dt, self.beta, self.gamma);
         for i in 0..q1.len() {
-            let a = (q1[i] - self.qn[i] - dt * self.vn[i] - dt * dt * (0.5 - b) * self.an[i]) / (b * dt * dt);
+            let a = (q1[i] - self.qn[i] - dt * self.vn[i] - dt * dt * (0.5 - b) * self.an[i])
+                / (b * dt * dt);
             a1[i] = a;
             v1[i] = self.vn[i] + dt * ((1.0 - g) * self.an[i] + g * a);
         }
@@ -87,7 +88,16 @@ impl NewtonProblem for Step<'_> {
 
 /// Runs the time integration and fills `sol` (final state, tip history, Newton steps).
 #[allow(clippy::too_many_arguments)]
-pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, initial: Initial, tol: f64, progress: bool) -> Result<()> {
+pub fn run(
+    sol: &mut Solution,
+    _p: &Problem,
+    dt: f64,
+    t_end: f64,
+    rho_inf: f64,
+    initial: Initial,
+    tol: f64,
+    progress: bool,
+) -> Result<()> {
     let d = &sol.disc;
     let ndof = d.ndof;
     let am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0);
@@ -99,7 +109,11 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
         Initial::Static => (static_state(d, tol, 30)?.0, 0.0),
     };
     let floor = roundoff_floor(d);
-    let set = NewtonSettings { tol, floor, max_iter: 25 };
+    let set = NewtonSettings {
+        tol,
+        floor,
+        max_iter: 25,
+    };
     sol.criterion = format!(
         "generalized-alpha (rho_inf = {rho_inf}, alpha_m = {am:.4}, alpha_f = {af:.4}); per step rel = |R_free|_2 / max(|R_int|, |F_inertia|, |F_ext|) <= {tol:e}, or rel <= max({tol:e}, floor {floor:.3e}) and |dq|/|q| <= 1e-8"
     );
@@ -110,8 +124,21 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
     d.assemble(&q0, &mut rg, None, 1.0)?;
     let mut ri = vec![0.0; ndof];
     sys.clear();
-    d.assemble_inertia(&q0, &v0, &vec![0.0; ndof], &mut ri, Some(&mut sys.vals), InertiaCoeffs { cm: 1.0, cg: 0.0, ck: 0.0 })?;
-    let mut rhs: Vec<f64> = (0..ndof).map(|i| load * d.f_ext[i] - rg[i] - ri[i]).collect();
+    d.assemble_inertia(
+        &q0,
+        &v0,
+        &vec![0.0; ndof],
+        &mut ri,
+        Some(&mut sys.vals),
+        InertiaCoeffs {
+            cm: 1.0,
+            cg: 0.0,
+            ck: 0.0,
+        },
+    )?;
+    let mut rhs: Vec<f64> = (0..ndof)
+        .map(|i| load * d.f_ext[i] - rg[i] - ri[i])
+        .collect();
     let mut rf = vec![0.0; d.nfree()];
     d.restrict(&rhs, &mut rf);
     sys.solve(&mut rf)?;
@@ -143,7 +170,10 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
         let f = d.fields_at(q, *d.space.nodes.last().expect("nodes"));
         [f[0][0], f[1][0], f[2][0], f[3][0]]
     };
-    sol.history.push(HistoryPoint { t: 0.0, tip: tip(&q0) });
+    sol.history.push(HistoryPoint {
+        t: 0.0,
+        tip: tip(&q0),
+    });
     let mut times = (0.0, 0.0);
     let pb = super::bar(nsteps as u64, progress, "time");
     let mut x = vec![0.0; d.nfree()];
@@ -161,7 +191,11 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
         sol.steps.push(rep);
         if !ok {
             sol.converged = false;
-            let why = sol.steps.last().and_then(|s| s.failure.clone()).unwrap_or_default();
+            let why = sol
+                .steps
+                .last()
+                .and_then(|s| s.failure.clone())
+                .unwrap_or_default();
             sol.message = Some(format!("no convergence in time step {k} (t = {:.6e}): {why}; the last converged state (t = {:.6e}) is reported", k as f64 * dt, (k - 1) as f64 * dt));
             break;
         }
@@ -173,7 +207,10 @@ pub fn run(sol: &mut Solution, _p: &Problem, dt: f64, t_end: f64, rho_inf: f64, 
         st.qn = q1;
         st.vn = v1;
         st.an = a1;
-        sol.history.push(HistoryPoint { t: k as f64 * dt, tip: tip(&st.qn) });
+        sol.history.push(HistoryPoint {
+            t: k as f64 * dt,
+            tip: tip(&st.qn),
+        });
         pb.inc(1);
     }
     pb.finish_and_clear();

@@ -44,17 +44,36 @@ pub fn solve_with(p: &Problem, opts: SolveOptions) -> Result<Solution> {
         steps: vec![],
         history: vec![],
         modes: vec![],
-        timings: Timings { setup: t0.elapsed().as_secs_f64(), ..Default::default() },
+        timings: Timings {
+            setup: t0.elapsed().as_secs_f64(),
+            ..Default::default()
+        },
     };
     let progress = opts.progress && std::io::IsTerminal::is_terminal(&std::io::stderr());
     match p.analysis {
-        Analysis::Static { steps, tolerance, max_iterations } => {
+        Analysis::Static {
+            steps,
+            tolerance,
+            max_iterations,
+        } => {
             newton::statics(&mut sol, p, steps, tolerance, max_iterations, progress)?;
         }
-        Analysis::Dynamic { dt, t_end, rho_inf, initial, tolerance } => {
-            dynamics::run(&mut sol, p, dt, t_end, rho_inf, initial, tolerance, progress)?;
+        Analysis::Dynamic {
+            dt,
+            t_end,
+            rho_inf,
+            initial,
+            tolerance,
+        } => {
+            dynamics::run(
+                &mut sol, p, dt, t_end, rho_inf, initial, tolerance, progress,
+            )?;
         }
-        Analysis::Modal { modes, prestress, tolerance } => {
+        Analysis::Modal {
+            modes,
+            prestress,
+            tolerance,
+        } => {
             modal::run(&mut sol, p, modes, prestress, tolerance)?;
         }
     }
@@ -66,7 +85,9 @@ pub fn solve_with(p: &Problem, opts: SolveOptions) -> Result<Solution> {
 pub(crate) fn bar(n: u64, on: bool, what: &str) -> indicatif::ProgressBar {
     if on {
         let b = indicatif::ProgressBar::new(n);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}} {{msg}}")) {
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+            "{what} {{bar:40}} {{pos}}/{{len}} {{msg}}"
+        )) {
             b.set_style(style);
         }
         b

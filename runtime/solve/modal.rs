@@ -16,7 +16,13 @@ use crate::problem::Problem;
 use crate::solution::{Mode, ModeKind, Solution};
 
 /// Computes the lowest `modes` eigenpairs and fills `sol`.
-pub fn run(sol: &mut Solution, _p: &Problem, modes: usize, prestress: bool, tol: f64) -> Result<()> {
+pub fn run(
+    sol: &mut Solution,
+    _p: &Problem,
+    modes: usize,
+    prestress: bool,
+    tol: f64,
+) -> Result<()> {
     let d = &sol.disc;
     let t0 = std::time::Instant::now();
     let q0 = if prestress {
@@ -36,7 +42,18 @@ pub fn run(sol: &mut Solution, _p: &Problem, modes: usize, prestress: bool, tol:
     let kd = dense(d, &sys.vals);
     sys.clear();
     let z = vec![0.0; d.ndof];
-    d.assemble_inertia(&q0, &z, &z, &mut r, Some(&mut sys.vals), InertiaCoeffs { cm: 1.0, cg: 0.0, ck: 0.0 })?;
+    d.assemble_inertia(
+        &q0,
+        &z,
+        &z,
+        &mut r,
+        Some(&mut sys.vals),
+        InertiaCoeffs {
+            cm: 1.0,
+            cg: 0.0,
+            ck: 0.0,
+        },
+    )?;
     let md = dense(d, &sys.vals);
     sol.timings.assembly = t0.elapsed().as_secs_f64();
     let t1 = std::time::Instant::now();
@@ -44,12 +61,25 @@ pub fn run(sol: &mut Solution, _p: &Problem, modes: usize, prestress: bool, tol:
     if (0..n).any(|i| (0..n).any(|j| !a[(i, j)].is_finite())) {
         return Err(Error::Linear("singular mass matrix".into()));
     }
-    let eig = a.eigen().map_err(|e| Error::Linear(format!("eigen solver: {e:?}")))?;
+    let eig = a
+        .eigen()
+        .map_err(|e| Error::Linear(format!("eigen solver: {e:?}")))?;
     let s = eig.S();
     let u = eig.U();
     let mut idx: Vec<usize> = (0..n).collect();
     let lam = |i: usize| (s[i].re, s[i].im);
-    idx.sort_by(|&i, &j| lam(i).0.partial_cmp(&lam(j).0).unwrap_or(std::cmp::Ordering::Equal).then(lam(i).1.partial_cmp(&lam(j).1).unwrap_or(std::cmp::Ordering::Equal)));
+    idx.sort_by(|&i, &j| {
+        lam(i)
+            .0
+            .partial_cmp(&lam(j).0)
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(
+                lam(i)
+                    .1
+                    .partial_cmp(&lam(j).1)
+                    .unwrap_or(std::cmp::Ordering::Equal),
+            )
+    });
     for &i in idx.iter().take(modes) {
         let (re, im) = lam(i);
         let mag = (re * re + im * im).sqrt();
@@ -63,7 +93,11 @@ pub fn run(sol: &mut Solution, _p: &Problem, modes: usize, prestress: bool, tol:
         // principal sqrt of re + i im
         let r_ = mag.sqrt();
         let th = 0.5 * im.atan2(re);
-        let omega = if kind == ModeKind::Stable { (re.max(0.0).sqrt(), 0.0) } else { (r_ * th.cos(), r_ * th.sin()) };
+        let omega = if kind == ModeKind::Stable {
+            (re.max(0.0).sqrt(), 0.0)
+        } else {
+            (r_ * th.cos(), r_ * th.sin())
+        };
         // phase-normalise the eigenvector by its largest component
         let mut best = 0;
         let mut bm = 0.0;
@@ -83,13 +117,22 @@ pub fn run(sol: &mut Solution, _p: &Problem, modes: usize, prestress: bool, tol:
             // Re(c * conj(p) / |p|) / |p|
             shape[d.global_of[k]] = (c.re * p.re + c.im * p.im) / (pm * pm);
         }
-        sol.modes.push(Mode { eigenvalue: (re, im), omega, kind, shape });
+        sol.modes.push(Mode {
+            eigenvalue: (re, im),
+            omega,
+            kind,
+            shape,
+        });
     }
     sol.timings.linear = t1.elapsed().as_secs_f64();
     sol.q = q0;
     sol.load_factor = if prestress { 1.0 } else { 0.0 };
     sol.converged = true;
-    let unstable = sol.modes.iter().filter(|m| m.kind != ModeKind::Stable).count();
+    let unstable = sol
+        .modes
+        .iter()
+        .filter(|m| m.kind != ModeKind::Stable)
+        .count();
     sol.criterion = format!("dense general eigenproblem of M^-1 K ({n} free dofs); |Im lambda| <= 1e-8 |lambda| counts as real");
     if unstable > 0 {
         sol.message = Some(format!("{unstable} of the {} lowest eigenvalues are negative or complex: the linearised state is unstable", sol.modes.len()));

@@ -43,7 +43,12 @@ pub struct NewtonSettings {
 /// Round-off floor of the relative residual for a mesh.
 pub fn roundoff_floor(d: &Discretization) -> f64 {
     let l = *d.space.nodes.last().expect("nodes");
-    let hmin = d.space.nodes.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min);
+    let hmin = d
+        .space
+        .nodes
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
     200.0 * f64::EPSILON * (l / hmin).powi(3)
 }
 
@@ -116,7 +121,11 @@ pub fn newton(
                     break;
                 }
                 // Near the round-off floor the residual cannot decrease: take the full step.
-                if relt.is_finite() && rel <= 1e3 * set.tol.max(set.floor) && alpha == 1.0 && relt <= 10.0 * rel {
+                if relt.is_finite()
+                    && rel <= 1e3 * set.tol.max(set.floor)
+                    && alpha == 1.0
+                    && relt <= 10.0 * rel
+                {
                     accepted = Some(relt);
                     break;
                 }
@@ -158,7 +167,9 @@ pub fn newton(
                 rep.converged = true;
                 rep.stagnated = true;
             } else {
-                rep.failure = Some(format!("stagnation: |R|/|F| = {rel:.3e} did not halve in 3 iterations"));
+                rep.failure = Some(format!(
+                    "stagnation: |R|/|F| = {rel:.3e} did not halve in 3 iterations"
+                ));
             }
             return rep;
         }
@@ -192,17 +203,33 @@ impl NewtonProblem for Statics<'_> {
 
 /// Static equilibrium by adaptive load stepping (cut the step on failure, grow it after
 /// fast convergence). Fills `sol` (state, steps, convergence).
-pub fn statics(sol: &mut Solution, _p: &Problem, steps: usize, tol: f64, max_iter: usize, progress: bool) -> Result<()> {
+pub fn statics(
+    sol: &mut Solution,
+    _p: &Problem,
+    steps: usize,
+    tol: f64,
+    max_iter: usize,
+    progress: bool,
+) -> Result<()> {
     let d = &sol.disc;
     let floor = roundoff_floor(d);
-    let set = NewtonSettings { tol, floor, max_iter };
+    let set = NewtonSettings {
+        tol,
+        floor,
+        max_iter,
+    };
     sol.criterion = format!(
         "rel = |R_free|_2 / max(|R_int|_2, |lambda F_ext|_2) <= {tol:e}, or (after >= 1 iteration) rel <= max({tol:e}, round-off floor 200 eps (L/h_min)^3 = {floor:.3e}) and |dq|/|q| <= 1e-8; stagnation within 1e3 x of that bound with |dq|/|q| <= 1e-6 is accepted and flagged"
     );
     let mut sys = SparseSystem::new(d)?;
     let nfree = d.nfree();
     let mut x = vec![0.0; nfree];
-    let mut st = Statics { d, lambda: 0.0, q: vec![0.0; d.ndof], rg: vec![0.0; d.ndof] };
+    let mut st = Statics {
+        d,
+        lambda: 0.0,
+        q: vec![0.0; d.ndof],
+        rg: vec![0.0; d.ndof],
+    };
     let mut lam = 0.0;
     let mut dlam = 1.0 / steps as f64;
     let min_dlam = 1e-4 / steps as f64;
@@ -255,17 +282,31 @@ pub fn statics(sol: &mut Solution, _p: &Problem, steps: usize, tol: f64, max_ite
             last_err.unwrap_or_default()
         ));
     } else if sol.steps.iter().any(|s| s.stagnated) {
-        sol.message = Some("converged; some steps stagnated at the round-off floor (see `stagnated`)".into());
+        sol.message =
+            Some("converged; some steps stagnated at the round-off floor (see `stagnated`)".into());
     }
     Ok(())
 }
 
 /// Helper for the dynamics and modal modules: a static solve of `d` at full load from zero.
-pub(crate) fn static_state(d: &Discretization, tol: f64, max_iter: usize) -> Result<(Vec<f64>, Vec<StepReport>)> {
+pub(crate) fn static_state(
+    d: &Discretization,
+    tol: f64,
+    max_iter: usize,
+) -> Result<(Vec<f64>, Vec<StepReport>)> {
     let floor = roundoff_floor(d);
-    let set = NewtonSettings { tol, floor, max_iter };
+    let set = NewtonSettings {
+        tol,
+        floor,
+        max_iter,
+    };
     let mut sys = SparseSystem::new(d)?;
-    let mut st = Statics { d, lambda: 0.0, q: vec![0.0; d.ndof], rg: vec![0.0; d.ndof] };
+    let mut st = Statics {
+        d,
+        lambda: 0.0,
+        q: vec![0.0; d.ndof],
+        rg: vec![0.0; d.ndof],
+    };
     let mut x = vec![0.0; d.nfree()];
     let mut lam: f64 = 0.0;
     let mut dlam: f64 = 0.25;
