@@ -143,8 +143,9 @@ fn default_scene(theory: &str) -> Problem {
 #[test]
 fn newton_converges_quadratically() {
     // One load step of five times the default load: the enhanced tangent (not symmetric) is
-    // exact, so in the asymptotic range log r_{k+1} / log r_k approaches 2. Accept >= 1.8
-    // for residuals between 1e-12 (round-off) and 1e-2 (pre-asymptotic).
+    // exact, so in the asymptotic range log r_{k+1} / log r_k approaches 2 (or more). Accept
+    // >= 1.8 for pairs with r_k in (1e-10, 1e-1) (pre-asymptotic above, round-off floor
+    // ~3.5e-10 below) and r_{k+1} above 1e-12.
     let mut p = default_scene("enhanced");
     for l in &mut p.point_loads {
         l.force = l.force.map(|x| 5.0 * x);
@@ -160,7 +161,7 @@ fn newton_converges_quadratically() {
     let r = &sol.steps[0].residuals;
     let mut checked = 0;
     for k in 0..r.len() - 1 {
-        if r[k] < 1e-2 && r[k + 1] > 1e-12 {
+        if r[k] < 1e-1 && r[k] > 1e-10 && r[k + 1] > 1e-12 {
             let ratio = r[k + 1].ln() / r[k].ln();
             assert!(ratio >= 1.8, "residuals {r:?}");
             checked += 1;
