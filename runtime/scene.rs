@@ -34,7 +34,8 @@
 //! force = [0.0, -10.0, 0.0]
 //! "#).unwrap();
 //! assert_eq!(scene.problem.variant_name().unwrap(), "enhanced_planar_static");
-//! let err = enbeam::scene::Scene::parse("[beam]\nlength = 1.0\n[mesh]\nbasis = \"lagrange\"\n").unwrap_err();
+//! let bad = "[beam]\nlength = 1.0\n[section]\nE = 1.0\nG = 1.0\nA = 1.0\nIy = 1.0\nIz = 1.0\n[mesh]\nbasis = \"lagrange\"\n";
+//! let err = enbeam::scene::Scene::parse(bad).unwrap_err();
 //! assert!(err.to_string().contains("mesh.basis"));
 //! ```
 

@@ -1,0 +1,122 @@
+//! Scene validation and dynamics.
+
+use enbeam::scene::Scene;
+use enbeam::{Analysis, End, Initial, Problem, Section, Theory};
+
+const BASE: &str = "[beam]\nlength = 1.0\n[section]\nE = 2.1e11\nG = 8.1e10\nrho = 7850.0\nshape = \"circle\"\nradius = 0.01\n";
+
+fn err(extra: &str) -> String {
+    Scene::parse(&format!("{BASE}{extra}"))
+        .unwrap_err()
+        .to_string()
+}
+
+#[test]
+fn errors_name_the_key_and_the_allowed_values() {
+    let e = err("[mesh]\nbasis = \"lagrange\"\n");
+    assert!(
+        e.contains("mesh.basis") && e.contains("\"hermite\", \"bspline\""),
+        "{e}"
+    );
+    let e = err("[mesh]\nelemnts = 3\n");
+    assert!(e.contains("mesh.elemnts") && e.contains("elements"), "{e}");
+    let e = err("[mesh]\nelements = \"ten\"\n");
+    assert!(e.contains("mesh.elements") && e.contains("integer"), "{e}");
+    let e = err("[[bc]]\nat = \"middle\"\nkind = \"clamped\"\n");
+    assert!(e.contains("bc[0].at") && e.contains("\"start\""), "{e}");
+    let e = err("[[bc]]\nat = \"start\"\nfix = [\"u\", \"theta\"]\n");
+    assert!(
+        e.contains("bc[0].fix[1]") && e.contains("\"gamma'\""),
+        "{e}"
+    );
+    let e = err("[[load]]\nat = \"end\"\nforce = [1.0, 2.0]\n");
+    assert!(
+        e.contains("load[0].force") && e.contains("3 numbers"),
+        "{e}"
+    );
+    let e = err("[analysis]\nkind = \"dynamic\"\nt_end = 1.0\n");
+    assert!(e.contains("analysis.dt"), "{e}");
+    let e = err("[analysis]\nkind = \"dynamic\"\ndt = 0.1\nt_end = 1.0\nrho_inf = 2.0\n");
+    assert!(e.contains("analysis.rho_inf"), "{e}");
+    let e = Scene::parse(
+        "[beam]\nlength = -1.0\n[section]\nE = 1.0\nG = 1.0\nA = 1.0\nIy = 1.0\nIz = 1.0\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("beam.length"), "{e}");
+    let e = Scene::parse("[beam]\nlength = 1.0\n[section]\nE = 1.0\nG = 1.0\nA = 1.0\nIy = 1.0\n")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("section.Iz"), "{e}");
+}
+
+#[test]
+fn every_shipped_scene_parses_and_solves() {
+    for name in [
+        "default",
+        "cantilever",
+        "planar_bending",
+        "modal",
+        "gravity_sag",
+        "large_deflection",
+    ] {
+        let path = format!("{}/scenes/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let sc = Scene::from_file(std::path::Path::new(&path)).unwrap();
+        let sol = sc.problem.solve().unwrap();
+        assert!(sol.converged, "{name}: {:?}", sol.message);
+        assert!(sol.tip().iter().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn free_vibration_period_matches_the_first_frequency() {
+    // Release from a small static tip deflection, rho_inf = 1 (no numerical damping).
+    // 64 steps per period: generalized-alpha's period error ~ (omega dt)^2 / 12 = 8e-4;
+    // the crossing times are read at dt / 0.069 s = 0.7% resolution, so 1.5% is the bound.
+    let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
+    let base = Problem::new(1.0, sec)
+        .elements(8)
+        .theory(Theory::Linear)
+        .clamp(End::Start)
+        .tip_force([0.0, -1.0, 0.0]);
+    let modal = base
+        .clone()
+        .fields(enbeam::FieldsChoice::Planar)
+        .analysis(Analysis::modal(1))
+        .solve()
+        .unwrap();
+    let period = 2.0 * std::f64::consts::PI / modal.frequencies()[0];
+    let dt = period / 64.0;
+    let sol = base
+        .analysis(Analysis::Dynamic {
+            dt,
+            t_end: 2.2 * period,
+            rho_inf: 1.0,
+            initial: Initial::Static,
+            tolerance: 1e-10,
+        })
+        .solve()
+        .unwrap();
+    assert!(sol.converged, "{:?}", sol.message);
+    assert_eq!(sol.variant, "linear_planar_dynamic");
+    let v: Vec<(f64, f64)> = sol.history.iter().map(|h| (h.t, h.tip[1])).collect();
+    let ups: Vec<f64> = v
+        .windows(2)
+        .filter(|w| w[0].1 < 0.0 && w[1].1 >= 0.0)
+        .map(|w| w[0].0 + (w[1].0 - w[0].0) * (-w[0].1) / (w[1].1 - w[0].1))
+        .collect();
+    assert!(ups.len() >= 2, "{ups:?}");
+    let measured = ups[1] - ups[0];
+    assert!(
+        ((measured - period) / period).abs() < 0.015,
+        "{measured} vs {period}"
+    );
+    // amplitude is kept (no numerical damping, energy-conserving for linear problems)
+    let a0 = v[0].1.abs();
+    let amax = v
+        .iter()
+        .skip(v.len() / 2)
+        .map(|x| x.1.abs())
+        .fold(0.0, f64::max);
+    assert!((amax - a0).abs() < 0.02 * a0, "{amax} vs {a0}");
+}
