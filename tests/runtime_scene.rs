@@ -120,3 +120,31 @@ fn free_vibration_period_matches_the_first_frequency() {
         .fold(0.0, f64::max);
     assert!((amax - a0).abs() < 0.02 * a0, "{amax} vs {a0}");
 }
+
+#[test]
+fn prestressed_shaft_under_torque_reports_complex_eigenvalues() {
+    // Enhanced theory, tip torque 2000 N m (twist 1.57 rad): the non-symmetric tangent
+    // couples the bending planes; the eigenvalues come as complex-conjugate pairs and are
+    // reported, not dropped.
+    let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
+    let sol = Problem::new(1.0, sec)
+        .elements(16)
+        .theory(Theory::Enhanced)
+        .clamp(End::Start)
+        .tip_moment([2000.0, 0.0, 0.0])
+        .analysis(Analysis::Modal { modes: 6, prestress: true, tolerance: 1e-10 })
+        .solve()
+        .unwrap();
+    assert_eq!(sol.modes.len(), 6);
+    assert!(sol.message.as_deref().unwrap_or("").contains("unstable"));
+    let complex: Vec<_> = sol.modes.iter().filter(|m| m.kind == enbeam::solution::ModeKind::Complex).collect();
+    assert!(complex.len() >= 2);
+    // conjugate pairs: for each (re, im) there is (re, -im), to 1e-6 relative
+    for m in &complex {
+        let (re, im) = m.eigenvalue;
+        assert!(complex.iter().any(|n| ((n.eigenvalue.0 - re).abs() <= 1e-6 * re.abs()) && ((n.eigenvalue.1 + im).abs() <= 1e-6 * im.abs())));
+    }
+    // without torque the same beam is stable
+    let sol0 = Problem::new(1.0, sec).elements(16).theory(Theory::Enhanced).clamp(End::Start).analysis(Analysis::modal(6)).solve().unwrap();
+    assert!(sol0.modes.iter().all(|m| m.kind == enbeam::solution::ModeKind::Stable));
+}
