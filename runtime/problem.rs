@@ -521,7 +521,12 @@ impl Problem {
                 ));
             }
         }
-        pos(self.grading, "mesh.grading")?;
+        if !(self.grading.is_finite() && (1e-6..=1e6).contains(&self.grading)) {
+            return Err(invalid(format!(
+                "`mesh.grading` must be in [1e-6, 1e6], got {:e}",
+                self.grading
+            )));
+        }
         if let Some(q) = self.quadrature {
             if !(1..=20).contains(&q) {
                 return Err(invalid(format!(
@@ -598,6 +603,46 @@ impl Problem {
             }
         }
         Ok(())
+    }
+
+    /// Checks that the boundary conditions remove every rigid-body motion of the fields in
+    /// use (needed for statics; a free beam is fine for dynamics and modal analysis).
+    pub fn check_restrained(&self, three_d: bool) -> Result<()> {
+        let has = |f: Field, slope: bool, at: End| {
+            self.constraints
+                .iter()
+                .any(|c| c.field == f && c.slope == slope && c.at == at)
+        };
+        let mut missing = vec![];
+        for f in [Field::U, Field::Gamma] {
+            if (f == Field::U || three_d) && !has(f, false, End::Start) && !has(f, false, End::End)
+            {
+                missing.push(format!("{} (fix it at one end)", f.name()));
+            }
+        }
+        for f in [Field::V, Field::W] {
+            if f == Field::W && !three_d {
+                continue;
+            }
+            // rigid motion a + b s: constraints v(0) -> (1, 0), v'(0), v'(L) -> (0, 1), v(L) -> (1, L)
+            let vals =
+                usize::from(has(f, false, End::Start)) + usize::from(has(f, false, End::End));
+            let slopes = has(f, true, End::Start) || has(f, true, End::End);
+            if !(vals >= 2 || (vals >= 1 && slopes)) {
+                missing.push(format!(
+                    "{} (needs its value at both ends, or value and slope)",
+                    f.name()
+                ));
+            }
+        }
+        if missing.is_empty() {
+            Ok(())
+        } else {
+            Err(invalid(format!(
+                "`bc`: the beam is not restrained against rigid motion in {}; a static solve needs e.g. [[bc]] at = \"start\" kind = \"clamped\"",
+                missing.join(", ")
+            )))
+        }
     }
 
     /// Whether anything excites `w` or `gamma` (then the 3D fields are needed).

@@ -30,6 +30,9 @@ pub enum ModeKind {
     Negative,
     /// Complex: flutter-type instability (the tangent is not symmetric).
     Complex,
+    /// Zero up to round-off (`|lambda| <= 1e-10 max |lambda|`): a rigid-body mode of an
+    /// unrestrained beam.
+    Rigid,
 }
 
 impl ModeKind {
@@ -39,6 +42,7 @@ impl ModeKind {
             ModeKind::Stable => "stable",
             ModeKind::Negative => "negative",
             ModeKind::Complex => "complex",
+            ModeKind::Rigid => "rigid",
         }
     }
 }
@@ -182,5 +186,21 @@ impl Solution {
     /// Total Newton iterations.
     pub fn newton_iterations(&self) -> usize {
         self.steps.iter().map(|s| s.iterations).sum()
+    }
+}
+
+impl std::fmt::Debug for Solution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Solution")
+            .field("variant", &self.variant)
+            .field("analysis", &self.analysis)
+            .field("converged", &self.converged)
+            .field("message", &self.message)
+            .field("tip", &self.tip())
+            .field("load_factor", &self.load_factor)
+            .field("steps", &self.steps.len())
+            .field("modes", &self.modes.len())
+            .field("history", &self.history.len())
+            .finish_non_exhaustive()
     }
 }

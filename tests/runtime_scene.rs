@@ -132,19 +132,70 @@ fn prestressed_shaft_under_torque_reports_complex_eigenvalues() {
         .theory(Theory::Enhanced)
         .clamp(End::Start)
         .tip_moment([2000.0, 0.0, 0.0])
-        .analysis(Analysis::Modal { modes: 6, prestress: true, tolerance: 1e-10 })
+        .analysis(Analysis::Modal {
+            modes: 6,
+            prestress: true,
+            tolerance: 1e-10,
+        })
         .solve()
         .unwrap();
     assert_eq!(sol.modes.len(), 6);
     assert!(sol.message.as_deref().unwrap_or("").contains("unstable"));
-    let complex: Vec<_> = sol.modes.iter().filter(|m| m.kind == enbeam::solution::ModeKind::Complex).collect();
+    let complex: Vec<_> = sol
+        .modes
+        .iter()
+        .filter(|m| m.kind == enbeam::solution::ModeKind::Complex)
+        .collect();
     assert!(complex.len() >= 2);
     // conjugate pairs: for each (re, im) there is (re, -im), to 1e-6 relative
     for m in &complex {
         let (re, im) = m.eigenvalue;
-        assert!(complex.iter().any(|n| ((n.eigenvalue.0 - re).abs() <= 1e-6 * re.abs()) && ((n.eigenvalue.1 + im).abs() <= 1e-6 * im.abs())));
+        assert!(complex
+            .iter()
+            .any(|n| ((n.eigenvalue.0 - re).abs() <= 1e-6 * re.abs())
+                && ((n.eigenvalue.1 + im).abs() <= 1e-6 * im.abs())));
     }
     // without torque the same beam is stable
-    let sol0 = Problem::new(1.0, sec).elements(16).theory(Theory::Enhanced).clamp(End::Start).analysis(Analysis::modal(6)).solve().unwrap();
-    assert!(sol0.modes.iter().all(|m| m.kind == enbeam::solution::ModeKind::Stable));
+    let sol0 = Problem::new(1.0, sec)
+        .elements(16)
+        .theory(Theory::Enhanced)
+        .clamp(End::Start)
+        .analysis(Analysis::modal(6))
+        .solve()
+        .unwrap();
+    assert!(sol0
+        .modes
+        .iter()
+        .all(|m| m.kind == enbeam::solution::ModeKind::Stable));
+}
+
+#[test]
+fn unrestrained_static_beam_is_a_clear_error_and_free_modes_are_rigid() {
+    let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
+    let e = Problem::new(1.0, sec)
+        .tip_force([0.0, 1.0, 0.0])
+        .solve()
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("rigid motion") && e.contains("bc"), "{e}");
+    // a free-free beam in modal analysis: six rigid modes reported (not dropped), then the
+    // first elastic pair at 4.73004074^2 sqrt(E I / (rho A L^4)) (1e-4: 20 Hermite elements).
+    let sol = Problem::new(1.0, sec)
+        .rotary_inertia(false)
+        .analysis(Analysis::modal(8))
+        .solve()
+        .unwrap();
+    let rigid = sol
+        .modes
+        .iter()
+        .filter(|m| m.kind == enbeam::solution::ModeKind::Rigid)
+        .count();
+    assert_eq!(rigid, 6);
+    let w = 4.73004074f64.powi(2) * (sec.e * sec.iz / (sec.rho * sec.a)).sqrt();
+    assert!(
+        ((sol.modes[6].omega.0 - w) / w).abs() < 1e-4,
+        "{} vs {w}",
+        sol.modes[6].omega.0
+    );
+    assert!(sol.message.is_none());
 }

@@ -30,6 +30,16 @@ pub fn solve_with(p: &Problem, opts: SolveOptions) -> Result<Solution> {
     let t0 = Instant::now();
     p.validate()?;
     let variant = p.variant_name()?;
+    if matches!(
+        p.analysis,
+        Analysis::Static { .. }
+            | Analysis::Modal {
+                prestress: true,
+                ..
+            }
+    ) {
+        p.check_restrained(p.is_3d()?)?;
+    }
     let kernel = find_kernel(&variant)?;
     let disc = Discretization::new(p, kernel)?;
     let mut sol = Solution {

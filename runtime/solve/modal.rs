@@ -3,8 +3,9 @@
 //!
 //! The enhanced and naive tangents are not symmetric, so the problem is solved as a general
 //! (dense) eigenproblem of `M^-1 K`; every eigenvalue is kept and classified as stable
-//! (real positive), negative (divergence) or complex (flutter), never dropped. An
-//! eigenvalue counts as real when `|Im| <= 1e-8 |lambda|`.
+//! (real positive), negative (divergence), complex (flutter) or rigid (zero up to round-off,
+//! `|lambda| <= 1e-10 max |lambda|`), never dropped. An eigenvalue counts as real when
+//! `|Im| <= 1e-8 |lambda|`.
 
 use faer::linalg::solvers::Solve;
 use faer::Mat;
@@ -80,10 +81,15 @@ pub fn run(
                     .unwrap_or(std::cmp::Ordering::Equal),
             )
     });
+    let lmax = (0..n)
+        .map(|i| (s[i].re * s[i].re + s[i].im * s[i].im).sqrt())
+        .fold(0.0, f64::max);
     for &i in idx.iter().take(modes) {
         let (re, im) = lam(i);
         let mag = (re * re + im * im).sqrt();
-        let kind = if im.abs() > 1e-8 * mag {
+        let kind = if mag <= 1e-10 * lmax {
+            ModeKind::Rigid
+        } else if im.abs() > 1e-8 * mag {
             ModeKind::Complex
         } else if re < 0.0 {
             ModeKind::Negative
@@ -131,7 +137,7 @@ pub fn run(
     let unstable = sol
         .modes
         .iter()
-        .filter(|m| m.kind != ModeKind::Stable)
+        .filter(|m| matches!(m.kind, ModeKind::Negative | ModeKind::Complex))
         .count();
     sol.criterion = format!("dense general eigenproblem of M^-1 K ({n} free dofs); |Im lambda| <= 1e-8 |lambda| counts as real");
     if unstable > 0 {
