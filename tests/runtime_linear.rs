@@ -192,3 +192,33 @@ fn cantilever_frequencies_with_rotary_inertia_match_rayleigh_beam() {
         assert_relative_eq!(vw[2 * k + 1], rayleigh, max_relative = 1e-6);
     }
 }
+
+#[test]
+fn tip_load_exact_on_graded_meshes_and_bsplines() {
+    // The cubic deflection lies in every space used here (Hermite, B-splines p >= 3) and on
+    // any mesh, so the Galerkin solution is exact: 1e-9 relative (round-off of a graded mesh
+    // with ratio 8 and degree-5 splines is below 1e-11).
+    let sec = section();
+    let d = -50.0 / (3.0 * sec.e * sec.iz);
+    for basis in [
+        BasisKind::Hermite,
+        BasisKind::BSpline { degree: 3 },
+        BasisKind::BSpline { degree: 5 },
+    ] {
+        let sol = Problem::new(1.0, sec)
+            .elements(7)
+            .grading(8.0)
+            .basis(basis)
+            .theory(Theory::Linear)
+            .clamp(End::Start)
+            .tip_force([0.0, -50.0, 0.0])
+            .solve()
+            .unwrap();
+        assert_relative_eq!(sol.tip()[1], d, max_relative = 1e-9);
+        assert_relative_eq!(
+            sol.fields_at(0.5)[1],
+            -50.0 * 0.25 * 2.5 / (6.0 * sec.e * sec.iz),
+            max_relative = 1e-9
+        );
+    }
+}
