@@ -257,17 +257,6 @@ impl Discretization {
         }
     }
 
-    #[inline]
-    fn pos(&self, row: usize, col: usize) -> usize {
-        let c = self.free_of[col];
-        let r = self.free_of[row];
-        if c == usize::MAX || r == usize::MAX {
-            usize::MAX
-        } else {
-            self.col_ptr[c] + r - self.first_row[c]
-        }
-    }
-
     fn quad_points(&self, e: usize) -> impl Iterator<Item = (f64, f64)> + '_ {
         let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
         let h = b - a;
@@ -402,14 +391,29 @@ impl Discretization {
     }
 
     fn scatter(&self, first: usize, nd: usize, k: &[f64], vals: &mut [f64]) {
-        for i in 0..nd {
-            for j in 0..nd {
+        // Free indices of the element's dofs (looked up once, not per entry).
+        let mut fr = [usize::MAX; 64];
+        let mut fr_vec;
+        let fr: &mut [usize] = if nd <= 64 {
+            &mut fr[..nd]
+        } else {
+            fr_vec = vec![usize::MAX; nd];
+            &mut fr_vec
+        };
+        for (i, x) in fr.iter_mut().enumerate() {
+            *x = self.free_of[first + i];
+        }
+        for j in 0..nd {
+            let c = fr[j];
+            if c == usize::MAX {
+                continue;
+            }
+            let base = self.col_ptr[c] - self.first_row[c];
+            for i in 0..nd {
+                let r = fr[i];
                 let x = k[i * nd + j];
-                if x != 0.0 {
-                    let p = self.pos(first + i, first + j);
-                    if p != usize::MAX {
-                        vals[p] += x;
-                    }
+                if r != usize::MAX && x != 0.0 {
+                    vals[base + r] += x;
                 }
             }
         }
