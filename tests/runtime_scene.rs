@@ -199,3 +199,32 @@ fn unrestrained_static_beam_is_a_clear_error_and_free_modes_are_rigid() {
     );
     assert!(sol.message.is_none());
 }
+
+#[test]
+fn step_load_3d_dynamic_amplification_is_about_two() {
+    // The default scene (3D, enhanced, tip force + torque) as a step load from rest: the tip
+    // w overshoots to about twice its static value (dynamic amplification 2 of an undamped
+    // step response; rho_inf = 0.9 only damps unresolved modes). Bounds 1.8 .. 2.1 leave room
+    // for the coupling with torsion and the placeholder's rotary inertia.
+    let text = include_str!("../scenes/default.toml");
+    let sc = Scene::parse(text).unwrap();
+    let w_static = sc.problem.solve().unwrap().tip()[2];
+    let mut p = sc.problem.clone();
+    p.analysis = Analysis::Dynamic {
+        dt: 5e-4,
+        t_end: 0.08,
+        rho_inf: 0.9,
+        initial: Initial::Rest,
+        tolerance: 1e-8,
+    };
+    let sol = p.solve().unwrap();
+    assert!(sol.converged, "{:?}", sol.message);
+    assert_eq!(sol.variant, "enhanced_3d_dynamic");
+    let wmax =
+        sol.history
+            .iter()
+            .map(|h| h.tip[2])
+            .fold(0.0f64, |m, w| if w.abs() > m.abs() { w } else { m });
+    let ratio = wmax / w_static;
+    assert!((1.8..2.1).contains(&ratio), "amplification {ratio}");
+}

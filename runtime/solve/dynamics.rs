@@ -178,25 +178,36 @@ pub fn run(
     let pb = super::bar(nsteps as u64, progress, "time");
     let mut x = vec![0.0; d.nfree()];
     sol.converged = true;
-    for k in 1..=nsteps {
-        // Predictor: constant acceleration.
-        let mut pred = vec![0.0; ndof];
-        for (i, p) in pred.iter_mut().enumerate() {
-            *p = st.qn[i] + dt * st.vn[i] + 0.5 * dt * dt * st.an[i];
-        }
-        d.restrict(&pred, &mut x);
+    // Time loop with step cutting: a step that fails is retried with half the time step (down
+    // to dt / 64), and the step grows back to dt after each success.
+    let t_final = nsteps as f64 * dt;
+    let mut t = 0.0;
+    let mut h = dt;
+    let mut k = 0usize;
+    while t < t_final - 1e-9 * dt {
+        h = h.min(t_final - t);
+        st.dt = h;
+        // Predictor: the previous state (the Newmark relations supply velocity and acceleration).
+        d.restrict(&st.qn, &mut x);
         let mut rep = newton(&mut sys, &mut st, &mut x, set, &mut times);
-        rep.at = k as f64 * dt;
+        rep.at = t + h;
         let ok = rep.converged;
         sol.steps.push(rep);
         if !ok {
+            if h > dt / 64.0 {
+                h *= 0.5;
+                continue;
+            }
             sol.converged = false;
             let why = sol
                 .steps
                 .last()
                 .and_then(|s| s.failure.clone())
                 .unwrap_or_default();
-            sol.message = Some(format!("no convergence in time step {k} (t = {:.6e}): {why}; the last converged state (t = {:.6e}) is reported", k as f64 * dt, (k - 1) as f64 * dt));
+            sol.message = Some(format!(
+                "no convergence at t = {:.6e} even with the time step cut to dt / 64: {why}; the last converged state (t = {t:.6e}) is reported",
+                t + h
+            ));
             break;
         }
         let mut q1 = vec![0.0; ndof];
@@ -207,11 +218,17 @@ pub fn run(
         st.qn = q1;
         st.vn = v1;
         st.an = a1;
+        t += h;
         sol.history.push(HistoryPoint {
-            t: k as f64 * dt,
+            t,
             tip: tip(&st.qn),
         });
-        pb.inc(1);
+        let k_new = (t / dt + 1e-9).floor() as usize;
+        if k_new > k {
+            pb.inc((k_new - k) as u64);
+            k = k_new;
+        }
+        h = (2.0 * h).min(dt);
     }
     pb.finish_and_clear();
     sol.q = st.qn.clone();
