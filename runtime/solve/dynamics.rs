@@ -8,6 +8,9 @@
 //! The unknown is `q_{n+1}`; the Jacobian is
 //! `(1 - alpha_f) (K + K_inertia) + (1 - alpha_f) gamma / (beta dt) G + (1 - alpha_m) / (beta dt^2) M`.
 //! Initial accelerations are consistent: `M a_0 = F_ext - R_int(q_0) - F_inertia(q_0, v_0, 0)`.
+//! Newton starts from the previous state (a constant-acceleration predictor overshoots badly
+//! for stiff torsion and axial waves under step loads); a step that fails is retried with
+//! half the time step, down to `dt / 64`, and the step grows back after each success.
 
 use super::newton::{newton, roundoff_floor, static_state, NewtonProblem, NewtonSettings};
 use super::norm;
