@@ -138,3 +138,22 @@ fn kernels_list_shows_every_variant() {
         assert!(s.contains(k.info().name));
     }
 }
+
+#[test]
+fn equations_prints_latex_and_rejects_unknown_theory() {
+    let out = enbeam()
+        .args(["equations", "--format", "latex"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("\\documentclass")
+            || String::from_utf8_lossy(&out.stdout).contains("%% begin")
+    );
+    let out = enbeam()
+        .args(["equations", "--theory", "bogus"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("allowed values"));
+}
