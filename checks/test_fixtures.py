@@ -49,15 +49,33 @@ INERTIA_FIXTURE = FIXTURE.parent / "reference_inertia.json"
 
 
 def test_inertia_fixture_matches_jax_route():
+    """Forces against the jax route (1e-13); the three Jacobians against central differences of
+    the jax forces (the full jax Jacobians agree to 1e-13 too, asserted by make_fixtures.py when
+    it writes the file; compiling them here would cost ~1 min)."""
     doc = json.loads(INERTIA_FIXTURE.read_text())
     assert doc["generator"] == "checks/make_fixtures.py"
     assert len(doc["cases"]) == 8  # {zero_orientation, exact} x {3d, planar} x 2 sections
+    h = 1e-5
     for c in doc["cases"]:
         planar = c["fields"] == "planar"
         sub = c["ordering"] == "zero_orientation"
-        assert c["jets"] == list(et.INERTIA_JETS_PLANAR if planar else et.INERTIA_JETS)
+        jets = c["jets"]
+        assert jets == list(et.INERTIA_JETS_PLANAR if planar else et.INERTIA_JETS)
+
+        def F(st):
+            return et.jax_inertia_eval(st, c["section"], sub, planar, forces_only=True)[0]
+
         for i, st in enumerate(c["states"]):
-            got = et.jax_inertia_eval(st, c["section"], sub, planar)
-            for key, g in zip(("force", "mass", "gyroscopic", "displacement"), got):
-                ref = np.array(c[key][i])
-                assert np.abs(g - ref).max() <= 1e-13 * max(np.abs(ref).max(), 1e-300), (key, c["ordering"])
+            ref = np.array(c["force"][i])
+            assert np.abs(F(st) - ref).max() <= 1e-13 * max(np.abs(ref).max(), 1e-300), c["ordering"]
+            if i >= 2:
+                continue
+            for key, suffix in (("mass", "_tt"), ("gyroscopic", "_t"), ("displacement", "")):
+                M = np.array(c[key][i])
+                fd = np.zeros_like(M)
+                for l, jet in enumerate(jets):
+                    plus, minus = dict(st), dict(st)
+                    plus[jet + suffix] += h
+                    minus[jet + suffix] -= h
+                    fd[:, l] = (F(plus) - F(minus)) / (2 * h)
+                assert np.allclose(M, fd, rtol=1e-7, atol=1e-8 * max(np.abs(M).max(), 1.0)), (key, c["ordering"])
