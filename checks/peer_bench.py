@@ -260,11 +260,14 @@ def casadi_peer():
     code = (d / "enh.c").read_text()
     info = f"casadi {ca.__version__}: {f.n_instructions()} instructions, {f.n_nodes()} nodes, gcc {t_cc:.2f} s"
 
+    buffers = {}
+
     def run(Q):
         Q = np.ascontiguousarray(Q)
         n = len(Q)
-        Nout = np.empty((n, 8))
-        Tout = np.empty((n, 8, 8))
+        if n not in buffers:  # outputs allocated (and faulted in) once per size, as a solver would
+            buffers[n] = (np.zeros((n, 8)), np.zeros((n, 8, 8)))
+        Nout, Tout = buffers[n]
         lib.loop(Q.ctypes.data_as(P), sec.ctypes.data_as(P), Nout.ctypes.data_as(P), Tout.ctypes.data_as(P), n)
         return Nout, Tout
 
