@@ -36,6 +36,7 @@ orderings: the derivative of the substituted stress, the matrix a Newton solver 
 from __future__ import annotations
 
 import functools
+import os
 
 import numpy as np
 import sympy as sp
@@ -238,6 +239,11 @@ def _jax():
     import jax
 
     jax.config.update("jax_enable_x64", True)
+    cache = os.environ.get("ENBEAM_JAX_CACHE")  # set by run.sh: persistent XLA compilation cache
+    if cache:
+        jax.config.update("jax_compilation_cache_dir", cache)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+        jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     import jax.numpy as jnp
 
     return jax, jnp

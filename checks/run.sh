@@ -20,5 +20,7 @@ args=()
 for a in "$@"; do
     if [[ "$a" == "--require" ]]; then export ENBEAM_CHECKS_REQUIRE=1; else args+=("$a"); fi
 done
+# XLA compilation cache outside the clone (a speed-up when the machine is reused; harmless when not)
+export ENBEAM_JAX_CACHE="${ENBEAM_JAX_CACHE:-${XDG_CACHE_HOME:-$HOME/.cache}/enbeam-checks-jax}"
 cd "$here/.."
 exec "$venv/bin/python" -m pytest -q "$here" ${args[@]+"${args[@]}"}
