@@ -60,6 +60,7 @@ def machine_info():
         "numpy": np.__version__,
         "jax": jax.__version__,
         "XLA_FLAGS": os.environ.get("XLA_FLAGS", ""),
+        "loadavg": "%.1f %.1f %.1f" % os.getloadavg(),
     }
 
 
