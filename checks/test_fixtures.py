@@ -1,6 +1,6 @@
 """The committed fixture file tests/data/reference_stress.json is consistent with the jax route.
 
-(Byte-freshness against the sympy route is `checks/make_fixtures.py --check`, ~1-2 min, not run
+(Byte-freshness against the sympy route is `checks/make_fixtures.py --check`, 2-4 min, not run
 by default.)
 """
 import json
