@@ -1,0 +1,258 @@
+//! Emission: programs -> Rust tokens (`quote!`), formatted by `prettyplease`; file headers
+//! rendered with `tera`.
+
+use crate::lower::{Input, Op, Program, V};
+use crate::Error;
+use enbeam_derive::cas::{Func, Rational};
+use proc_macro2::{Ident, Literal, Span, TokenStream};
+use quote::{format_ident, quote};
+
+/// Names of the inputs of one function.
+pub struct Names<'a> {
+    /// Stress jets (`q`).
+    pub jets: &'a [&'a str],
+    /// Inertia jets (`qd`; `qv`, `qa` add `_t`, `_tt`).
+    pub inertia: &'a [&'a str],
+}
+
+/// A parameter of an emitted function.
+pub struct Param {
+    /// Its name.
+    pub name: &'static str,
+    /// Its type.
+    pub ty: TokenStream,
+    /// What it is, for the unused-parameter check.
+    pub role: Role,
+}
+
+/// The role of a parameter.
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// `q`, read by `Input::Q`.
+    Q,
+    /// `qd`.
+    Qd,
+    /// `qv`.
+    Qv,
+    /// `qa`.
+    Qa,
+    /// The section constants.
+    Section,
+    /// An output array (always written).
+    Out,
+}
+
+fn lit(r: Rational) -> TokenStream {
+    let x = r.to_f64();
+    let l = Literal::f64_unsuffixed(x.abs());
+    if x < 0.0 {
+        quote!(-#l)
+    } else {
+        quote!(#l)
+    }
+}
+
+fn input_name(i: Input, names: &Names) -> String {
+    match i {
+        Input::Q(k) => names.jets[k as usize].to_string(),
+        Input::Qd(k) => names.inertia[k as usize].to_string(),
+        Input::Qv(k) => format!("{}_t", names.inertia[k as usize]),
+        Input::Qa(k) => format!("{}_tt", names.inertia[k as usize]),
+        Input::Section(s) => s.to_string(),
+    }
+}
+
+fn is_u1(i: Input, names: &Names) -> bool {
+    match i {
+        Input::Q(k) => names.jets[k as usize] == "u1",
+        Input::Qd(k) => names.inertia[k as usize] == "u1",
+        _ => false,
+    }
+}
+
+/// Emit one `#[inline]` function computing `prog`.
+pub fn function(
+    name: &str,
+    doc: &str,
+    params: &[Param],
+    prog: &Program,
+    names: &Names,
+    allow_many_args: bool,
+) -> Result<TokenStream, Error> {
+    let ops = &prog.ops;
+    // Uses by other instructions, and by outputs.
+    let mut uses = vec![0u32; ops.len()];
+    for op in ops {
+        for a in crate::lower::operands_of(op) {
+            uses[a as usize] += 1;
+        }
+    }
+    let mut out_uses = vec![0u32; ops.len()];
+    for o in &prog.outputs {
+        for &v in &o.values {
+            out_uses[v as usize] += 1;
+        }
+    }
+    let mut expr: Vec<TokenStream> = vec![TokenStream::new(); ops.len()];
+    let mut body = Vec::new();
+    let mut used_roles = Vec::new();
+    let mut tmp = 0usize;
+    let one = Rational::ONE;
+    for (v, op) in ops.iter().enumerate() {
+        let e = |x: &V| expr[*x as usize].clone();
+        let rhs = match op {
+            Op::Const(r) => {
+                expr[v] = lit(*r);
+                continue;
+            }
+            Op::Input(i) => {
+                let (arr, idx): (TokenStream, Option<usize>) = match *i {
+                    Input::Q(k) => {
+                        used_roles.push(Role::Q);
+                        (quote!(q), Some(k as usize))
+                    }
+                    Input::Qd(k) => {
+                        used_roles.push(Role::Qd);
+                        (quote!(qd), Some(k as usize))
+                    }
+                    Input::Qv(k) => {
+                        used_roles.push(Role::Qv);
+                        (quote!(qv), Some(k as usize))
+                    }
+                    Input::Qa(k) => {
+                        used_roles.push(Role::Qa);
+                        (quote!(qa), Some(k as usize))
+                    }
+                    Input::Section(_) => {
+                        used_roles.push(Role::Section);
+                        (quote!(c), None)
+                    }
+                };
+                let id = Ident::new(&input_name(*i, names), Span::call_site());
+                let read = match idx {
+                    Some(k) => {
+                        let k = Literal::usize_unsuffixed(k);
+                        quote!(#arr[#k])
+                    }
+                    None => {
+                        let f = Ident::new(&input_name(*i, names), Span::call_site());
+                        quote!(#arr.#f)
+                    }
+                };
+                body.push(quote!(let #id = #read;));
+                expr[v] = quote!(#id);
+                continue;
+            }
+            Op::Add(a, b) => {
+                let (ea, eb) = (e(a), e(b));
+                quote!(#ea + #eb)
+            }
+            Op::Sub(a, b) => {
+                let (ea, eb) = (e(a), e(b));
+                quote!(#ea - #eb)
+            }
+            Op::Mul(a, b) => {
+                let (ea, eb) = (e(a), e(b));
+                quote!(#ea * #eb)
+            }
+            Op::Div(a, b) => {
+                let (ea, eb) = (e(a), e(b));
+                quote!(#ea / #eb)
+            }
+            Op::Neg(a) => {
+                let ea = e(a);
+                quote!(-#ea)
+            }
+            Op::Sqrt(a) => {
+                let ea = e(a);
+                quote!(f64::sqrt(#ea))
+            }
+            Op::Powf(a, k) => {
+                let (ea, ek) = (e(a), lit(*k));
+                quote!(f64::powf(#ea, #ek))
+            }
+            Op::Call(f, xs) => {
+                let a: Vec<TokenStream> = xs.iter().map(e).collect();
+                let a0 = &a[0];
+                match f {
+                    Func::Sin => quote!(f64::sin(#a0)),
+                    Func::Cos => quote!(f64::cos(#a0)),
+                    Func::Atan => quote!(f64::atan(#a0)),
+                    Func::Atan2 => {
+                        let a1 = &a[1];
+                        quote!(f64::atan2(#a0, #a1))
+                    }
+                    Func::Exp => quote!(f64::exp(#a0)),
+                    Func::Ln => quote!(f64::ln(#a0)),
+                    Func::Abs => quote!(f64::abs(#a0)),
+                    Func::Sign => {
+                        quote!(if #a0 > 0.0 { 1.0 } else if #a0 < 0.0 { -1.0 } else { 0.0 })
+                    }
+                    Func::Ds(_) => {
+                        return Err(Error::Convention("formal derivative in a kernel".into()))
+                    }
+                }
+            }
+        };
+        // `p = 1 + u1` keeps its name.
+        let is_p = matches!(op, Op::Add(a, b)
+            if [(*a, *b), (*b, *a)].iter().any(|(x, y)|
+                matches!(ops[*x as usize], Op::Const(r) if r == one)
+                && matches!(ops[*y as usize], Op::Input(i) if is_u1(i, names))));
+        if !is_p && uses[v] == 0 && out_uses[v] == 1 {
+            // Used once, by an output: assigned there.
+            expr[v] = rhs;
+            continue;
+        }
+        let id = if is_p {
+            format_ident!("p")
+        } else {
+            let id = format_ident!("t{}", tmp);
+            tmp += 1;
+            id
+        };
+        body.push(quote!(let #id = #rhs;));
+        expr[v] = quote!(#id);
+    }
+    for o in &prog.outputs {
+        let arr = Ident::new(o.name, Span::call_site());
+        for (k, &v) in o.values.iter().enumerate() {
+            let k = Literal::usize_unsuffixed(k);
+            let rhs = &expr[v as usize];
+            body.push(quote!(#arr[#k] = #rhs;));
+        }
+    }
+    let fname = Ident::new(name, Span::call_site());
+    let ps: Vec<TokenStream> = params
+        .iter()
+        .map(|p| {
+            let used = p.role == Role::Out || used_roles.contains(&p.role);
+            let id = if used {
+                Ident::new(p.name, Span::call_site())
+            } else {
+                format_ident!("_{}", p.name)
+            };
+            let ty = &p.ty;
+            quote!(#id: #ty)
+        })
+        .collect();
+    let allow = if allow_many_args {
+        quote!(#[allow(clippy::too_many_arguments)])
+    } else {
+        quote!()
+    };
+    Ok(quote! {
+        #[doc = #doc]
+        #[inline]
+        #allow
+        pub fn #fname(#(#ps),*) {
+            #(#body)*
+        }
+    })
+}
+
+/// Format tokens as a Rust file (prettyplease).
+pub fn format_file(tokens: TokenStream) -> Result<String, Error> {
+    let file: syn::File = syn::parse2(tokens).map_err(|e| Error::Emit(e.to_string()))?;
+    Ok(prettyplease::unparse(&file))
+}

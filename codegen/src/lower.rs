@@ -1,0 +1,721 @@
+//! Lowering: CAS expressions -> one straight-line SSA program over `f64`.
+//!
+//! The program is built by a value-numbering builder, so every optimisation happens as the
+//! program is built and nothing is ever computed twice:
+//!
+//! - **CSE across all outputs**: the CAS already shares identical subtrees (hash-consing);
+//!   the builder memoises each CAS node, and value-numbers every instruction (commutative
+//!   operands normalised), so equal instructions built from different nodes are one value.
+//!   Products are multiplied in a global order (section constants first, then by how often
+//!   the factor occurs in the kernel), so common sub-products are shared prefixes; sums
+//!   whose terms share a factor multiply it once (`p^-3 (a + b)`).
+//! - **Strength reduction**: integer powers by multiplication chains memoised per base
+//!   (`p^2`, `p^3 = p^2 p`), negative powers through one reciprocal per base, `x^(k/2)` as
+//!   `sqrt(x)^k` with one `sqrt` per base; only other rational exponents call `powf`.
+//! - **Constant folding** in exact rationals; `x + 0`, `x * 1`, `x * 0`, `x * -1`, `--x`
+//!   fold; negations move outwards and are absorbed by sums (`a + -b = a - b`).
+//! - **Zero pruning** happens before (structurally zero tangent entries have no output);
+//!   **dead code elimination** after ([`Program::dce`]).
+
+use crate::Error;
+use enbeam_derive::cas::simplify::cmp;
+use enbeam_derive::cas::{Expr, Func, Node, Rational, Symbol};
+use std::collections::HashMap;
+
+/// An SSA value: the index of the instruction that defines it.
+pub type V = u32;
+
+/// Where an input value comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Input {
+    /// Stress jet `q[i]`.
+    Q(u8),
+    /// Inertia jet displacement `qd[i]`.
+    Qd(u8),
+    /// Inertia jet velocity `qv[i]`.
+    Qv(u8),
+    /// Inertia jet acceleration `qa[i]`.
+    Qa(u8),
+    /// A section constant, by field name of `SectionConstants` (`e`, `g`, `a`, `iy`, `iz`, `rho`).
+    Section(&'static str),
+}
+
+/// One instruction.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub enum Op {
+    /// An input read.
+    Input(Input),
+    /// An exact constant.
+    Const(Rational),
+    /// `a + b`.
+    Add(V, V),
+    /// `a - b`.
+    Sub(V, V),
+    /// `a * b`.
+    Mul(V, V),
+    /// `a / b`.
+    Div(V, V),
+    /// `-a`.
+    Neg(V),
+    /// `sqrt(a)`.
+    Sqrt(V),
+    /// `a ^ k` for a rational `k` that is neither an integer nor a half-integer.
+    Powf(V, Rational),
+    /// A named function.
+    Call(Func, Vec<V>),
+}
+
+/// Operation counts of a program (mirrors the runtime's `OpCounts`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counts {
+    /// Additions, subtractions, negations.
+    pub adds: u32,
+    /// Multiplications.
+    pub muls: u32,
+    /// Divisions (including reciprocals).
+    pub divs: u32,
+    /// Square roots.
+    pub sqrts: u32,
+    /// Transcendental calls (sin, cos, atan, atan2, exp, ln, non-half-integer powers).
+    pub transcendental: u32,
+}
+
+impl Counts {
+    /// Arithmetic operations: adds + muls + divs + sqrts.
+    pub fn arithmetic(&self) -> u32 {
+        self.adds + self.muls + self.divs + self.sqrts
+    }
+    /// Everything, transcendental calls included.
+    pub fn total(&self) -> u32 {
+        self.arithmetic() + self.transcendental
+    }
+    /// Field-wise sum.
+    pub fn plus(self, o: Counts) -> Counts {
+        Counts {
+            adds: self.adds + o.adds,
+            muls: self.muls + o.muls,
+            divs: self.divs + o.divs,
+            sqrts: self.sqrts + o.sqrts,
+            transcendental: self.transcendental + o.transcendental,
+        }
+    }
+}
+
+/// One output array of a program.
+#[derive(Clone, Debug)]
+pub struct OutArray {
+    /// The parameter name it is written through (`n`, `t`, `f`, ...).
+    pub name: &'static str,
+    /// The value of each slot.
+    pub values: Vec<V>,
+}
+
+/// A straight-line program: instructions in definition order, and its outputs.
+#[derive(Clone, Debug, Default)]
+pub struct Program {
+    /// Instructions; value `v` is defined by `ops[v]`, operands always precede.
+    pub ops: Vec<Op>,
+    /// Output arrays.
+    pub outputs: Vec<OutArray>,
+}
+
+/// The operands of an instruction.
+pub fn operands_of(op: &Op) -> Vec<V> {
+    operands(op)
+}
+
+fn operands(op: &Op) -> Vec<V> {
+    match op {
+        Op::Input(_) | Op::Const(_) => vec![],
+        Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => vec![*a, *b],
+        Op::Neg(a) | Op::Sqrt(a) | Op::Powf(a, _) => vec![*a],
+        Op::Call(_, xs) => xs.clone(),
+    }
+}
+
+impl Program {
+    /// Dead code elimination: keep only instructions the outputs need, renumbered in order.
+    pub fn dce(&self) -> Program {
+        let mut live = vec![false; self.ops.len()];
+        for o in &self.outputs {
+            for &v in &o.values {
+                live[v as usize] = true;
+            }
+        }
+        for v in (0..self.ops.len()).rev() {
+            if live[v] {
+                for a in operands(&self.ops[v]) {
+                    live[a as usize] = true;
+                }
+            }
+        }
+        let mut map = vec![u32::MAX; self.ops.len()];
+        let mut ops = Vec::new();
+        for (v, op) in self.ops.iter().enumerate() {
+            if !live[v] {
+                continue;
+            }
+            let m = |x: &V| map[*x as usize];
+            let new = match op {
+                Op::Input(i) => Op::Input(*i),
+                Op::Const(c) => Op::Const(*c),
+                Op::Add(a, b) => Op::Add(m(a), m(b)),
+                Op::Sub(a, b) => Op::Sub(m(a), m(b)),
+                Op::Mul(a, b) => Op::Mul(m(a), m(b)),
+                Op::Div(a, b) => Op::Div(m(a), m(b)),
+                Op::Neg(a) => Op::Neg(m(a)),
+                Op::Sqrt(a) => Op::Sqrt(m(a)),
+                Op::Powf(a, k) => Op::Powf(m(a), *k),
+                Op::Call(f, xs) => Op::Call(*f, xs.iter().map(m).collect()),
+            };
+            map[v] = ops.len() as u32;
+            ops.push(new);
+        }
+        let outputs = self
+            .outputs
+            .iter()
+            .map(|o| OutArray {
+                name: o.name,
+                values: o.values.iter().map(|v| map[*v as usize]).collect(),
+            })
+            .collect();
+        Program { ops, outputs }
+    }
+
+    /// Operation counts of the instructions.
+    pub fn counts(&self) -> Counts {
+        let mut c = Counts::default();
+        for op in &self.ops {
+            match op {
+                Op::Input(_) | Op::Const(_) => {}
+                Op::Add(..) | Op::Sub(..) | Op::Neg(_) => c.adds += 1,
+                Op::Mul(..) => c.muls += 1,
+                Op::Div(..) => c.divs += 1,
+                Op::Sqrt(_) => c.sqrts += 1,
+                Op::Powf(..) => c.transcendental += 1,
+                Op::Call(f, _) => {
+                    if f.is_transcendental() {
+                        c.transcendental += 1
+                    } else {
+                        c.adds += 1
+                    }
+                }
+            }
+        }
+        c
+    }
+
+    /// Evaluate the program (for tests of the lowering itself).
+    pub fn eval(&self, input: &dyn Fn(Input) -> f64) -> Vec<Vec<f64>> {
+        let mut x = vec![0.0f64; self.ops.len()];
+        for (v, op) in self.ops.iter().enumerate() {
+            x[v] = match op {
+                Op::Input(i) => input(*i),
+                Op::Const(c) => c.to_f64(),
+                Op::Add(a, b) => x[*a as usize] + x[*b as usize],
+                Op::Sub(a, b) => x[*a as usize] - x[*b as usize],
+                Op::Mul(a, b) => x[*a as usize] * x[*b as usize],
+                Op::Div(a, b) => x[*a as usize] / x[*b as usize],
+                Op::Neg(a) => -x[*a as usize],
+                Op::Sqrt(a) => x[*a as usize].sqrt(),
+                Op::Powf(a, k) => x[*a as usize].powf(k.to_f64()),
+                Op::Call(f, xs) => {
+                    let a: Vec<f64> = xs.iter().map(|v| x[*v as usize]).collect();
+                    f.eval_f64(&a)
+                }
+            };
+        }
+        self.outputs
+            .iter()
+            .map(|o| o.values.iter().map(|v| x[*v as usize]).collect())
+            .collect()
+    }
+}
+
+/// How the program reads each symbol.
+#[derive(Clone, Debug)]
+pub enum Binding {
+    /// The symbol is this input.
+    Input(Input),
+    /// The symbol is `1 + input` (the positive `p = 1 + u1`).
+    OnePlus(Input),
+}
+
+/// A program under construction (see the module docs).
+pub struct Builder {
+    ops: Vec<Op>,
+    vn: HashMap<Op, V>,
+    memo: HashMap<Expr, V>,
+    ipow: HashMap<(V, i128), V>,
+    sym: HashMap<Symbol, V>,
+    /// Whether a value depends on section constants and numbers only.
+    constant: Vec<bool>,
+    /// How often each `(base, exponent)` factor occurs among the products of the roots.
+    freq: HashMap<(Expr, Rational), u32>,
+    outputs: Vec<OutArray>,
+}
+
+fn cerr(e: impl std::fmt::Display) -> Error {
+    Error::Cas(e.to_string())
+}
+
+impl Builder {
+    /// A builder for the given symbol bindings and the roots it will lower (the roots set
+    /// the factor order of products).
+    pub fn new(bindings: &[(Symbol, Binding)], roots: &[Expr]) -> Builder {
+        let mut b = Builder {
+            ops: Vec::new(),
+            vn: HashMap::new(),
+            memo: HashMap::new(),
+            ipow: HashMap::new(),
+            sym: HashMap::new(),
+            constant: Vec::new(),
+            freq: HashMap::new(),
+            outputs: Vec::new(),
+        };
+        for (s, bind) in bindings {
+            let v = match bind {
+                Binding::Input(i) => b.mk(Op::Input(*i)),
+                Binding::OnePlus(i) => {
+                    let x = b.mk(Op::Input(*i));
+                    let one = b.konst(Rational::ONE);
+                    b.mk(Op::Add(one, x))
+                }
+            };
+            b.sym.insert(*s, v);
+        }
+        for x in enbeam_derive::cas::walk::postorder(roots) {
+            if let Node::Mul(_, fs) = x.node() {
+                for &(base, k) in fs.iter() {
+                    *b.freq.entry((base, k)).or_insert(0) += 1;
+                }
+            }
+        }
+        b
+    }
+
+    fn konst(&mut self, r: Rational) -> V {
+        self.mk(Op::Const(r))
+    }
+
+    fn as_const(&self, v: V) -> Option<Rational> {
+        match self.ops[v as usize] {
+            Op::Const(r) => Some(r),
+            _ => None,
+        }
+    }
+
+    fn as_neg(&self, v: V) -> Option<V> {
+        match self.ops[v as usize] {
+            Op::Neg(x) => Some(x),
+            _ => None,
+        }
+    }
+
+    /// Add an instruction, after peephole rewriting, constant folding and value numbering.
+    pub fn mk(&mut self, op: Op) -> V {
+        let op = match self.rewrite(op) {
+            Ok(op) => op,
+            Err(v) => return v,
+        };
+        if let Some(&v) = self.vn.get(&op) {
+            return v;
+        }
+        let constant = match &op {
+            Op::Input(Input::Section(_)) | Op::Const(_) => true,
+            Op::Input(_) => false,
+            o => operands(o).iter().all(|a| self.constant[*a as usize]),
+        };
+        let v = self.ops.len() as V;
+        self.ops.push(op.clone());
+        self.constant.push(constant);
+        self.vn.insert(op, v);
+        v
+    }
+
+    /// Peephole rules: `Err(v)` when the instruction reduces to an existing value.
+    fn rewrite(&mut self, op: Op) -> Result<Op, V> {
+        let c = |s: &Self, v: V| s.as_const(v);
+        match op {
+            Op::Add(a, b) => {
+                match (c(self, a), c(self, b)) {
+                    (Some(x), Some(y)) => {
+                        if let Ok(r) = x.add(y) {
+                            return Err(self.konst(r));
+                        }
+                    }
+                    (Some(x), _) if x.is_zero() => return Err(b),
+                    (_, Some(y)) if y.is_zero() => return Err(a),
+                    (Some(x), _) if x.is_negative() => {
+                        if let Ok(m) = x.neg() {
+                            let k = self.konst(m);
+                            return Err(self.mk(Op::Sub(b, k)));
+                        }
+                    }
+                    (_, Some(y)) if y.is_negative() => {
+                        if let Ok(m) = y.neg() {
+                            let k = self.konst(m);
+                            return Err(self.mk(Op::Sub(a, k)));
+                        }
+                    }
+                    _ => {}
+                }
+                if let Some(x) = self.as_neg(b) {
+                    return Err(self.mk(Op::Sub(a, x)));
+                }
+                if let Some(x) = self.as_neg(a) {
+                    return Err(self.mk(Op::Sub(b, x)));
+                }
+                Ok(Op::Add(a.min(b), a.max(b)))
+            }
+            Op::Sub(a, b) => {
+                if a == b {
+                    return Err(self.konst(Rational::ZERO));
+                }
+                match (c(self, a), c(self, b)) {
+                    (Some(x), Some(y)) => {
+                        if let Ok(r) = x.sub(y) {
+                            return Err(self.konst(r));
+                        }
+                    }
+                    (Some(x), _) if x.is_zero() => return Err(self.mk(Op::Neg(b))),
+                    (_, Some(y)) if y.is_zero() => return Err(a),
+                    _ => {}
+                }
+                if let Some(x) = self.as_neg(b) {
+                    return Err(self.mk(Op::Add(a, x)));
+                }
+                if let Some(x) = self.as_neg(a) {
+                    let s = self.mk(Op::Add(x, b));
+                    return Err(self.mk(Op::Neg(s)));
+                }
+                Ok(Op::Sub(a, b))
+            }
+            Op::Mul(a, b) => {
+                match (c(self, a), c(self, b)) {
+                    (Some(x), Some(y)) => {
+                        if let Ok(r) = x.mul(y) {
+                            return Err(self.konst(r));
+                        }
+                    }
+                    (Some(x), _) | (_, Some(x)) if x.is_zero() => {
+                        return Err(self.konst(Rational::ZERO))
+                    }
+                    (Some(x), _) if x.is_one() => return Err(b),
+                    (_, Some(y)) if y.is_one() => return Err(a),
+                    (Some(x), _) if x.is_negative() => {
+                        let k = self.konst(x.neg().map_err(|_| ()).unwrap_or(x));
+                        let m = self.mk(Op::Mul(k, b));
+                        return Err(self.mk(Op::Neg(m)));
+                    }
+                    (_, Some(y)) if y.is_negative() => {
+                        let k = self.konst(y.neg().map_err(|_| ()).unwrap_or(y));
+                        let m = self.mk(Op::Mul(a, k));
+                        return Err(self.mk(Op::Neg(m)));
+                    }
+                    _ => {}
+                }
+                if let Some(x) = self.as_neg(a) {
+                    let m = self.mk(Op::Mul(x, b));
+                    return Err(self.mk(Op::Neg(m)));
+                }
+                if let Some(x) = self.as_neg(b) {
+                    let m = self.mk(Op::Mul(a, x));
+                    return Err(self.mk(Op::Neg(m)));
+                }
+                Ok(Op::Mul(a.min(b), a.max(b)))
+            }
+            Op::Div(a, b) => {
+                if let Some(y) = c(self, b) {
+                    if let Ok(r) = y.recip() {
+                        let k = self.konst(r);
+                        return Err(self.mk(Op::Mul(a, k)));
+                    }
+                }
+                Ok(Op::Div(a, b))
+            }
+            Op::Neg(a) => {
+                if let Some(x) = c(self, a) {
+                    if let Ok(r) = x.neg() {
+                        return Err(self.konst(r));
+                    }
+                }
+                if let Some(x) = self.as_neg(a) {
+                    return Err(x);
+                }
+                Ok(Op::Neg(a))
+            }
+            Op::Sqrt(a) => {
+                if let Some(x) = c(self, a) {
+                    if let Some(r) = x.exact_root(2) {
+                        return Err(self.konst(r));
+                    }
+                }
+                Ok(Op::Sqrt(a))
+            }
+            op => Ok(op),
+        }
+    }
+
+    /// Lower a CAS expression (memoised per node).
+    pub fn lower(&mut self, e: Expr) -> Result<V, Error> {
+        if let Some(&v) = self.memo.get(&e) {
+            return Ok(v);
+        }
+        let v = match e.node() {
+            Node::Num(r) => self.konst(r),
+            Node::Error(err) => return Err(cerr(err)),
+            Node::Sym(s) => match self.sym.get(&s) {
+                Some(&v) => v,
+                None => match s.definition() {
+                    Some(d) => self.lower(d)?,
+                    None => {
+                        return Err(Error::Convention(format!(
+                            "symbol `{}` is not a kernel input",
+                            s.name()
+                        )))
+                    }
+                },
+            },
+            Node::Add(c, ts) => {
+                let mut terms = Vec::with_capacity(ts.len());
+                for &(t, k) in ts.iter() {
+                    match t.node() {
+                        Node::Mul(c1, fs) => terms.push((k.mul(c1).map_err(cerr)?, fs.to_vec())),
+                        _ => terms.push((k, vec![(t, Rational::ONE)])),
+                    }
+                }
+                self.sum(c, terms)?
+            }
+            Node::Mul(c, fs) => self.product(c, &fs)?,
+            Node::Fun(Func::Ds(_), _) => {
+                return Err(Error::Convention("formal derivative in a kernel".into()))
+            }
+            Node::Fun(f, args) => {
+                let mut xs = Vec::with_capacity(args.len());
+                for &a in args.iter() {
+                    xs.push(self.lower(a)?);
+                }
+                self.mk(Op::Call(f, xs))
+            }
+        };
+        self.memo.insert(e, v);
+        Ok(v)
+    }
+
+    fn int_pow(&mut self, b: V, n: i128) -> V {
+        if n == 1 {
+            return b;
+        }
+        if let Some(&v) = self.ipow.get(&(b, n)) {
+            return v;
+        }
+        let v = if let Some(&prev) = self.ipow.get(&(b, n - 1)) {
+            self.mk(Op::Mul(prev, b))
+        } else if n % 2 == 0 {
+            let h = self.int_pow(b, n / 2);
+            self.mk(Op::Mul(h, h))
+        } else {
+            let prev = self.int_pow(b, n - 1);
+            self.mk(Op::Mul(prev, b))
+        };
+        self.ipow.insert((b, n), v);
+        v
+    }
+
+    /// `b ^ k` by strength reduction.
+    fn power(&mut self, b: V, k: Rational) -> V {
+        if k.is_integer() {
+            let n = k.numer();
+            if n > 0 {
+                self.int_pow(b, n)
+            } else {
+                let one = self.konst(Rational::ONE);
+                let r = self.mk(Op::Div(one, b));
+                self.int_pow(r, -n)
+            }
+        } else if k.denom() == 2 {
+            let s = self.mk(Op::Sqrt(b));
+            self.power(s, Rational::int(k.numer() as i64))
+        } else {
+            self.mk(Op::Powf(b, k))
+        }
+    }
+
+    /// `c * prod base^k`, factors multiplied in the global sharing order.
+    fn product(&mut self, c: Rational, fs: &[(Expr, Rational)]) -> Result<V, Error> {
+        let mut atoms = Vec::with_capacity(fs.len());
+        for &(base, k) in fs {
+            let vb = self.lower(base)?;
+            let a = self.power(vb, k);
+            let f = self.freq.get(&(base, k)).copied().unwrap_or(0);
+            atoms.push((self.constant[a as usize], f, base, k, a));
+        }
+        atoms.sort_by(|x, y| {
+            y.0.cmp(&x.0)
+                .then(y.1.cmp(&x.1))
+                .then_with(|| cmp(x.2, y.2))
+                .then(x.3.cmp(&y.3))
+        });
+        let mut acc: Option<V> = None;
+        for a in atoms {
+            acc = Some(match acc {
+                None => a.4,
+                Some(x) => self.mk(Op::Mul(x, a.4)),
+            });
+        }
+        let acc = match acc {
+            Some(x) => x,
+            None => return Ok(self.konst(c)),
+        };
+        let k = self.konst(c);
+        Ok(self.mk(Op::Mul(acc, k)))
+    }
+
+    /// `c + sum coef_i prod(factors_i)`: common factors of all terms are multiplied once.
+    fn sum(&mut self, c: Rational, terms: Vec<(Rational, Vec<(Expr, Rational)>)>) -> Result<V, Error> {
+        if c.is_zero() && terms.len() >= 2 {
+            let common: Vec<(Expr, Rational)> = terms[0]
+                .1
+                .iter()
+                .filter_map(|&(b, k)| {
+                    if !k.is_integer() {
+                        return None;
+                    }
+                    let mut m = k.numer().abs();
+                    for (_, fs) in &terms[1..] {
+                        let e = fs.iter().find(|f| f.0 == b)?.1;
+                        if !e.is_integer() || (e.numer() > 0) != (k.numer() > 0) {
+                            return None;
+                        }
+                        m = m.min(e.numer().abs());
+                    }
+                    Some((b, Rational::int((m * k.numer().signum()) as i64)))
+                })
+                .collect();
+            // A common rational coefficient (other than +-1) factors out as well.
+            let k0 = terms[0].0;
+            let common_coef = if terms.iter().all(|t| t.0 == k0 || t.0 == k0.neg().unwrap_or(k0))
+                && !(k0 == Rational::ONE || k0 == Rational::MINUS_ONE)
+            {
+                Some(if k0.is_negative() { k0.neg().map_err(cerr)? } else { k0 })
+            } else {
+                None
+            };
+            if !common.is_empty() || common_coef.is_some() {
+                let kc = common_coef.unwrap_or(Rational::ONE);
+                let mut c2 = Rational::ZERO;
+                let mut reduced = Vec::new();
+                for (k, fs) in terms {
+                    let k = k.div(kc).map_err(cerr)?;
+                    let mut rest = Vec::new();
+                    for (b, e) in fs {
+                        let e2 = match common.iter().find(|f| f.0 == b) {
+                            Some(&(_, ce)) => e.sub(ce).map_err(cerr)?,
+                            None => e,
+                        };
+                        if !e2.is_zero() {
+                            rest.push((b, e2));
+                        }
+                    }
+                    if rest.is_empty() {
+                        c2 = c2.add(k).map_err(cerr)?;
+                    } else {
+                        reduced.push((k, rest));
+                    }
+                }
+                let inner = self.sum(c2, reduced)?;
+                let outer = self.product(kc, &common)?;
+                return Ok(self.mk(Op::Mul(outer, inner)));
+            }
+        }
+        // Positive terms first, so that negative ones become subtractions.
+        let mut order: Vec<usize> = (0..terms.len()).collect();
+        order.sort_by_key(|&i| terms[i].0.is_negative());
+        let mut acc = if c.is_zero() { None } else { Some(self.konst(c)) };
+        for i in order {
+            let (k, fs) = &terms[i];
+            let mag = if k.is_negative() { k.neg().map_err(cerr)? } else { *k };
+            let t = self.product(mag, fs)?;
+            acc = Some(match (acc, k.is_negative()) {
+                (None, false) => t,
+                (None, true) => self.mk(Op::Neg(t)),
+                (Some(a), false) => self.mk(Op::Add(a, t)),
+                (Some(a), true) => self.mk(Op::Sub(a, t)),
+            });
+        }
+        Ok(acc.unwrap_or_else(|| self.konst(c)))
+    }
+
+    /// Lower `exprs` into a new output array called `name`.
+    pub fn output(&mut self, name: &'static str, exprs: &[Expr]) -> Result<(), Error> {
+        let mut values = Vec::with_capacity(exprs.len());
+        for &e in exprs {
+            values.push(self.lower(e)?);
+        }
+        self.outputs.push(OutArray { name, values });
+        Ok(())
+    }
+
+    /// The finished program, dead code removed.
+    pub fn finish(self) -> Program {
+        Program {
+            ops: self.ops,
+            outputs: self.outputs,
+        }
+        .dce()
+    }
+}
+
+/// Operation count of evaluating each expression on its own as `eval_f64` does (sharing only
+/// within one expression, powers by repeated multiplication, one division per negative
+/// power): the "before optimisation" figure.
+pub fn naive_counts(exprs: &[Expr]) -> Counts {
+    let mut c = Counts::default();
+    for &e in exprs {
+        for x in enbeam_derive::cas::walk::postorder(&[e]) {
+            match x.node() {
+                Node::Add(k, ts) => {
+                    c.adds += ts.len() as u32 - u32::from(k.is_zero());
+                    c.muls += ts
+                        .iter()
+                        .filter(|t| !(t.1.is_one() || t.1 == Rational::MINUS_ONE))
+                        .count() as u32;
+                }
+                Node::Mul(k, fs) => {
+                    c.muls += fs.len() as u32 - 1;
+                    if !k.is_one() {
+                        c.muls += 1;
+                    }
+                    for (_, p) in fs.iter() {
+                        if p.is_integer() {
+                            let n = p.numer().unsigned_abs() as u32;
+                            c.muls += n - 1;
+                            if p.is_negative() {
+                                c.divs += 1;
+                            }
+                        } else if p.denom() == 2 {
+                            c.sqrts += 1;
+                            let n = p.numer().unsigned_abs() as u32;
+                            c.muls += n - 1;
+                            if p.is_negative() {
+                                c.divs += 1;
+                            }
+                        } else {
+                            c.transcendental += 1;
+                        }
+                    }
+                }
+                Node::Fun(f, _) => {
+                    if f.is_transcendental() {
+                        c.transcendental += 1
+                    } else {
+                        c.adds += 1
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    c
+}
