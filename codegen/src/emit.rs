@@ -171,6 +171,9 @@ pub fn function(
                 let (ea, ek) = (e(a), lit(*k));
                 quote!(f64::powf(#ea, #ek))
             }
+            Op::Prod(..) => {
+                return Err(Error::Emit("unexpanded product (Builder::finish expands them)".into()))
+            }
             Op::Call(f, xs) => {
                 let a: Vec<TokenStream> = xs.iter().map(e).collect();
                 let a0 = &a[0];

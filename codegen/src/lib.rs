@@ -228,8 +228,7 @@ fn program(
     bindings: &[(enbeam_derive::cas::Symbol, Binding)],
     outputs: &[(&'static str, &[enbeam_derive::cas::Expr])],
 ) -> Result<Program, Error> {
-    let roots: Vec<_> = outputs.iter().flat_map(|o| o.1.iter().copied()).collect();
-    let mut b = Builder::new(bindings, &roots);
+    let mut b = Builder::new(bindings);
     for (name, exprs) in outputs {
         b.output(name, exprs)?;
     }

@@ -18,7 +18,6 @@
 //!   **dead code elimination** after ([`Program::dce`]).
 
 use crate::Error;
-use enbeam_derive::cas::simplify::cmp;
 use enbeam_derive::cas::{Expr, Func, Node, Rational, Symbol};
 use std::collections::HashMap;
 
@@ -63,6 +62,10 @@ pub enum Op {
     Powf(V, Rational),
     /// A named function.
     Call(Func, Vec<V>),
+    /// `k * prod factors` (`k > 0`, factors sorted, repeats allowed): a pending product.
+    /// Only exists while building; [`Builder::finish`] expands every product into
+    /// multiplications after extracting the sub-products they share.
+    Prod(Rational, Vec<V>),
 }
 
 /// Operation counts of a program (mirrors the runtime's `OpCounts`).
@@ -129,7 +132,7 @@ fn operands(op: &Op) -> Vec<V> {
         Op::Input(_) | Op::Const(_) => vec![],
         Op::Add(a, b) | Op::Sub(a, b) | Op::Mul(a, b) | Op::Div(a, b) => vec![*a, *b],
         Op::Neg(a) | Op::Sqrt(a) | Op::Powf(a, _) => vec![*a],
-        Op::Call(_, xs) => xs.clone(),
+        Op::Call(_, xs) | Op::Prod(_, xs) => xs.clone(),
     }
 }
 
@@ -167,6 +170,11 @@ impl Program {
                 Op::Sqrt(a) => Op::Sqrt(m(a)),
                 Op::Powf(a, k) => Op::Powf(m(a), *k),
                 Op::Call(f, xs) => Op::Call(*f, xs.iter().map(m).collect()),
+                Op::Prod(k, xs) => {
+                    let mut ys: Vec<V> = xs.iter().map(m).collect();
+                    ys.sort_unstable();
+                    Op::Prod(*k, ys)
+                }
             };
             map[v] = ops.len() as u32;
             ops.push(new);
@@ -200,6 +208,7 @@ impl Program {
                         c.adds += 1
                     }
                 }
+                Op::Prod(k, xs) => c.muls += xs.len() as u32 - 1 + u32::from(!k.is_one()),
             }
         }
         c
@@ -223,6 +232,7 @@ impl Program {
                     let a: Vec<f64> = xs.iter().map(|v| x[*v as usize]).collect();
                     f.eval_f64(&a)
                 }
+                Op::Prod(k, xs) => xs.iter().fold(k.to_f64(), |acc, v| acc * x[*v as usize]),
             };
         }
         self.outputs
@@ -250,8 +260,6 @@ pub struct Builder {
     sym: HashMap<Symbol, V>,
     /// Whether a value depends on section constants and numbers only.
     constant: Vec<bool>,
-    /// How often each `(base, exponent)` factor occurs among the products of the roots.
-    freq: HashMap<(Expr, Rational), u32>,
     outputs: Vec<OutArray>,
 }
 
@@ -260,9 +268,8 @@ fn cerr(e: impl std::fmt::Display) -> Error {
 }
 
 impl Builder {
-    /// A builder for the given symbol bindings and the roots it will lower (the roots set
-    /// the factor order of products).
-    pub fn new(bindings: &[(Symbol, Binding)], roots: &[Expr]) -> Builder {
+    /// A builder for the given symbol bindings.
+    pub fn new(bindings: &[(Symbol, Binding)]) -> Builder {
         let mut b = Builder {
             ops: Vec::new(),
             vn: HashMap::new(),
@@ -270,7 +277,6 @@ impl Builder {
             ipow: HashMap::new(),
             sym: HashMap::new(),
             constant: Vec::new(),
-            freq: HashMap::new(),
             outputs: Vec::new(),
         };
         for (s, bind) in bindings {
@@ -283,13 +289,6 @@ impl Builder {
                 }
             };
             b.sym.insert(*s, v);
-        }
-        for x in enbeam_derive::cas::walk::postorder(roots) {
-            if let Node::Mul(_, fs) = x.node() {
-                for &(base, k) in fs.iter() {
-                    *b.freq.entry((base, k)).or_insert(0) += 1;
-                }
-            }
         }
         b
     }
@@ -333,9 +332,52 @@ impl Builder {
         v
     }
 
+    /// `v = y + r` for a constant `r`, if `v` is such a sum.
+    fn split_const(&self, v: V) -> Option<(V, Rational)> {
+        match self.ops[v as usize] {
+            Op::Add(x, y) => match (self.as_const(x), self.as_const(y)) {
+                (Some(r), None) => Some((y, r)),
+                (None, Some(r)) => Some((x, r)),
+                _ => None,
+            },
+            Op::Sub(x, y) => match (self.as_const(x), self.as_const(y)) {
+                (None, Some(r)) => r.neg().ok().map(|r| (x, r)),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    /// `(y + r) + k = y + (r + k)`: constants reassociate, so `(1 + u1) - 1` is `u1`.
+    fn reassociate(&mut self, x: V, k: Rational) -> Option<V> {
+        let (y, r) = self.split_const(x)?;
+        let s = r.add(k).ok()?;
+        if s.is_zero() {
+            return Some(y);
+        }
+        let c = self.konst(s);
+        Some(self.mk(Op::Add(y, c)))
+    }
+
     /// Peephole rules: `Err(v)` when the instruction reduces to an existing value.
     fn rewrite(&mut self, op: Op) -> Result<Op, V> {
         let c = |s: &Self, v: V| s.as_const(v);
+        if let Op::Add(a, b) = op {
+            for (x, y) in [(a, b), (b, a)] {
+                if let Some(k) = c(self, y) {
+                    if let Some(v) = self.reassociate(x, k) {
+                        return Err(v);
+                    }
+                }
+            }
+        }
+        if let Op::Sub(a, b) = op {
+            if let Some(k) = c(self, b).and_then(|k| k.neg().ok()) {
+                if let Some(v) = self.reassociate(a, k) {
+                    return Err(v);
+                }
+            }
+        }
         match op {
             Op::Add(a, b) => {
                 match (c(self, a), c(self, b)) {
@@ -392,6 +434,11 @@ impl Builder {
                 Ok(Op::Sub(a, b))
             }
             Op::Mul(a, b) => {
+                if matches!(self.ops[a as usize], Op::Prod(..) | Op::Neg(_))
+                    || matches!(self.ops[b as usize], Op::Prod(..) | Op::Neg(_))
+                {
+                    return Err(self.prod_of(Rational::ONE, vec![a, b]));
+                }
                 match (c(self, a), c(self, b)) {
                     (Some(x), Some(y)) => {
                         if let Ok(r) = x.mul(y) {
@@ -510,66 +557,96 @@ impl Builder {
         if let Some(&v) = self.ipow.get(&(b, n)) {
             return v;
         }
-        let v = if let Some(&prev) = self.ipow.get(&(b, n - 1)) {
-            self.mk(Op::Mul(prev, b))
-        } else if n % 2 == 0 {
-            let h = self.int_pow(b, n / 2);
-            self.mk(Op::Mul(h, h))
-        } else {
-            let prev = self.int_pow(b, n - 1);
-            self.mk(Op::Mul(prev, b))
-        };
+        let h = self.int_pow(b, n / 2);
+        let mut v = self.prod_of(Rational::ONE, vec![h, h]);
+        if n % 2 == 1 {
+            v = self.prod_of(Rational::ONE, vec![v, b]);
+        }
         self.ipow.insert((b, n), v);
         v
     }
 
-    /// `b ^ k` by strength reduction.
-    fn power(&mut self, b: V, k: Rational) -> V {
+    /// Push the primitive factors of `b ^ k` onto `out` (strength reduction): integer powers
+    /// as repeated factors (the pair extraction of [`Builder::finish`] turns them into
+    /// shared multiplication chains), negative powers through one reciprocal of the base,
+    /// half-integer powers through one `sqrt`; other exponents call `powf`.
+    fn power_factors(&mut self, b: V, k: Rational, out: &mut Vec<V>) {
+        const MAX_REPEAT: i128 = 8;
         if k.is_integer() {
             let n = k.numer();
-            if n > 0 {
-                self.int_pow(b, n)
+            let base = if n > 0 {
+                b
             } else {
                 let one = self.konst(Rational::ONE);
-                let r = self.mk(Op::Div(one, b));
-                self.int_pow(r, -n)
+                self.mk(Op::Div(one, b))
+            };
+            let n = n.abs();
+            if n <= MAX_REPEAT {
+                out.extend(std::iter::repeat(base).take(n as usize));
+            } else {
+                let v = self.int_pow(base, n);
+                out.push(v);
             }
         } else if k.denom() == 2 {
             let s = self.mk(Op::Sqrt(b));
-            self.power(s, Rational::int(k.numer() as i64))
+            self.power_factors(s, Rational::int(k.numer() as i64), out);
         } else {
-            self.mk(Op::Powf(b, k))
+            out.push(self.mk(Op::Powf(b, k)));
         }
     }
 
-    /// `c * prod base^k`, factors multiplied in the global sharing order.
+    /// `c * prod factors` as one pending product: nested products and negations are
+    /// flattened into it, constants folded into its coefficient.
+    pub fn prod_of(&mut self, c: Rational, factors: Vec<V>) -> V {
+        let mut coef = c;
+        let mut flat = Vec::with_capacity(factors.len());
+        let mut stack = factors;
+        while let Some(v) = stack.pop() {
+            match &self.ops[v as usize] {
+                Op::Const(r) => match coef.mul(*r) {
+                    Ok(x) => coef = x,
+                    Err(_) => flat.push(v),
+                },
+                Op::Neg(x) => {
+                    coef = coef.neg().unwrap_or(coef);
+                    stack.push(*x);
+                }
+                Op::Prod(k, xs) => match coef.mul(*k) {
+                    Ok(x) => {
+                        coef = x;
+                        stack.extend(xs.iter().copied());
+                    }
+                    Err(_) => flat.push(v),
+                },
+                _ => flat.push(v),
+            }
+        }
+        if coef.is_zero() {
+            return self.konst(Rational::ZERO);
+        }
+        flat.sort_unstable();
+        let negative = coef.is_negative();
+        let mag = if negative { coef.neg().unwrap_or(coef) } else { coef };
+        let v = match flat.len() {
+            0 => self.konst(mag),
+            1 if mag.is_one() => flat[0],
+            _ => self.mk(Op::Prod(mag, flat)),
+        };
+        if negative {
+            self.mk(Op::Neg(v))
+        } else {
+            v
+        }
+    }
+
+    /// `c * prod base^k`.
     fn product(&mut self, c: Rational, fs: &[(Expr, Rational)]) -> Result<V, Error> {
-        let mut atoms = Vec::with_capacity(fs.len());
+        let mut factors = Vec::with_capacity(fs.len());
         for &(base, k) in fs {
             let vb = self.lower(base)?;
-            let a = self.power(vb, k);
-            let f = self.freq.get(&(base, k)).copied().unwrap_or(0);
-            atoms.push((self.constant[a as usize], f, base, k, a));
+            self.power_factors(vb, k, &mut factors);
         }
-        atoms.sort_by(|x, y| {
-            y.0.cmp(&x.0)
-                .then(y.1.cmp(&x.1))
-                .then_with(|| cmp(x.2, y.2))
-                .then(x.3.cmp(&y.3))
-        });
-        let mut acc: Option<V> = None;
-        for a in atoms {
-            acc = Some(match acc {
-                None => a.4,
-                Some(x) => self.mk(Op::Mul(x, a.4)),
-            });
-        }
-        let acc = match acc {
-            Some(x) => x,
-            None => return Ok(self.konst(c)),
-        };
-        let k = self.konst(c);
-        Ok(self.mk(Op::Mul(acc, k)))
+        Ok(self.prod_of(c, factors))
     }
 
     /// `c + sum coef_i prod(factors_i)`: common factors of all terms are multiplied once.
@@ -626,7 +703,7 @@ impl Builder {
                 }
                 let inner = self.sum(c2, reduced)?;
                 let outer = self.product(kc, &common)?;
-                return Ok(self.mk(Op::Mul(outer, inner)));
+                return Ok(self.prod_of(Rational::ONE, vec![outer, inner]));
             }
         }
         // Positive terms first, so that negative ones become subtractions.
@@ -657,14 +734,243 @@ impl Builder {
         Ok(())
     }
 
-    /// The finished program, dead code removed.
+    /// The finished program: dead code removed, products expanded ([`expand_products`]).
     pub fn finish(self) -> Program {
-        Program {
+        let prog = Program {
             ops: self.ops,
             outputs: self.outputs,
         }
-        .dce()
+        .dce();
+        expand_products(&prog).dce()
     }
+}
+
+/// A factor of a pending product during pair extraction: a value, or an extracted pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+enum Atom {
+    /// The sign of a negated output product.
+    Minus,
+    Old(V),
+    Pair(u32),
+}
+
+/// Expand every pending product into multiplications, sharing sub-products.
+///
+/// Greedy pair extraction over the multisets of all products of the program: repeatedly
+/// take the pair of factors that occurs in the most products (at least two; ties: pairs of
+/// section constants first, then the smallest pair, so the result is deterministic),
+/// compute it once, and replace it in every product that contains it. Powers enter as
+/// repeated factors, so `1/p^2`, `1/p^3` and `v2 / p^2` end up as `r2 = r * r`,
+/// `r3 = r2 * r`, `v2 * r2` with every piece computed once. A product `-k x` that is an
+/// output multiplies by `-k` instead of negating.
+pub fn expand_products(prog: &Program) -> Program {
+    use std::collections::{BTreeMap, BTreeSet};
+    let n = prog.ops.len();
+    let mut constant = vec![false; n];
+    for (v, op) in prog.ops.iter().enumerate() {
+        constant[v] = match op {
+            Op::Input(Input::Section(_)) | Op::Const(_) => true,
+            Op::Input(_) => false,
+            o => operands(o).iter().all(|a| constant[*a as usize]),
+        };
+    }
+    let mut prods: Vec<(usize, Vec<Atom>)> = prog
+        .ops
+        .iter()
+        .enumerate()
+        .filter_map(|(v, op)| match op {
+            Op::Prod(_, xs) => Some((v, xs.iter().map(|x| Atom::Old(*x)).collect())),
+            _ => None,
+        })
+        .collect();
+    // Outputs `-(x y ...)`: the sign joins the multiset, so one negation can be shared by
+    // several outputs (`-(E r3)` once) instead of negating each.
+    for o in &prog.outputs {
+        for &v in &o.values {
+            if let Op::Neg(x) = prog.ops[v as usize] {
+                if let Op::Prod(k, xs) = &prog.ops[x as usize] {
+                    let key = n + x as usize;
+                    if k.is_one() && !prods.iter().any(|p| p.0 == key) {
+                        let mut m: Vec<Atom> = xs.iter().map(|x| Atom::Old(*x)).collect();
+                        m.push(Atom::Minus);
+                        m.sort_unstable();
+                        prods.push((key, m));
+                    }
+                }
+            }
+        }
+    }
+    let mut pairs: Vec<(Atom, Atom)> = Vec::new();
+    let mut pair_const: Vec<bool> = Vec::new();
+    let is_const = |a: Atom, pc: &Vec<bool>| match a {
+        Atom::Minus => true,
+        Atom::Old(v) => constant[v as usize],
+        Atom::Pair(i) => pc[i as usize],
+    };
+    loop {
+        let mut counts: BTreeMap<(Atom, Atom), u32> = BTreeMap::new();
+        for (_, m) in &prods {
+            let mut seen = BTreeSet::new();
+            for i in 0..m.len() {
+                for j in i + 1..m.len() {
+                    if seen.insert((m[i], m[j])) {
+                        *counts.entry((m[i], m[j])).or_insert(0) += 1;
+                    }
+                }
+            }
+        }
+        let mut best: Option<((Atom, Atom), (u32, bool))> = None;
+        for (&key, &cnt) in &counts {
+            if cnt < 2 {
+                continue;
+            }
+            let score = (cnt, is_const(key.0, &pair_const) && is_const(key.1, &pair_const));
+            if best.is_none_or(|b| score > b.1) {
+                best = Some((key, score));
+            }
+        }
+        let Some(((x, y), _)) = best else { break };
+        let id = Atom::Pair(pairs.len() as u32);
+        pair_const.push(is_const(x, &pair_const) && is_const(y, &pair_const));
+        pairs.push((x, y));
+        for (_, m) in prods.iter_mut() {
+            let Some(ix) = m.iter().position(|a| *a == x) else {
+                continue;
+            };
+            let iy = m
+                .iter()
+                .enumerate()
+                .position(|(i, a)| *a == y && i != ix);
+            if let Some(iy) = iy {
+                let (lo, hi) = (ix.min(iy), ix.max(iy));
+                m.remove(hi);
+                m.remove(lo);
+                m.push(id);
+                m.sort_unstable();
+            }
+        }
+    }
+    let reduced: HashMap<usize, Vec<Atom>> = prods.into_iter().collect();
+
+    // Rebuild.
+    let mut ops: Vec<Op> = Vec::new();
+    let mut vn: HashMap<Op, V> = HashMap::new();
+    let mut push = |op: Op, ops: &mut Vec<Op>| -> V {
+        let op = match op {
+            Op::Add(a, b) => Op::Add(a.min(b), a.max(b)),
+            Op::Mul(a, b) => Op::Mul(a.min(b), a.max(b)),
+            o => o,
+        };
+        if let Some(&v) = vn.get(&op) {
+            return v;
+        }
+        let v = ops.len() as V;
+        ops.push(op.clone());
+        vn.insert(op, v);
+        v
+    };
+    let mut map = vec![0 as V; n];
+    let mut pair_val: Vec<Option<V>> = vec![None; pairs.len()];
+    // The product of a `Prod`'s factors before its coefficient.
+    let mut base: HashMap<usize, V> = HashMap::new();
+    fn atom_val(
+        a: Atom,
+        map: &[V],
+        pairs: &[(Atom, Atom)],
+        pair_val: &mut Vec<Option<V>>,
+        ops: &mut Vec<Op>,
+        push: &mut dyn FnMut(Op, &mut Vec<Op>) -> V,
+    ) -> V {
+        match a {
+            Atom::Minus => unreachable!("the sign is applied, never multiplied"),
+            Atom::Old(v) => map[v as usize],
+            Atom::Pair(i) => {
+                if let Some(v) = pair_val[i as usize] {
+                    return v;
+                }
+                let (x, y) = pairs[i as usize];
+                let v = if x == Atom::Minus {
+                    let vy = atom_val(y, map, pairs, pair_val, ops, push);
+                    push(Op::Neg(vy), ops)
+                } else {
+                    let vx = atom_val(x, map, pairs, pair_val, ops, push);
+                    let vy = atom_val(y, map, pairs, pair_val, ops, push);
+                    push(Op::Mul(vx, vy), ops)
+                };
+                pair_val[i as usize] = Some(v);
+                v
+            }
+        }
+    }
+    for (v, op) in prog.ops.iter().enumerate() {
+        let m = |x: &V| map[*x as usize];
+        let new = match op {
+            Op::Prod(k, _) => {
+                let atoms = &reduced[&v];
+                let mut acc = atom_val(atoms[0], &map, &pairs, &mut pair_val, &mut ops, &mut push);
+                for &a in &atoms[1..] {
+                    let av = atom_val(a, &map, &pairs, &mut pair_val, &mut ops, &mut push);
+                    acc = push(Op::Mul(acc, av), &mut ops);
+                }
+                base.insert(v, acc);
+                if !k.is_one() {
+                    let kc = push(Op::Const(*k), &mut ops);
+                    acc = push(Op::Mul(acc, kc), &mut ops);
+                }
+                map[v] = acc;
+                continue;
+            }
+            Op::Input(i) => Op::Input(*i),
+            Op::Const(c) => Op::Const(*c),
+            Op::Add(a, b) => Op::Add(m(a), m(b)),
+            Op::Sub(a, b) => Op::Sub(m(a), m(b)),
+            Op::Mul(a, b) => Op::Mul(m(a), m(b)),
+            Op::Div(a, b) => Op::Div(m(a), m(b)),
+            Op::Neg(a) => Op::Neg(m(a)),
+            Op::Sqrt(a) => Op::Sqrt(m(a)),
+            Op::Powf(a, k) => Op::Powf(m(a), *k),
+            Op::Call(f, xs) => Op::Call(*f, xs.iter().map(m).collect()),
+        };
+        map[v] = push(new, &mut ops);
+    }
+    let mut outputs = Vec::new();
+    for o in &prog.outputs {
+        let mut values = Vec::new();
+        for &v in &o.values {
+            let mut nv = map[v as usize];
+            if let Op::Neg(x) = prog.ops[v as usize] {
+                if let Op::Prod(k, _) = &prog.ops[x as usize] {
+                    if k.is_one() {
+                        let atoms = &reduced[&(n + x as usize)];
+                        let mut acc: Option<V> = None;
+                        let mut minus = false;
+                        for &a in atoms {
+                            if a == Atom::Minus {
+                                minus = true;
+                                continue;
+                            }
+                            let av = atom_val(a, &map, &pairs, &mut pair_val, &mut ops, &mut push);
+                            acc = Some(match acc {
+                                None => av,
+                                Some(y) => push(Op::Mul(y, av), &mut ops),
+                            });
+                        }
+                        let acc = acc.expect("a product has factors");
+                        nv = if minus { push(Op::Neg(acc), &mut ops) } else { acc };
+                    } else {
+                        let kc = push(Op::Const(k.neg().unwrap_or(*k)), &mut ops);
+                        nv = push(Op::Mul(base[&(x as usize)], kc), &mut ops);
+                    }
+                }
+            }
+            values.push(nv);
+        }
+        outputs.push(OutArray {
+            name: o.name,
+            values,
+        });
+    }
+    Program { ops, outputs }
 }
 
 /// Operation count of evaluating each expression on its own as `eval_f64` does (sharing only

@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 24 = 2 + 19 + 3 + 0 + 0 | 18 = 4 + 13 + 1 + 0 + 0 |
-//! | stress + tangent | 76 = 3 + 63 + 10 + 0 + 0 | 33 = 8 + 24 + 1 + 0 + 0 |
+//! | stress | 24 = 2 + 19 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
+//! | stress + tangent | 76 = 3 + 63 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
 //!
 //! Tangent: 7 of 16 entries are structural non-zeros.
 
@@ -50,8 +50,8 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 8u32,
-        muls: 24u32,
+        adds: 5u32,
+        muls: 19u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -68,24 +68,21 @@ pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let p = u1 + 1.0;
     let u2 = q[1];
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = a * t0;
-    let t2 = 1.0 / p;
-    let t3 = t2 * t2;
-    let t4 = t2 * t3;
-    let t5 = v2 * v2;
-    let t6 = iz * t4;
-    let t7 = t5 * t6;
-    let t8 = t1 - t7;
-    let t9 = e * iz;
-    let t10 = t4 * t9;
-    let t11 = v2 * t10;
-    let t12 = u2 * t11;
-    let t13 = v2 * t9;
-    n[0] = e * t8;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = v2 * t1;
+    let t3 = iz * v2;
+    let t4 = t1 * t1;
+    let t5 = t3 * t4;
+    let t6 = t2 * t5;
+    let t7 = t0 - t6;
+    let t8 = e * t5;
+    let t9 = u2 * t1;
+    let t10 = t8 * t9;
+    n[0] = e * t7;
     n[1] = 0.0;
-    n[2] = -t12;
-    n[3] = t3 * t13;
+    n[2] = -t10;
+    n[3] = t8;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -102,41 +99,35 @@ pub fn stress_tangent(
     let p = u1 + 1.0;
     let u2 = q[1];
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = a * t0;
-    let t2 = 1.0 / p;
-    let t3 = t2 * t2;
-    let t4 = t2 * t3;
-    let t5 = v2 * v2;
-    let t6 = iz * t4;
-    let t7 = t5 * t6;
-    let t8 = t1 - t7;
-    let t9 = e * iz;
-    let t10 = t4 * t9;
-    let t11 = v2 * t10;
-    let t12 = u2 * t11;
-    let t13 = v2 * t9;
-    let t14 = t2 * t4;
-    let t15 = iz * t14;
-    let t16 = t5 * t15;
-    let t17 = t16 * 3.0;
-    let t18 = a + t17;
-    let t19 = t11 * 2.0;
-    let t20 = -t19;
-    let t21 = u2 * t13;
-    let t22 = t14 * t21;
-    let t23 = u2 * t10;
-    n[0] = e * t8;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = v2 * t1;
+    let t3 = iz * t1;
+    let t4 = t1 * t3;
+    let t5 = v2 * t4;
+    let t6 = t2 * t5;
+    let t7 = t0 - t6;
+    let t8 = e * t4;
+    let t9 = t2 * t8;
+    let t10 = t1 * t6;
+    let t11 = t10 * 3.0;
+    let t12 = a + t11;
+    let t13 = u2 * t1;
+    let t14 = t9 * t13;
+    let t15 = -t9;
+    let t16 = t8 * t13;
+    let t17 = t9 * -2.0;
+    n[0] = e * t7;
     n[1] = 0.0;
-    n[2] = -t12;
-    n[3] = t3 * t13;
-    t[0] = e * t18;
-    t[1] = t20;
-    t[2] = 3.0 * t22;
-    t[3] = -t11;
-    t[4] = -t23;
-    t[5] = t20;
-    t[6] = t3 * t9;
+    n[2] = u2 * t15;
+    n[3] = v2 * t8;
+    t[0] = e * t12;
+    t[1] = t17;
+    t[2] = 3.0 * t14;
+    t[3] = t15;
+    t[4] = -t16;
+    t[5] = t17;
+    t[6] = t8;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -11,9 +11,9 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 32 = 5 + 23 + 3 + 1 + 0 | 25 = 7 + 16 + 1 + 1 + 0 |
-//! | stress + tangent | 102 = 10 + 77 + 12 + 3 + 0 | 48 = 13 + 32 + 2 + 1 + 0 |
-//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 23 = 3 + 19 + 1 + 0 + 0 |
+//! | stress | 32 = 5 + 23 + 3 + 1 + 0 | 21 = 6 + 13 + 1 + 1 + 0 |
+//! | stress + tangent | 102 = 10 + 77 + 12 + 3 + 0 | 40 = 10 + 27 + 2 + 1 + 0 |
+//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 17 = 1 + 15 + 1 + 0 + 0 |
 //!
 //! Tangent: 8 of 16 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 3, 1, 2 of 16.
@@ -64,29 +64,24 @@ pub fn inertia(
     let v1_tt = qa[3];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = t1 * t1;
-    let t3 = t1 * t2;
-    let t4 = v1_t * v1_t;
-    let t5 = iz * rho;
-    let t6 = t3 * t5;
-    let t7 = t2 * t5;
-    let t8 = v1_t * t6;
-    let t9 = t1 * t3;
-    let t10 = t4 * t5;
-    let t11 = t9 * t10;
-    let t12 = t11 * 3.0;
-    let t13 = v1_tt * t6;
-    let t14 = 2.0 * t13;
+    let t2 = iz * rho;
+    let t3 = t1 * t1;
+    let t4 = t2 * t3;
+    let t5 = t1 * t4;
+    let t6 = v1_t * t5;
+    let t7 = v1_t * t6;
+    let t8 = t1 * t7;
+    let t9 = v1_tt * t5;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
-    f[2] = t4 * t6;
-    f[3] = v1_tt * t7;
+    f[2] = t7;
+    f[3] = v1_tt * t4;
     mass[0] = t0;
     mass[1] = t0;
-    mass[2] = t7;
-    gyro[0] = t8 * 2.0;
-    stiffness[0] = -t12;
-    stiffness[1] = -t14;
+    mass[2] = t4;
+    gyro[0] = t6 * 2.0;
+    stiffness[0] = t8 * -3.0;
+    stiffness[1] = t9 * -2.0;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -109,8 +104,8 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 13u32,
-        muls: 32u32,
+        adds: 10u32,
+        muls: 27u32,
         divs: 2u32,
         sqrts: 1u32,
         transcendental: 0u32,
@@ -128,31 +123,28 @@ pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let u2 = q[1];
     let v1 = q[2];
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = a * t0;
-    let t2 = p * p;
-    let t3 = v1 * v1;
-    let t4 = t2 + t3;
-    let t5 = f64::sqrt(t4);
-    let t6 = t5 - p;
-    let t7 = a * t6;
-    let t8 = t1 + t7;
-    let t9 = 1.0 / p;
-    let t10 = t9 * t9;
-    let t11 = t9 * t10;
-    let t12 = v2 * v2;
-    let t13 = iz * t11;
-    let t14 = t12 * t13;
-    let t15 = t8 - t14;
-    let t16 = e * iz;
-    let t17 = t11 * t16;
-    let t18 = v2 * t17;
-    let t19 = u2 * t18;
-    let t20 = v2 * t16;
-    n[0] = e * t15;
+    let t0 = a * u1;
+    let t1 = p * p;
+    let t2 = v1 * v1;
+    let t3 = t1 + t2;
+    let t4 = f64::sqrt(t3);
+    let t5 = t4 - p;
+    let t6 = a * t5;
+    let t7 = t0 + t6;
+    let t8 = 1.0 / p;
+    let t9 = v2 * t8;
+    let t10 = iz * v2;
+    let t11 = t8 * t8;
+    let t12 = t10 * t11;
+    let t13 = t9 * t12;
+    let t14 = t7 - t13;
+    let t15 = e * t12;
+    let t16 = u2 * t8;
+    let t17 = t15 * t16;
+    n[0] = e * t14;
     n[1] = 0.0;
-    n[2] = -t19;
-    n[3] = t10 * t20;
+    n[2] = -t17;
+    n[3] = t15;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -170,56 +162,50 @@ pub fn stress_tangent(
     let u2 = q[1];
     let v1 = q[2];
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = a * t0;
-    let t2 = p * p;
-    let t3 = v1 * v1;
-    let t4 = t2 + t3;
-    let t5 = f64::sqrt(t4);
-    let t6 = t5 - p;
-    let t7 = a * t6;
-    let t8 = t1 + t7;
-    let t9 = 1.0 / p;
-    let t10 = t9 * t9;
-    let t11 = t9 * t10;
-    let t12 = v2 * v2;
-    let t13 = iz * t11;
-    let t14 = t12 * t13;
-    let t15 = t8 - t14;
-    let t16 = e * iz;
-    let t17 = t11 * t16;
-    let t18 = v2 * t17;
-    let t19 = u2 * t18;
-    let t20 = v2 * t16;
-    let t21 = t9 * t11;
-    let t22 = iz * t21;
-    let t23 = t12 * t22;
-    let t24 = t23 * 3.0;
-    let t25 = a + t24;
-    let t26 = 1.0 / t5;
-    let t27 = p * t26;
-    let t28 = t27 - 1.0;
-    let t29 = a * t28;
-    let t30 = t25 + t29;
-    let t31 = e * a;
-    let t32 = t26 * t31;
-    let t33 = t18 * 2.0;
-    let t34 = -t33;
-    let t35 = u2 * t20;
-    let t36 = t21 * t35;
-    let t37 = u2 * t17;
-    n[0] = e * t15;
+    let t0 = a * u1;
+    let t1 = p * p;
+    let t2 = v1 * v1;
+    let t3 = t1 + t2;
+    let t4 = f64::sqrt(t3);
+    let t5 = t4 - p;
+    let t6 = a * t5;
+    let t7 = t0 + t6;
+    let t8 = 1.0 / p;
+    let t9 = v2 * t8;
+    let t10 = iz * t8;
+    let t11 = t8 * t10;
+    let t12 = v2 * t11;
+    let t13 = t9 * t12;
+    let t14 = t7 - t13;
+    let t15 = e * t11;
+    let t16 = t9 * t15;
+    let t17 = t8 * t13;
+    let t18 = t17 * 3.0;
+    let t19 = a + t18;
+    let t20 = 1.0 / t4;
+    let t21 = p * t20;
+    let t22 = t21 - 1.0;
+    let t23 = a * t22;
+    let t24 = t19 + t23;
+    let t25 = e * a;
+    let t26 = v1 * t25;
+    let t27 = u2 * t8;
+    let t28 = t16 * t27;
+    let t29 = -t16;
+    let t30 = t15 * t27;
+    let t31 = t16 * -2.0;
+    n[0] = e * t14;
     n[1] = 0.0;
-    n[2] = -t19;
-    n[3] = t10 * t20;
-    t[0] = e * t30;
-    t[1] = v1 * t32;
-    t[2] = t34;
-    t[3] = 3.0 * t36;
-    t[4] = -t18;
-    t[5] = -t37;
-    t[6] = t34;
-    t[7] = t10 * t16;
+    n[2] = u2 * t29;
+    n[3] = v2 * t15;
+    t[0] = e * t24;
+    t[1] = t20 * t26;
+    t[2] = t31;
+    t[3] = 3.0 * t28;
+    t[4] = t29;
+    t[5] = -t30;
+    t[6] = t31;
+    t[7] = t15;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

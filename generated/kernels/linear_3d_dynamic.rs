@@ -11,9 +11,9 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 10 = 2 + 8 + 0 + 0 + 0 | 11 = 3 + 8 + 0 + 0 + 0 |
-//! | stress + tangent | 15 = 3 + 12 + 0 + 0 + 0 | 11 = 3 + 8 + 0 + 0 + 0 |
-//! | inertia | 127 = 10 + 96 + 21 + 0 + 0 | 61 = 12 + 48 + 1 + 0 + 0 |
+//! | stress | 10 = 2 + 8 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | stress + tangent | 15 = 3 + 12 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | inertia | 127 = 10 + 96 + 21 + 0 + 0 | 50 = 10 + 39 + 1 + 0 + 0 |
 //!
 //! Tangent: 4 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 7, 5, 5 of 49.
@@ -70,68 +70,60 @@ pub fn inertia(
     let g0_tt = qa[6];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = t1 * t1;
+    let t2 = rho * t1;
     let t3 = t1 * t2;
-    let t4 = v1_t * v1_t;
-    let t5 = iz * rho;
-    let t6 = t3 * t5;
-    let t7 = v1_tt * t1;
-    let t8 = w1_t * g0_t;
-    let t9 = t7 + t8;
-    let t10 = t1 * t9;
-    let t11 = w1_tt * t1;
-    let t12 = v1_t * g0_t;
-    let t13 = t11 - t12;
-    let t14 = t1 * t13;
-    let t15 = iy * rho;
+    let t4 = iz * t3;
+    let t5 = v1_t * t1;
+    let t6 = t4 * t5;
+    let t7 = v1_t * t6;
+    let t8 = v1_tt * t1;
+    let t9 = w1_t * g0_t;
+    let t10 = t8 + t9;
+    let t11 = iz * t2;
+    let t12 = w1_tt * t1;
+    let t13 = v1_t * g0_t;
+    let t14 = t12 - t13;
+    let t15 = iy * t2;
     let t16 = iy + iz;
-    let t17 = w1 * t7;
-    let t18 = g0_tt + t17;
-    let t19 = rho * t16;
-    let t20 = t1 * t19;
-    let t21 = v1_t * t6;
-    let t22 = t1 * t5;
-    let t23 = t1 * t15;
-    let t24 = g0_t * t23;
-    let t25 = v1_t * t23;
-    let t26 = t1 * t3;
-    let t27 = t4 * t5;
-    let t28 = t26 * t27;
-    let t29 = t28 * 3.0;
-    let t30 = t7 * 2.0;
-    let t31 = t8 + t30;
-    let t32 = t2 * t31;
-    let t33 = t5 * t32;
-    let t34 = t11 * 2.0;
-    let t35 = t12 - t34;
-    let t36 = t2 * t35;
-    let t37 = t2 * t19;
-    let t38 = v1_tt * t37;
-    let t39 = w1 * t38;
+    let t17 = v1_tt * w1;
+    let t18 = t1 * t17;
+    let t19 = g0_tt + t18;
+    let t20 = rho * t16;
+    let t21 = iy * t3;
+    let t22 = t2 * t16;
+    let t23 = t1 * t7;
+    let t24 = t8 * 2.0;
+    let t25 = t9 + t24;
+    let t26 = t4 * t25;
+    let t27 = t12 * 2.0;
+    let t28 = t13 - t27;
+    let t29 = t3 * t16;
+    let t30 = t17 * t29;
+    let t31 = -t15;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
-    f[3] = t4 * t6;
-    f[4] = t5 * t10;
+    f[3] = t7;
+    f[4] = t10 * t11;
     f[5] = t14 * t15;
-    f[6] = t18 * t19;
+    f[6] = t19 * t20;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
-    mass[3] = t2 * t5;
-    mass[4] = t2 * t15;
-    mass[5] = w1 * t20;
-    mass[6] = t19;
-    gyro[0] = t21 * 2.0;
-    gyro[1] = g0_t * t22;
-    gyro[2] = w1_t * t22;
-    gyro[3] = -t24;
-    gyro[4] = -t25;
-    stiffness[0] = -t29;
-    stiffness[1] = -t33;
-    stiffness[2] = t15 * t36;
-    stiffness[3] = -t39;
-    stiffness[4] = v1_tt * t20;
+    mass[3] = t4;
+    mass[4] = t21;
+    mass[5] = w1 * t22;
+    mass[6] = t20;
+    gyro[0] = t6 * 2.0;
+    gyro[1] = g0_t * t11;
+    gyro[2] = w1_t * t11;
+    gyro[3] = g0_t * t31;
+    gyro[4] = v1_t * t31;
+    stiffness[0] = t23 * -3.0;
+    stiffness[1] = -t26;
+    stiffness[2] = t21 * t28;
+    stiffness[3] = -t30;
+    stiffness[4] = v1_tt * t22;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -154,7 +146,7 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 3u32,
+        adds: 1u32,
         muls: 8u32,
         divs: 0u32,
         sqrts: 0u32,
@@ -171,24 +163,22 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let iy = c.iy;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    let t3 = e * iy;
-    let t4 = iy + iz;
-    let t5 = g * t4;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    let t2 = e * iy;
+    let t3 = iy + iz;
+    let t4 = g * g1;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
+    n[3] = v2 * t1;
     n[4] = 0.0;
-    n[5] = w2 * t3;
+    n[5] = w2 * t2;
     n[6] = 0.0;
-    n[7] = g1 * t5;
+    n[7] = t3 * t4;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -204,28 +194,26 @@ pub fn stress_tangent(
     let iy = c.iy;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    let t3 = e * iy;
-    let t4 = iy + iz;
-    let t5 = g * t4;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    let t2 = e * iy;
+    let t3 = iy + iz;
+    let t4 = g * t3;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
+    n[3] = v2 * t1;
     n[4] = 0.0;
-    n[5] = w2 * t3;
+    n[5] = w2 * t2;
     n[6] = 0.0;
-    n[7] = g1 * t5;
-    t[0] = t1;
-    t[1] = t2;
-    t[2] = t3;
-    t[3] = t5;
+    n[7] = g1 * t4;
+    t[0] = t0;
+    t[1] = t1;
+    t[2] = t2;
+    t[3] = t4;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 10 = 2 + 8 + 0 + 0 + 0 | 11 = 3 + 8 + 0 + 0 + 0 |
-//! | stress + tangent | 15 = 3 + 12 + 0 + 0 + 0 | 11 = 3 + 8 + 0 + 0 + 0 |
+//! | stress | 10 = 2 + 8 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | stress + tangent | 15 = 3 + 12 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
 //!
 //! Tangent: 4 of 64 entries are structural non-zeros.
 
@@ -42,7 +42,7 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 3u32,
+        adds: 1u32,
         muls: 8u32,
         divs: 0u32,
         sqrts: 0u32,
@@ -59,24 +59,22 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let iy = c.iy;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    let t3 = e * iy;
-    let t4 = iy + iz;
-    let t5 = g * t4;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    let t2 = e * iy;
+    let t3 = iy + iz;
+    let t4 = g * g1;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
+    n[3] = v2 * t1;
     n[4] = 0.0;
-    n[5] = w2 * t3;
+    n[5] = w2 * t2;
     n[6] = 0.0;
-    n[7] = g1 * t5;
+    n[7] = t3 * t4;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -92,28 +90,26 @@ pub fn stress_tangent(
     let iy = c.iy;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    let t3 = e * iy;
-    let t4 = iy + iz;
-    let t5 = g * t4;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    let t2 = e * iy;
+    let t3 = iy + iz;
+    let t4 = g * t3;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
+    n[3] = v2 * t1;
     n[4] = 0.0;
-    n[5] = w2 * t3;
+    n[5] = w2 * t2;
     n[6] = 0.0;
-    n[7] = g1 * t5;
-    t[0] = t1;
-    t[1] = t2;
-    t[2] = t3;
-    t[3] = t5;
+    n[7] = g1 * t4;
+    t[0] = t0;
+    t[1] = t1;
+    t[2] = t2;
+    t[3] = t4;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

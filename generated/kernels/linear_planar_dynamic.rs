@@ -11,9 +11,9 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 6 = 2 + 4 + 0 + 0 + 0 |
-//! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 6 = 2 + 4 + 0 + 0 + 0 |
-//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 23 = 3 + 19 + 1 + 0 + 0 |
+//! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 17 = 1 + 15 + 1 + 0 + 0 |
 //!
 //! Tangent: 2 of 16 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 3, 1, 2 of 16.
@@ -55,29 +55,24 @@ pub fn inertia(
     let v1_tt = qa[3];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = t1 * t1;
-    let t3 = t1 * t2;
-    let t4 = v1_t * v1_t;
-    let t5 = iz * rho;
-    let t6 = t3 * t5;
-    let t7 = t2 * t5;
-    let t8 = v1_t * t6;
-    let t9 = t1 * t3;
-    let t10 = t4 * t5;
-    let t11 = t9 * t10;
-    let t12 = t11 * 3.0;
-    let t13 = v1_tt * t6;
-    let t14 = 2.0 * t13;
+    let t2 = iz * rho;
+    let t3 = t1 * t1;
+    let t4 = t2 * t3;
+    let t5 = t1 * t4;
+    let t6 = v1_t * t5;
+    let t7 = v1_t * t6;
+    let t8 = t1 * t7;
+    let t9 = v1_tt * t5;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
-    f[2] = t4 * t6;
-    f[3] = v1_tt * t7;
+    f[2] = t7;
+    f[3] = v1_tt * t4;
     mass[0] = t0;
     mass[1] = t0;
-    mass[2] = t7;
-    gyro[0] = t8 * 2.0;
-    stiffness[0] = -t12;
-    stiffness[1] = -t14;
+    mass[2] = t4;
+    gyro[0] = t6 * 2.0;
+    stiffness[0] = t8 * -3.0;
+    stiffness[1] = t9 * -2.0;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -100,7 +95,7 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 2u32,
+        adds: 0u32,
         muls: 4u32,
         divs: 0u32,
         sqrts: 0u32,
@@ -115,15 +110,13 @@ pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
+    n[3] = v2 * t1;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -137,17 +130,15 @@ pub fn stress_tangent(
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
-    t[0] = t1;
-    t[1] = t2;
+    n[3] = v2 * t1;
+    t[0] = t0;
+    t[1] = t1;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

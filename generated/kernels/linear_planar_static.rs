@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 6 = 2 + 4 + 0 + 0 + 0 |
-//! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 6 = 2 + 4 + 0 + 0 + 0 |
+//! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
 //!
 //! Tangent: 2 of 16 entries are structural non-zeros.
 
@@ -42,7 +42,7 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 2u32,
+        adds: 0u32,
         muls: 4u32,
         divs: 0u32,
         sqrts: 0u32,
@@ -57,15 +57,13 @@ pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
+    n[3] = v2 * t1;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -79,17 +77,15 @@ pub fn stress_tangent(
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
-    let p = u1 + 1.0;
     let v2 = q[3];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = e * iz;
-    n[0] = t0 * t1;
+    let t0 = e * a;
+    let t1 = e * iz;
+    n[0] = u1 * t0;
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t2;
-    t[0] = t1;
-    t[1] = t2;
+    n[3] = v2 * t1;
+    t[0] = t0;
+    t[1] = t1;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

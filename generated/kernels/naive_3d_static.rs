@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 58 = 7 + 44 + 7 + 0 + 0 | 40 = 8 + 31 + 1 + 0 + 0 |
-//! | stress + tangent | 200 = 17 + 157 + 26 + 0 + 0 | 74 = 17 + 56 + 1 + 0 + 0 |
+//! | stress | 58 = 7 + 44 + 7 + 0 + 0 | 32 = 7 + 24 + 1 + 0 + 0 |
+//! | stress + tangent | 200 = 17 + 157 + 26 + 0 + 0 | 61 = 11 + 49 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 
@@ -62,8 +62,8 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 17u32,
-        muls: 56u32,
+        adds: 11u32,
+        muls: 49u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -84,46 +84,39 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = t0 * t1;
-    let t3 = 1.0 / p;
-    let t4 = t3 * t3;
-    let t5 = t3 * t4;
-    let t6 = v2 * v2;
-    let t7 = iz * t6;
-    let t8 = w2 * w2;
-    let t9 = iy * t8;
-    let t10 = t7 + t9;
-    let t11 = e * t10;
-    let t12 = t5 * t11;
-    let t13 = e * iz;
-    let t14 = v2 * t13;
-    let t15 = t5 * t14;
-    let t16 = u2 * t15;
-    let t17 = t4 * t13;
-    let t18 = iy + iz;
-    let t19 = g * t18;
-    let t20 = v2 * t19;
-    let t21 = g1 * t20;
-    let t22 = e * iy;
-    let t23 = w2 * t22;
-    let t24 = u2 * t23;
-    let t25 = t3 * t24;
-    let t26 = t21 - t25;
-    let t27 = t4 * t22;
-    let t28 = iz - iy;
-    let t29 = e * t28;
-    let t30 = t4 * t29;
-    let t31 = v2 * t30;
-    n[0] = t2 - t12;
+    let t0 = e * a;
+    let t1 = u1 * t0;
+    let t2 = 1.0 / p;
+    let t3 = iz * v2;
+    let t4 = v2 * t3;
+    let t5 = iy * w2;
+    let t6 = w2 * t5;
+    let t7 = t4 + t6;
+    let t8 = e * t2;
+    let t9 = t2 * t8;
+    let t10 = t2 * t9;
+    let t11 = t7 * t10;
+    let t12 = u2 * t3;
+    let t13 = t10 * t12;
+    let t14 = iy + iz;
+    let t15 = g * t14;
+    let t16 = g1 * t15;
+    let t17 = v2 * t16;
+    let t18 = u2 * t8;
+    let t19 = t5 * t18;
+    let t20 = t17 - t19;
+    let t21 = t2 * t2;
+    let t22 = iz - iy;
+    let t23 = v2 * w2;
+    let t24 = t22 * t23;
+    n[0] = t1 - t11;
     n[1] = 0.0;
-    n[2] = -t16;
-    n[3] = v2 * t17;
-    n[4] = t4 * t26;
-    n[5] = w2 * t27;
-    n[6] = w2 * t31;
-    n[7] = g1 * t19;
+    n[2] = -t13;
+    n[3] = t3 * t9;
+    n[4] = t20 * t21;
+    n[5] = t5 * t9;
+    n[6] = t9 * t24;
+    n[7] = t16;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -144,87 +137,73 @@ pub fn stress_tangent(
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = p - 1.0;
-    let t1 = e * a;
-    let t2 = t0 * t1;
-    let t3 = 1.0 / p;
-    let t4 = t3 * t3;
-    let t5 = t3 * t4;
-    let t6 = v2 * v2;
-    let t7 = iz * t6;
-    let t8 = w2 * w2;
-    let t9 = iy * t8;
-    let t10 = t7 + t9;
-    let t11 = e * t10;
-    let t12 = t5 * t11;
-    let t13 = e * iz;
-    let t14 = t5 * t13;
-    let t15 = v2 * t14;
-    let t16 = u2 * t15;
-    let t17 = v2 * t13;
-    let t18 = iy + iz;
-    let t19 = g * t18;
-    let t20 = v2 * t19;
-    let t21 = g1 * t20;
-    let t22 = e * iy;
-    let t23 = w2 * t22;
-    let t24 = u2 * t23;
-    let t25 = t3 * t24;
-    let t26 = t21 - t25;
-    let t27 = t4 * t22;
-    let t28 = iz - iy;
-    let t29 = e * t28;
-    let t30 = v2 * t29;
-    let t31 = t4 * t30;
-    let t32 = t3 * t5;
-    let t33 = t11 * t32;
-    let t34 = t33 * 3.0;
-    let t35 = t15 * 2.0;
-    let t36 = -t35;
-    let t37 = t5 * t22;
-    let t38 = w2 * t37;
-    let t39 = 2.0 * t38;
-    let t40 = -t39;
-    let t41 = u2 * t17;
-    let t42 = t32 * t41;
-    let t43 = u2 * t14;
-    let t44 = t25 * 3.0;
-    let t45 = t21 * 2.0;
-    let t46 = t44 - t45;
-    let t47 = t4 * t19;
-    let t48 = u2 * t37;
-    let t49 = t5 * t29;
-    let t50 = v2 * t49;
-    let t51 = w2 * t50;
-    let t52 = 2.0 * t51;
-    let t53 = t4 * t29;
-    n[0] = t2 - t12;
+    let t0 = e * a;
+    let t1 = u1 * t0;
+    let t2 = 1.0 / p;
+    let t3 = iz * v2;
+    let t4 = v2 * t3;
+    let t5 = iy * w2;
+    let t6 = w2 * t5;
+    let t7 = t4 + t6;
+    let t8 = t2 * t2;
+    let t9 = e * t8;
+    let t10 = t2 * t9;
+    let t11 = t7 * t10;
+    let t12 = u2 * t10;
+    let t13 = t3 * t12;
+    let t14 = iy + iz;
+    let t15 = g * t14;
+    let t16 = g1 * t15;
+    let t17 = v2 * t16;
+    let t18 = e * u2;
+    let t19 = t2 * t5;
+    let t20 = t18 * t19;
+    let t21 = t17 - t20;
+    let t22 = iz - iy;
+    let t23 = v2 * t22;
+    let t24 = w2 * t9;
+    let t25 = t2 * t11;
+    let t26 = t25 * 3.0;
+    let t27 = t3 * t10;
+    let t28 = t5 * t10;
+    let t29 = t2 * t13;
+    let t30 = t20 * 3.0;
+    let t31 = t17 * 2.0;
+    let t32 = t30 - t31;
+    let t33 = t2 * t32;
+    let t34 = v2 * t8;
+    let t35 = w2 * t10;
+    let t36 = t23 * t35;
+    let t37 = -t12;
+    let t38 = t27 * -2.0;
+    let t39 = t28 * -2.0;
+    n[0] = t1 - t11;
     n[1] = 0.0;
-    n[2] = -t16;
-    n[3] = t4 * t17;
-    n[4] = t4 * t26;
-    n[5] = w2 * t27;
-    n[6] = w2 * t31;
-    n[7] = g1 * t19;
-    t[0] = t1 + t34;
-    t[1] = t36;
-    t[2] = t40;
-    t[3] = 3.0 * t42;
-    t[4] = -t15;
-    t[5] = -t43;
-    t[6] = t36;
-    t[7] = t4 * t13;
-    t[8] = t5 * t46;
-    t[9] = -t38;
-    t[10] = g1 * t47;
-    t[11] = -t48;
-    t[12] = t4 * t20;
-    t[13] = t40;
-    t[14] = t27;
-    t[15] = -t52;
-    t[16] = w2 * t53;
-    t[17] = t31;
-    t[18] = t19;
+    n[2] = t3 * t37;
+    n[3] = t3 * t9;
+    n[4] = t8 * t21;
+    n[5] = t5 * t9;
+    n[6] = t23 * t24;
+    n[7] = t16;
+    t[0] = t0 + t26;
+    t[1] = t38;
+    t[2] = t39;
+    t[3] = 3.0 * t29;
+    t[4] = -t27;
+    t[5] = iz * t37;
+    t[6] = t38;
+    t[7] = iz * t9;
+    t[8] = t8 * t33;
+    t[9] = -t28;
+    t[10] = t8 * t16;
+    t[11] = iy * t37;
+    t[12] = t15 * t34;
+    t[13] = t39;
+    t[14] = iy * t9;
+    t[15] = t36 * -2.0;
+    t[16] = t22 * t24;
+    t[17] = t9 * t23;
+    t[18] = t15;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
