@@ -70,6 +70,9 @@ fn is_u1(i: Input, names: &Names) -> bool {
     }
 }
 
+/// Programs with more instructions than this keep their temporaries in a scratch array.
+pub const BIG: usize = 400;
+
 /// Emit one `#[inline]` function computing `prog`.
 pub fn function(
     name: &str,
@@ -98,6 +101,7 @@ pub fn function(
     let mut used_roles = Vec::new();
     let mut tmp = 0usize;
     let one = Rational::ONE;
+    let big = ops.len() > BIG;
     for (v, op) in ops.iter().enumerate() {
         let e = |x: &V| expr[*x as usize].clone();
         let rhs = match op {
@@ -207,15 +211,26 @@ pub fn function(
             expr[v] = rhs;
             continue;
         }
-        let id = if is_p {
-            format_ident!("p")
+        if is_p {
+            body.push(quote!(let p = #rhs;));
+            expr[v] = quote!(p);
+        } else if big {
+            // Thousands of `let`s nest thousands of debug-info scopes (rustc's DWARF
+            // emission recurses per scope): large kernels use one scratch array instead.
+            let i = Literal::usize_unsuffixed(tmp);
+            body.push(quote!(x[#i] = #rhs;));
+            expr[v] = quote!(x[#i]);
+            tmp += 1;
         } else {
             let id = format_ident!("t{}", tmp);
             tmp += 1;
-            id
-        };
-        body.push(quote!(let #id = #rhs;));
-        expr[v] = quote!(#id);
+            body.push(quote!(let #id = #rhs;));
+            expr[v] = quote!(#id);
+        }
+    }
+    if big {
+        let len = Literal::usize_unsuffixed(tmp);
+        body.insert(0, quote!(let mut x = [0.0f64; #len];));
     }
     for o in &prog.outputs {
         let arr = Ident::new(o.name, Span::call_site());
@@ -229,7 +244,13 @@ pub fn function(
     let ps: Vec<TokenStream> = params
         .iter()
         .map(|p| {
-            let used = p.role == Role::Out || used_roles.contains(&p.role);
+            let used = match p.role {
+                Role::Out => prog
+                    .outputs
+                    .iter()
+                    .any(|o| o.name == p.name && !o.values.is_empty()),
+                r => used_roles.contains(&r),
+            };
             let id = if used {
                 Ident::new(p.name, Span::call_site())
             } else {

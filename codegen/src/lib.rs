@@ -9,11 +9,10 @@
 
 pub mod emit;
 pub mod lower;
-pub mod mock;
 pub mod source;
 
-/// The derivation API this crate is written against (the mock until the real one lands).
-pub use mock as beam;
+/// The derivation API this crate is written against.
+pub use enbeam_derive::beam;
 
 use beam::{Fields, Theory};
 use emit::{Names, Param, Role};

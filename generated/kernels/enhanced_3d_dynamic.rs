@@ -3,7 +3,7 @@
 //!
 //! Variant: `enhanced_3d_dynamic` (theory `enhanced`, fields `3d`, dynamic).
 //! Aliases: none.
-//! Source hash: `7a74489014d83d86` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `89e7005665b18374` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,12 +11,12 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 73 = 11 + 53 + 9 + 0 + 0 | 38 = 10 + 27 + 1 + 0 + 0 |
-//! | stress + tangent | 263 = 31 + 198 + 34 + 0 + 0 | 79 = 16 + 62 + 1 + 0 + 0 |
-//! | inertia | 127 = 10 + 96 + 21 + 0 + 0 | 50 = 10 + 39 + 1 + 0 + 0 |
+//! | stress | 84 = 9 + 63 + 12 + 0 + 0 | 39 = 9 + 29 + 1 + 0 + 0 |
+//! | stress + tangent | 302 = 23 + 235 + 44 + 0 + 0 | 91 = 19 + 71 + 1 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 76 = 16 + 59 + 1 + 0 + 0 |
 //!
 //! Tangent: 21 of 64 entries are structural non-zeros.
-//! Mass, gyroscopic, inertia stiffness: 7, 5, 5 of 49.
+//! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
@@ -48,19 +48,22 @@ pub const TANGENT_PATTERN: [(u8, u8); 21] = [
 /// Number of inertia jets.
 pub const N_INERTIA_JETS: usize = 7;
 /// Structural non-zeros `(j, k)` of `dF_j / d qa_k`.
-pub const MASS_PATTERN: [(u8, u8); 7] = [
-    (0, 0),
-    (1, 1),
-    (2, 2),
-    (4, 4),
-    (5, 5),
-    (6, 4),
-    (6, 6),
-];
+pub const MASS_PATTERN: [(u8, u8); 6] = [(0, 0), (1, 1), (2, 2), (4, 4), (5, 5), (6, 6)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qv_k`.
-pub const GYRO_PATTERN: [(u8, u8); 5] = [(3, 4), (4, 5), (4, 6), (5, 4), (5, 6)];
+pub const GYRO_PATTERN: [(u8, u8); 10] = [
+    (4, 3),
+    (4, 4),
+    (4, 5),
+    (4, 6),
+    (5, 3),
+    (5, 4),
+    (5, 5),
+    (5, 6),
+    (6, 4),
+    (6, 5),
+];
 /// Structural non-zeros `(j, k)` of `dF_j / d qd_k`.
-pub const STIFFNESS_PATTERN: [(u8, u8); 5] = [(3, 3), (4, 3), (5, 3), (6, 3), (6, 5)];
+pub const STIFFNESS_PATTERN: [(u8, u8); 3] = [(4, 3), (5, 3), (6, 3)];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -70,9 +73,9 @@ pub fn inertia(
     qa: &[f64; 7],
     c: &SectionConstants,
     f: &mut [f64; 7],
-    mass: &mut [f64; 7],
-    gyro: &mut [f64; 5],
-    stiffness: &mut [f64; 5],
+    mass: &mut [f64; 6],
+    gyro: &mut [f64; 10],
+    stiffness: &mut [f64; 3],
 ) {
     let a = c.a;
     let iy = c.iy;
@@ -83,69 +86,94 @@ pub fn inertia(
     let w_tt = qa[2];
     let u1 = qd[3];
     let p = u1 + 1.0;
+    let u1_t = qv[3];
     let v1_t = qv[4];
     let v1_tt = qa[4];
-    let w1 = qd[5];
     let w1_t = qv[5];
     let w1_tt = qa[5];
     let g0_t = qv[6];
     let g0_tt = qa[6];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = rho * t1;
-    let t3 = t1 * t2;
-    let t4 = iz * t3;
-    let t5 = v1_t * t1;
-    let t6 = t4 * t5;
-    let t7 = v1_t * t6;
-    let t8 = v1_tt * t1;
-    let t9 = w1_t * g0_t;
-    let t10 = t8 + t9;
-    let t11 = iz * t2;
-    let t12 = w1_tt * t1;
+    let t2 = u1_t * t1;
+    let t3 = v1_t * t2;
+    let t4 = t3 * 2.0;
+    let t5 = t4 - v1_tt;
+    let t6 = w1_t * g0_t;
+    let t7 = 2.0 * t6;
+    let t8 = t5 - t7;
+    let t9 = t1 * t1;
+    let t10 = rho * t9;
+    let t11 = iz * t10;
+    let t12 = t8 * t11;
     let t13 = v1_t * g0_t;
-    let t14 = t12 - t13;
-    let t15 = iy * t2;
-    let t16 = iy + iz;
-    let t17 = v1_tt * w1;
-    let t18 = t1 * t17;
-    let t19 = g0_tt + t18;
-    let t20 = rho * t16;
-    let t21 = iy * t3;
-    let t22 = t2 * t16;
-    let t23 = t1 * t7;
-    let t24 = t8 * 2.0;
-    let t25 = t9 + t24;
-    let t26 = t4 * t25;
-    let t27 = t12 * 2.0;
-    let t28 = t13 - t27;
-    let t29 = t3 * t16;
-    let t30 = t17 * t29;
-    let t31 = -t15;
+    let t14 = 2.0 * t13;
+    let t15 = w1_t * t2;
+    let t16 = 2.0 * t15;
+    let t17 = t14 + t16;
+    let t18 = t17 - w1_tt;
+    let t19 = iy * t10;
+    let t20 = t18 * t19;
+    let t21 = iz * g0_tt;
+    let t22 = v1_t * w1_t;
+    let t23 = t9 * t22;
+    let t24 = 2.0 * t23;
+    let t25 = g0_tt + t24;
+    let t26 = iy * t25;
+    let t27 = t21 + t26;
+    let t28 = iy + iz;
+    let t29 = v1_t * t1;
+    let t30 = t11 * t29;
+    let t31 = t2 * t11;
+    let t32 = g0_t * t11;
+    let t33 = w1_t * t11;
+    let t34 = w1_t * t19;
+    let t35 = t1 * t34;
+    let t36 = g0_t * t19;
+    let t37 = t2 * t19;
+    let t38 = v1_t * t19;
+    let t39 = t8 * t9;
+    let t40 = v1_tt + t7;
+    let t41 = t3 * 4.0;
+    let t42 = t40 - t41;
+    let t43 = t9 * t42;
+    let t44 = t39 - t43;
+    let t45 = iz * t44;
+    let t46 = rho * t1;
+    let t47 = t9 * t18;
+    let t48 = w1_tt - t14;
+    let t49 = t15 * 4.0;
+    let t50 = t48 - t49;
+    let t51 = t9 * t50;
+    let t52 = t47 - t51;
+    let t53 = iy * t52;
+    let t54 = t29 * t34;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
-    f[3] = t7;
-    f[4] = t10 * t11;
-    f[5] = t14 * t15;
-    f[6] = t19 * t20;
+    f[3] = 0.0;
+    f[4] = -t12;
+    f[5] = -t20;
+    f[6] = rho * t27;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
-    mass[3] = t4;
-    mass[4] = t21;
-    mass[5] = w1 * t22;
-    mass[6] = t20;
-    gyro[0] = t6 * 2.0;
-    gyro[1] = g0_t * t11;
-    gyro[2] = w1_t * t11;
-    gyro[3] = g0_t * t31;
-    gyro[4] = v1_t * t31;
-    stiffness[0] = t23 * -3.0;
-    stiffness[1] = -t26;
-    stiffness[2] = t21 * t28;
-    stiffness[3] = -t30;
-    stiffness[4] = v1_tt * t22;
+    mass[3] = t11;
+    mass[4] = t19;
+    mass[5] = rho * t28;
+    gyro[0] = t30 * -2.0;
+    gyro[1] = t31 * -2.0;
+    gyro[2] = 2.0 * t32;
+    gyro[3] = 2.0 * t33;
+    gyro[4] = t35 * -2.0;
+    gyro[5] = t36 * -2.0;
+    gyro[6] = t37 * -2.0;
+    gyro[7] = t38 * -2.0;
+    gyro[8] = 2.0 * t34;
+    gyro[9] = 2.0 * t38;
+    stiffness[0] = t45 * t46;
+    stiffness[1] = t46 * t53;
+    stiffness[2] = t54 * -4.0;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -161,20 +189,20 @@ pub static INFO: KernelInfo = KernelInfo {
     gyro_pattern: &GYRO_PATTERN,
     inertia_stiffness_pattern: &STIFFNESS_PATTERN,
     ops_before: OpCounts {
-        adds: 31u32,
-        muls: 198u32,
-        divs: 34u32,
+        adds: 23u32,
+        muls: 235u32,
+        divs: 44u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 16u32,
-        muls: 62u32,
+        adds: 19u32,
+        muls: 71u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "7a74489014d83d86",
+    source_hash: "89e7005665b18374",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
@@ -190,45 +218,45 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = t2 * t7;
-    let t9 = t2 * t2;
-    let t10 = e * t9;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = iz * v2;
+    let t3 = t1 * t2;
+    let t4 = t1 * t1;
+    let t5 = v2 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = w2 * t1;
+    let t9 = iy * w2;
+    let t10 = t4 * t9;
     let t11 = t8 * t10;
-    let t12 = e * u2;
-    let t13 = t2 * t12;
-    let t14 = t3 * t13;
-    let t15 = e - g;
-    let t16 = g1 * t15;
-    let t17 = t5 * t16;
-    let t18 = t14 + t17;
-    let t19 = t9 * t18;
-    let t20 = t3 * t16;
-    let t21 = iy + iz;
-    let t22 = g * t21;
-    let t23 = g1 * t22;
-    let t24 = v2 * t23;
-    let t25 = t20 + t24;
-    let t26 = t5 * t13;
-    let t27 = t25 - t26;
-    let t28 = iz - iy;
-    let t29 = v2 * w2;
-    let t30 = t28 * t29;
-    n[0] = t1 - t11;
+    let t12 = t7 - t11;
+    let t13 = g * g1;
+    let t14 = t10 * t13;
+    let t15 = u2 * t1;
+    let t16 = t2 * t15;
+    let t17 = g1 * t9;
+    let t18 = t16 + t17;
+    let t19 = e * t4;
+    let t20 = t18 * t19;
+    let t21 = iy * t13;
+    let t22 = t5 * t21;
+    let t23 = g1 * t2;
+    let t24 = t9 * t15;
+    let t25 = t23 - t24;
+    let t26 = t19 * t25;
+    let t27 = iz - iy;
+    let t28 = v2 * w2;
+    let t29 = t27 * t28;
+    let t30 = iy + iz;
+    n[0] = e * t12;
     n[1] = 0.0;
-    n[2] = -t19;
-    n[3] = t3 * t10;
-    n[4] = t9 * t27;
-    n[5] = t5 * t10;
-    n[6] = t10 * t30;
-    n[7] = t23;
+    n[2] = t14 - t20;
+    n[3] = t2 * t19;
+    n[4] = t22 + t26;
+    n[5] = t9 * t19;
+    n[6] = t19 * t29;
+    n[7] = t13 * t30;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -249,91 +277,102 @@ pub fn stress_tangent(
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = t2 * t2;
-    let t9 = e * t8;
-    let t10 = t2 * t9;
-    let t11 = t7 * t10;
-    let t12 = e * u2;
-    let t13 = t2 * t12;
-    let t14 = t3 * t13;
-    let t15 = e - g;
-    let t16 = g1 * t15;
-    let t17 = t5 * t16;
-    let t18 = t14 + t17;
-    let t19 = t3 * t16;
-    let t20 = iy + iz;
-    let t21 = g * t20;
-    let t22 = g1 * t21;
-    let t23 = v2 * t22;
-    let t24 = t19 + t23;
-    let t25 = t5 * t13;
-    let t26 = t24 - t25;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = iz * v2;
+    let t3 = t1 * t2;
+    let t4 = t1 * t1;
+    let t5 = v2 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = iy * w2;
+    let t9 = t1 * t8;
+    let t10 = w2 * t4;
+    let t11 = t9 * t10;
+    let t12 = t7 - t11;
+    let t13 = g1 * t4;
+    let t14 = g * t13;
+    let t15 = t8 * t14;
+    let t16 = u2 * t3;
+    let t17 = g1 * t8;
+    let t18 = t16 + t17;
+    let t19 = e * t4;
+    let t20 = t18 * t19;
+    let t21 = iy * v2;
+    let t22 = t14 * t21;
+    let t23 = g1 * t2;
+    let t24 = u2 * t9;
+    let t25 = t23 - t24;
+    let t26 = t19 * t25;
     let t27 = iz - iy;
-    let t28 = v2 * t27;
-    let t29 = w2 * t9;
-    let t30 = t2 * t11;
-    let t31 = t30 * 3.0;
-    let t32 = t3 * t10;
-    let t33 = t5 * t10;
-    let t34 = t14 * 3.0;
-    let t35 = t17 * 2.0;
-    let t36 = t34 + t35;
-    let t37 = t2 * t8;
-    let t38 = iz * u2;
-    let t39 = iy * t16;
-    let t40 = t5 * t15;
-    let t41 = t25 * 3.0;
-    let t42 = t19 * 2.0;
-    let t43 = t41 - t42;
-    let t44 = t23 * 2.0;
-    let t45 = t43 - t44;
-    let t46 = iz * t15;
-    let t47 = t21 + t46;
-    let t48 = t8 * t47;
-    let t49 = iy * u2;
-    let t50 = w2 * t10;
-    let t51 = t28 * t50;
-    let t52 = -t8;
-    let t53 = t32 * -2.0;
-    let t54 = t33 * -2.0;
-    let t55 = -t10;
-    n[0] = t1 - t11;
+    let t28 = t19 * t27;
+    let t29 = v2 * w2;
+    let t30 = iy + iz;
+    let t31 = g * t30;
+    let t32 = t1 * t6;
+    let t33 = t32 * 3.0;
+    let t34 = a + t33;
+    let t35 = t1 * t11;
+    let t36 = 3.0 * t35;
+    let t37 = t34 + t36;
+    let t38 = t1 * t19;
+    let t39 = t2 * t38;
+    let t40 = t8 * t38;
+    let t41 = t16 * 3.0;
+    let t42 = t17 * 2.0;
+    let t43 = t41 + t42;
+    let t44 = t38 * t43;
+    let t45 = t9 * t14;
+    let t46 = 2.0 * t45;
+    let t47 = iz * u2;
+    let t48 = g - e;
+    let t49 = iy * t48;
+    let t50 = t4 * t48;
+    let t51 = t24 * 3.0;
+    let t52 = t23 * 2.0;
+    let t53 = t51 - t52;
+    let t54 = t38 * t53;
+    let t55 = t1 * t22;
+    let t56 = 2.0 * t55;
+    let t57 = g * iy;
+    let t58 = e * iz;
+    let t59 = t57 + t58;
+    let t60 = iy * u2;
+    let t61 = iy - iz;
+    let t62 = t38 * t61;
+    let t63 = t29 * t62;
+    let t64 = t39 * -2.0;
+    let t65 = t40 * -2.0;
+    let t66 = -t38;
+    n[0] = e * t12;
     n[1] = 0.0;
-    n[2] = t18 * t52;
-    n[3] = t3 * t9;
-    n[4] = t8 * t26;
-    n[5] = t5 * t9;
+    n[2] = t15 - t20;
+    n[3] = t2 * t19;
+    n[4] = t22 + t26;
+    n[5] = t8 * t19;
     n[6] = t28 * t29;
-    n[7] = t22;
-    t[0] = t0 + t31;
-    t[1] = t53;
-    t[2] = t54;
-    t[3] = t36 * t37;
-    t[4] = t3 * t55;
-    t[5] = t38 * t55;
-    t[6] = t39 * t52;
-    t[7] = t40 * t52;
-    t[8] = t53;
-    t[9] = iz * t9;
-    t[10] = t37 * t45;
-    t[11] = t5 * t55;
-    t[12] = g1 * t48;
-    t[13] = t49 * t55;
-    t[14] = v2 * t48;
-    t[15] = t54;
-    t[16] = iy * t9;
-    t[17] = t51 * -2.0;
-    t[18] = t27 * t29;
-    t[19] = t9 * t28;
-    t[20] = t21;
+    n[7] = g1 * t31;
+    t[0] = e * t37;
+    t[1] = t64;
+    t[2] = t65;
+    t[3] = t44 - t46;
+    t[4] = t2 * t66;
+    t[5] = t47 * t66;
+    t[6] = t13 * t49;
+    t[7] = t8 * t50;
+    t[8] = t64;
+    t[9] = iz * t19;
+    t[10] = t54 - t56;
+    t[11] = t8 * t66;
+    t[12] = t13 * t59;
+    t[13] = t60 * t66;
+    t[14] = t5 * t59;
+    t[15] = t65;
+    t[16] = iy * t19;
+    t[17] = 2.0 * t63;
+    t[18] = w2 * t28;
+    t[19] = v2 * t28;
+    t[20] = t31;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -3,7 +3,7 @@
 //!
 //! Variant: `enhanced_3d_static` (theory `enhanced`, fields `3d`, static).
 //! Aliases: none.
-//! Source hash: `8b02c6c5ba75876f` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `5cb00a01c2a34fa5` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 73 = 11 + 53 + 9 + 0 + 0 | 38 = 10 + 27 + 1 + 0 + 0 |
-//! | stress + tangent | 263 = 31 + 198 + 34 + 0 + 0 | 79 = 16 + 62 + 1 + 0 + 0 |
+//! | stress | 84 = 9 + 63 + 12 + 0 + 0 | 39 = 9 + 29 + 1 + 0 + 0 |
+//! | stress + tangent | 302 = 23 + 235 + 44 + 0 + 0 | 91 = 19 + 71 + 1 + 0 + 0 |
 //!
 //! Tangent: 21 of 64 entries are structural non-zeros.
 
@@ -57,20 +57,20 @@ pub static INFO: KernelInfo = KernelInfo {
     gyro_pattern: &[],
     inertia_stiffness_pattern: &[],
     ops_before: OpCounts {
-        adds: 31u32,
-        muls: 198u32,
-        divs: 34u32,
+        adds: 23u32,
+        muls: 235u32,
+        divs: 44u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 16u32,
-        muls: 62u32,
+        adds: 19u32,
+        muls: 71u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "8b02c6c5ba75876f",
+    source_hash: "5cb00a01c2a34fa5",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
@@ -86,45 +86,45 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = t2 * t7;
-    let t9 = t2 * t2;
-    let t10 = e * t9;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = iz * v2;
+    let t3 = t1 * t2;
+    let t4 = t1 * t1;
+    let t5 = v2 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = w2 * t1;
+    let t9 = iy * w2;
+    let t10 = t4 * t9;
     let t11 = t8 * t10;
-    let t12 = e * u2;
-    let t13 = t2 * t12;
-    let t14 = t3 * t13;
-    let t15 = e - g;
-    let t16 = g1 * t15;
-    let t17 = t5 * t16;
-    let t18 = t14 + t17;
-    let t19 = t9 * t18;
-    let t20 = t3 * t16;
-    let t21 = iy + iz;
-    let t22 = g * t21;
-    let t23 = g1 * t22;
-    let t24 = v2 * t23;
-    let t25 = t20 + t24;
-    let t26 = t5 * t13;
-    let t27 = t25 - t26;
-    let t28 = iz - iy;
-    let t29 = v2 * w2;
-    let t30 = t28 * t29;
-    n[0] = t1 - t11;
+    let t12 = t7 - t11;
+    let t13 = g * g1;
+    let t14 = t10 * t13;
+    let t15 = u2 * t1;
+    let t16 = t2 * t15;
+    let t17 = g1 * t9;
+    let t18 = t16 + t17;
+    let t19 = e * t4;
+    let t20 = t18 * t19;
+    let t21 = iy * t13;
+    let t22 = t5 * t21;
+    let t23 = g1 * t2;
+    let t24 = t9 * t15;
+    let t25 = t23 - t24;
+    let t26 = t19 * t25;
+    let t27 = iz - iy;
+    let t28 = v2 * w2;
+    let t29 = t27 * t28;
+    let t30 = iy + iz;
+    n[0] = e * t12;
     n[1] = 0.0;
-    n[2] = -t19;
-    n[3] = t3 * t10;
-    n[4] = t9 * t27;
-    n[5] = t5 * t10;
-    n[6] = t10 * t30;
-    n[7] = t23;
+    n[2] = t14 - t20;
+    n[3] = t2 * t19;
+    n[4] = t22 + t26;
+    n[5] = t9 * t19;
+    n[6] = t19 * t29;
+    n[7] = t13 * t30;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -145,91 +145,102 @@ pub fn stress_tangent(
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = t2 * t2;
-    let t9 = e * t8;
-    let t10 = t2 * t9;
-    let t11 = t7 * t10;
-    let t12 = e * u2;
-    let t13 = t2 * t12;
-    let t14 = t3 * t13;
-    let t15 = e - g;
-    let t16 = g1 * t15;
-    let t17 = t5 * t16;
-    let t18 = t14 + t17;
-    let t19 = t3 * t16;
-    let t20 = iy + iz;
-    let t21 = g * t20;
-    let t22 = g1 * t21;
-    let t23 = v2 * t22;
-    let t24 = t19 + t23;
-    let t25 = t5 * t13;
-    let t26 = t24 - t25;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = iz * v2;
+    let t3 = t1 * t2;
+    let t4 = t1 * t1;
+    let t5 = v2 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = iy * w2;
+    let t9 = t1 * t8;
+    let t10 = w2 * t4;
+    let t11 = t9 * t10;
+    let t12 = t7 - t11;
+    let t13 = g1 * t4;
+    let t14 = g * t13;
+    let t15 = t8 * t14;
+    let t16 = u2 * t3;
+    let t17 = g1 * t8;
+    let t18 = t16 + t17;
+    let t19 = e * t4;
+    let t20 = t18 * t19;
+    let t21 = iy * v2;
+    let t22 = t14 * t21;
+    let t23 = g1 * t2;
+    let t24 = u2 * t9;
+    let t25 = t23 - t24;
+    let t26 = t19 * t25;
     let t27 = iz - iy;
-    let t28 = v2 * t27;
-    let t29 = w2 * t9;
-    let t30 = t2 * t11;
-    let t31 = t30 * 3.0;
-    let t32 = t3 * t10;
-    let t33 = t5 * t10;
-    let t34 = t14 * 3.0;
-    let t35 = t17 * 2.0;
-    let t36 = t34 + t35;
-    let t37 = t2 * t8;
-    let t38 = iz * u2;
-    let t39 = iy * t16;
-    let t40 = t5 * t15;
-    let t41 = t25 * 3.0;
-    let t42 = t19 * 2.0;
-    let t43 = t41 - t42;
-    let t44 = t23 * 2.0;
-    let t45 = t43 - t44;
-    let t46 = iz * t15;
-    let t47 = t21 + t46;
-    let t48 = t8 * t47;
-    let t49 = iy * u2;
-    let t50 = w2 * t10;
-    let t51 = t28 * t50;
-    let t52 = -t8;
-    let t53 = t32 * -2.0;
-    let t54 = t33 * -2.0;
-    let t55 = -t10;
-    n[0] = t1 - t11;
+    let t28 = t19 * t27;
+    let t29 = v2 * w2;
+    let t30 = iy + iz;
+    let t31 = g * t30;
+    let t32 = t1 * t6;
+    let t33 = t32 * 3.0;
+    let t34 = a + t33;
+    let t35 = t1 * t11;
+    let t36 = 3.0 * t35;
+    let t37 = t34 + t36;
+    let t38 = t1 * t19;
+    let t39 = t2 * t38;
+    let t40 = t8 * t38;
+    let t41 = t16 * 3.0;
+    let t42 = t17 * 2.0;
+    let t43 = t41 + t42;
+    let t44 = t38 * t43;
+    let t45 = t9 * t14;
+    let t46 = 2.0 * t45;
+    let t47 = iz * u2;
+    let t48 = g - e;
+    let t49 = iy * t48;
+    let t50 = t4 * t48;
+    let t51 = t24 * 3.0;
+    let t52 = t23 * 2.0;
+    let t53 = t51 - t52;
+    let t54 = t38 * t53;
+    let t55 = t1 * t22;
+    let t56 = 2.0 * t55;
+    let t57 = g * iy;
+    let t58 = e * iz;
+    let t59 = t57 + t58;
+    let t60 = iy * u2;
+    let t61 = iy - iz;
+    let t62 = t38 * t61;
+    let t63 = t29 * t62;
+    let t64 = t39 * -2.0;
+    let t65 = t40 * -2.0;
+    let t66 = -t38;
+    n[0] = e * t12;
     n[1] = 0.0;
-    n[2] = t18 * t52;
-    n[3] = t3 * t9;
-    n[4] = t8 * t26;
-    n[5] = t5 * t9;
+    n[2] = t15 - t20;
+    n[3] = t2 * t19;
+    n[4] = t22 + t26;
+    n[5] = t8 * t19;
     n[6] = t28 * t29;
-    n[7] = t22;
-    t[0] = t0 + t31;
-    t[1] = t53;
-    t[2] = t54;
-    t[3] = t36 * t37;
-    t[4] = t3 * t55;
-    t[5] = t38 * t55;
-    t[6] = t39 * t52;
-    t[7] = t40 * t52;
-    t[8] = t53;
-    t[9] = iz * t9;
-    t[10] = t37 * t45;
-    t[11] = t5 * t55;
-    t[12] = g1 * t48;
-    t[13] = t49 * t55;
-    t[14] = v2 * t48;
-    t[15] = t54;
-    t[16] = iy * t9;
-    t[17] = t51 * -2.0;
-    t[18] = t27 * t29;
-    t[19] = t9 * t28;
-    t[20] = t21;
+    n[7] = g1 * t31;
+    t[0] = e * t37;
+    t[1] = t64;
+    t[2] = t65;
+    t[3] = t44 - t46;
+    t[4] = t2 * t66;
+    t[5] = t47 * t66;
+    t[6] = t13 * t49;
+    t[7] = t8 * t50;
+    t[8] = t64;
+    t[9] = iz * t19;
+    t[10] = t54 - t56;
+    t[11] = t8 * t66;
+    t[12] = t13 * t59;
+    t[13] = t60 * t66;
+    t[14] = t5 * t59;
+    t[15] = t65;
+    t[16] = iy * t19;
+    t[17] = 2.0 * t63;
+    t[18] = w2 * t28;
+    t[19] = v2 * t28;
+    t[20] = t31;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -3,7 +3,7 @@
 //!
 //! Variant: `enhanced_planar_dynamic` (theory `enhanced`, fields `planar`, dynamic).
 //! Aliases: `naive_planar_dynamic`.
-//! Source hash: `4d92594d868f6357` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `bf992cf596c83f29` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,12 +11,12 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 24 = 2 + 19 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
-//! | stress + tangent | 76 = 3 + 63 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
-//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 17 = 1 + 15 + 1 + 0 + 0 |
+//! | stress | 23 = 2 + 18 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
+//! | stress + tangent | 74 = 3 + 61 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
+//! | inertia | 65 = 4 + 49 + 12 + 0 + 0 | 26 = 5 + 20 + 1 + 0 + 0 |
 //!
 //! Tangent: 7 of 16 entries are structural non-zeros.
-//! Mass, gyroscopic, inertia stiffness: 3, 1, 2 of 16.
+//! Mass, gyroscopic, inertia stiffness: 3, 2, 1 of 16.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
@@ -36,9 +36,9 @@ pub const N_INERTIA_JETS: usize = 4;
 /// Structural non-zeros `(j, k)` of `dF_j / d qa_k`.
 pub const MASS_PATTERN: [(u8, u8); 3] = [(0, 0), (1, 1), (3, 3)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qv_k`.
-pub const GYRO_PATTERN: [(u8, u8); 1] = [(2, 3)];
+pub const GYRO_PATTERN: [(u8, u8); 2] = [(3, 2), (3, 3)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qd_k`.
-pub const STIFFNESS_PATTERN: [(u8, u8); 2] = [(2, 2), (3, 2)];
+pub const STIFFNESS_PATTERN: [(u8, u8); 1] = [(3, 2)];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -49,8 +49,8 @@ pub fn inertia(
     c: &SectionConstants,
     f: &mut [f64; 4],
     mass: &mut [f64; 3],
-    gyro: &mut [f64; 1],
-    stiffness: &mut [f64; 2],
+    gyro: &mut [f64; 2],
+    stiffness: &mut [f64; 1],
 ) {
     let a = c.a;
     let iz = c.iz;
@@ -59,28 +59,38 @@ pub fn inertia(
     let v_tt = qa[1];
     let u1 = qd[2];
     let p = u1 + 1.0;
+    let u1_t = qv[2];
     let v1_t = qv[3];
     let v1_tt = qa[3];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = iz * rho;
-    let t3 = t1 * t1;
-    let t4 = t2 * t3;
-    let t5 = t1 * t4;
-    let t6 = v1_t * t5;
-    let t7 = v1_t * t6;
-    let t8 = t1 * t7;
-    let t9 = v1_tt * t5;
+    let t2 = u1_t * t1;
+    let t3 = v1_t * t2;
+    let t4 = t3 * 2.0;
+    let t5 = t4 - v1_tt;
+    let t6 = t1 * t1;
+    let t7 = iz * rho;
+    let t8 = t6 * t7;
+    let t9 = t5 * t8;
+    let t10 = v1_t * t1;
+    let t11 = t8 * t10;
+    let t12 = t2 * t8;
+    let t13 = t5 * t6;
+    let t14 = t3 * 4.0;
+    let t15 = v1_tt - t14;
+    let t16 = t6 * t15;
+    let t17 = t13 - t16;
+    let t18 = t1 * t17;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
-    f[2] = t7;
-    f[3] = v1_tt * t4;
+    f[2] = 0.0;
+    f[3] = -t9;
     mass[0] = t0;
     mass[1] = t0;
-    mass[2] = t4;
-    gyro[0] = t6 * 2.0;
-    stiffness[0] = t8 * -3.0;
-    stiffness[1] = t9 * -2.0;
+    mass[2] = t8;
+    gyro[0] = t11 * -2.0;
+    gyro[1] = t12 * -2.0;
+    stiffness[0] = t7 * t18;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -97,7 +107,7 @@ pub static INFO: KernelInfo = KernelInfo {
     inertia_stiffness_pattern: &STIFFNESS_PATTERN,
     ops_before: OpCounts {
         adds: 3u32,
-        muls: 63u32,
+        muls: 61u32,
         divs: 10u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -109,7 +119,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "4d92594d868f6357",
+    source_hash: "bf992cf596c83f29",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]

@@ -3,7 +3,7 @@
 //!
 //! Variant: `enhanced_planar_static` (theory `enhanced`, fields `planar`, static).
 //! Aliases: `naive_planar_static`.
-//! Source hash: `55c178c275727bc7` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `0d843ce4bf7130e1` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 24 = 2 + 19 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
-//! | stress + tangent | 76 = 3 + 63 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
+//! | stress | 23 = 2 + 18 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
+//! | stress + tangent | 74 = 3 + 61 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
 //!
 //! Tangent: 7 of 16 entries are structural non-zeros.
 
@@ -44,7 +44,7 @@ pub static INFO: KernelInfo = KernelInfo {
     inertia_stiffness_pattern: &[],
     ops_before: OpCounts {
         adds: 3u32,
-        muls: 63u32,
+        muls: 61u32,
         divs: 10u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -56,7 +56,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "55c178c275727bc7",
+    source_hash: "0d843ce4bf7130e1",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]

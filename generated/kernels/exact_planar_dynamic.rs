@@ -3,7 +3,7 @@
 //!
 //! Variant: `exact_planar_dynamic` (theory `exact`, fields `planar`, dynamic).
 //! Aliases: none.
-//! Source hash: `5c9157c70c037818` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `dc7074533df54853` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,35 +11,43 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 32 = 5 + 23 + 3 + 1 + 0 | 21 = 6 + 13 + 1 + 1 + 0 |
-//! | stress + tangent | 102 = 10 + 77 + 12 + 3 + 0 | 40 = 10 + 27 + 2 + 1 + 0 |
-//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 17 = 1 + 15 + 1 + 0 + 0 |
+//! | stress | 356 = 45 + 233 + 39 + 39 + 0 | 91 = 30 + 59 + 1 + 1 + 0 |
+//! | stress + tangent | 2854 = 327 + 1954 + 288 + 285 + 0 | 367 = 123 + 241 + 2 + 1 + 0 |
+//! | inertia | 3012 = 346 + 2092 + 288 + 286 + 0 | 310 = 107 + 200 + 2 + 1 + 0 |
 //!
-//! Tangent: 8 of 16 entries are structural non-zeros.
-//! Mass, gyroscopic, inertia stiffness: 3, 1, 2 of 16.
+//! Tangent: 16 of 16 entries are structural non-zeros.
+//! Mass, gyroscopic, inertia stiffness: 6, 4, 4 of 16.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
 pub const N_JETS: usize = 4;
 /// Structural non-zeros `(j, k)` of `dN_j / d jet_k`, row-major.
-pub const TANGENT_PATTERN: [(u8, u8); 8] = [
+pub const TANGENT_PATTERN: [(u8, u8); 16] = [
     (0, 0),
+    (0, 1),
     (0, 2),
     (0, 3),
+    (1, 0),
+    (1, 1),
+    (1, 2),
+    (1, 3),
     (2, 0),
     (2, 1),
+    (2, 2),
     (2, 3),
     (3, 0),
+    (3, 1),
+    (3, 2),
     (3, 3),
 ];
 /// Number of inertia jets.
 pub const N_INERTIA_JETS: usize = 4;
 /// Structural non-zeros `(j, k)` of `dF_j / d qa_k`.
-pub const MASS_PATTERN: [(u8, u8); 3] = [(0, 0), (1, 1), (3, 3)];
+pub const MASS_PATTERN: [(u8, u8); 6] = [(0, 0), (1, 1), (2, 2), (2, 3), (3, 2), (3, 3)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qv_k`.
-pub const GYRO_PATTERN: [(u8, u8); 1] = [(2, 3)];
+pub const GYRO_PATTERN: [(u8, u8); 4] = [(2, 2), (2, 3), (3, 2), (3, 3)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qd_k`.
-pub const STIFFNESS_PATTERN: [(u8, u8); 2] = [(2, 2), (3, 2)];
+pub const STIFFNESS_PATTERN: [(u8, u8); 4] = [(2, 2), (2, 3), (3, 2), (3, 3)];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -49,9 +57,9 @@ pub fn inertia(
     qa: &[f64; 4],
     c: &SectionConstants,
     f: &mut [f64; 4],
-    mass: &mut [f64; 3],
-    gyro: &mut [f64; 1],
-    stiffness: &mut [f64; 2],
+    mass: &mut [f64; 6],
+    gyro: &mut [f64; 4],
+    stiffness: &mut [f64; 4],
 ) {
     let a = c.a;
     let iz = c.iz;
@@ -60,28 +68,324 @@ pub fn inertia(
     let v_tt = qa[1];
     let u1 = qd[2];
     let p = u1 + 1.0;
+    let u1_t = qv[2];
+    let u1_tt = qa[2];
+    let v1 = qd[3];
     let v1_t = qv[3];
     let v1_tt = qa[3];
     let t0 = a * rho;
-    let t1 = 1.0 / p;
-    let t2 = iz * rho;
-    let t3 = t1 * t1;
-    let t4 = t2 * t3;
-    let t5 = t1 * t4;
-    let t6 = v1_t * t5;
-    let t7 = v1_t * t6;
-    let t8 = t1 * t7;
-    let t9 = v1_tt * t5;
+    let t1 = p * p;
+    let t2 = v1 * v1;
+    let t3 = t1 + t2;
+    let t4 = f64::sqrt(t3);
+    let t5 = 1.0 / t4;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = p * t7;
+    let t9 = v1 * t8;
+    let t10 = u1_tt * t9;
+    let t11 = t2 * t7;
+    let t12 = t11 - t5;
+    let t13 = v1_tt * t12;
+    let t14 = t10 + t13;
+    let t15 = u1_t * v1;
+    let t16 = t7 * t15;
+    let t17 = t6 * t7;
+    let t18 = t2 * t17;
+    let t19 = t18 * 3.0;
+    let t20 = t7 - t19;
+    let t21 = p * t20;
+    let t22 = v1_t * t21;
+    let t23 = t16 + t22;
+    let t24 = t6 * t9;
+    let t25 = p * t24;
+    let t26 = u1_t * t25;
+    let t27 = 3.0 * t26;
+    let t28 = t23 - t27;
+    let t29 = u1_t * t28;
+    let t30 = t14 + t29;
+    let t31 = u1_t * t8;
+    let t32 = t7 - t18;
+    let t33 = v1 * v1_t;
+    let t34 = t32 * t33;
+    let t35 = 3.0 * t34;
+    let t36 = t31 + t35;
+    let t37 = t15 * t24;
+    let t38 = 3.0 * t37;
+    let t39 = t36 - t38;
+    let t40 = v1_t * t39;
+    let t41 = t30 + t40;
+    let t42 = t9 * t41;
+    let t43 = p * t8;
+    let t44 = t5 - t43;
+    let t45 = u1_tt * t44;
+    let t46 = t6 * t43;
+    let t47 = 3.0 * t46;
+    let t48 = t47 - t7;
+    let t49 = t15 * t48;
+    let t50 = t49 - t22;
+    let t51 = v1_t * t50;
+    let t52 = t45 + t51;
+    let t53 = t7 * 2.0;
+    let t54 = t53 - t47;
+    let t55 = p * t54;
+    let t56 = t8 + t55;
+    let t57 = u1_t * t56;
+    let t58 = t7 - t47;
+    let t59 = t33 * t58;
+    let t60 = t57 + t59;
+    let t61 = u1_t * t60;
+    let t62 = t52 - t61;
+    let t63 = v1_tt * t9;
+    let t64 = t62 - t63;
+    let t65 = t44 * t64;
+    let t66 = t42 + t65;
+    let t67 = iz * rho;
+    let t68 = t12 * t41;
+    let t69 = t9 * t64;
+    let t70 = t68 - t69;
+    let t71 = 1.0 / t3;
+    let t72 = t71 * t71;
+    let t73 = t71 * t72;
+    let t74 = t2 * t73;
+    let t75 = t1 * t74;
+    let t76 = t44 * t44;
+    let t77 = t75 + t76;
+    let t78 = t7 * t12;
+    let t79 = t7 * t44;
+    let t80 = t78 - t79;
+    let t81 = t67 * t80;
+    let t82 = p * v1;
+    let t83 = t81 * t82;
+    let t84 = t12 * t12;
+    let t85 = t75 + t84;
+    let t86 = t22 * 2.0;
+    let t87 = t16 + t86;
+    let t88 = t15 * t58;
+    let t89 = t87 + t88;
+    let t90 = t89 - t27;
+    let t91 = t9 * t90;
+    let t92 = t33 * t48;
+    let t93 = 2.0 * t57;
+    let t94 = t92 - t93;
+    let t95 = t94 - t59;
+    let t96 = t44 * t95;
+    let t97 = t91 + t96;
+    let t98 = u1_t * t21;
+    let t99 = t31 + t98;
+    let t100 = t34 * 6.0;
+    let t101 = t99 + t100;
+    let t102 = t101 - t38;
+    let t103 = t9 * t102;
+    let t104 = t50 - t88;
+    let t105 = t104 - t22;
+    let t106 = t44 * t105;
+    let t107 = t103 + t106;
+    let t108 = t12 * t90;
+    let t109 = t9 * t95;
+    let t110 = t108 - t109;
+    let t111 = t12 * t102;
+    let t112 = t9 * t105;
+    let t113 = t111 - t112;
+    let t114 = v1 * t41;
+    let t115 = t7 * t114;
+    let t116 = u1_tt * v1;
+    let t117 = t7 * t116;
+    let t118 = v1_tt * t21;
+    let t119 = t117 + t118;
+    let t120 = t6 * t46;
+    let t121 = t120 * 5.0;
+    let t122 = t17 - t121;
+    let t123 = t2 * t122;
+    let t124 = 3.0 * t123;
+    let t125 = t58 - t124;
+    let t126 = v1_t * t125;
+    let t127 = u1_t * t24;
+    let t128 = 3.0 * t127;
+    let t129 = t126 - t128;
+    let t130 = t17 * 2.0;
+    let t131 = t130 - t121;
+    let t132 = u1_t * t82;
+    let t133 = t131 * t132;
+    let t134 = 3.0 * t133;
+    let t135 = t129 - t134;
+    let t136 = u1_t * t135;
+    let t137 = t119 + t136;
+    let t138 = u1_t * t7;
+    let t139 = t6 * t18;
+    let t140 = t139 * 15.0;
+    let t141 = t17 * 9.0;
+    let t142 = t140 - t141;
+    let t143 = v1_t * t82;
+    let t144 = t142 * t143;
+    let t145 = t138 + t144;
+    let t146 = u1_t * t46;
+    let t147 = 3.0 * t146;
+    let t148 = t145 - t147;
+    let t149 = u1_t * t123;
+    let t150 = 3.0 * t149;
+    let t151 = t148 - t150;
+    let t152 = v1_t * t151;
+    let t153 = t137 + t152;
+    let t154 = u1_tt * t25;
+    let t155 = 3.0 * t154;
+    let t156 = t153 - t155;
+    let t157 = t9 * t156;
+    let t158 = t115 + t157;
+    let t159 = t56 * t64;
+    let t160 = t158 - t159;
+    let t161 = u1_tt * t56;
+    let t162 = 2.0 * t58;
+    let t163 = t17 * 3.0;
+    let t164 = t163 - t121;
+    let t165 = t1 * t164;
+    let t166 = 3.0 * t165;
+    let t167 = t162 - t166;
+    let t168 = t58 + t167;
+    let t169 = u1_t * t168;
+    let t170 = v1_t * t24;
+    let t171 = t131 * t143;
+    let t172 = t170 + t171;
+    let t173 = 3.0 * t172;
+    let t174 = t173 - t169;
+    let t175 = u1_t * t174;
+    let t176 = t175 - t161;
+    let t177 = t82 * t131;
+    let t178 = t24 + t177;
+    let t179 = u1_t * t178;
+    let t180 = 3.0 * t179;
+    let t181 = v1_t * t7;
+    let t182 = v1_t * t46;
+    let t183 = 3.0 * t182;
+    let t184 = t181 - t183;
+    let t185 = v1_t * t123;
+    let t186 = 3.0 * t185;
+    let t187 = t184 - t186;
+    let t188 = t180 - t187;
+    let t189 = v1_t * t188;
+    let t190 = t176 + t189;
+    let t191 = v1 * v1_tt;
+    let t192 = t58 * t191;
+    let t193 = t190 - t192;
+    let t194 = t44 * t193;
+    let t195 = t160 + t194;
+    let t196 = t25 * t41;
+    let t197 = 3.0 * t196;
+    let t198 = t195 - t197;
+    let t199 = t8 * t41;
+    let t200 = u1_tt * t8;
+    let t201 = t32 * t191;
+    let t202 = 3.0 * t201;
+    let t203 = t200 + t202;
+    let t204 = 5.0 * t139;
+    let t205 = t130 - t204;
+    let t206 = t82 * t205;
+    let t207 = t24 + t206;
+    let t208 = v1_t * t207;
+    let t209 = 3.0 * t208;
+    let t210 = t138 - t209;
+    let t211 = u1_t * t18;
+    let t212 = 3.0 * t211;
+    let t213 = t210 - t212;
+    let t214 = t17 - t204;
+    let t215 = t1 * t214;
+    let t216 = u1_t * t215;
+    let t217 = 3.0 * t216;
+    let t218 = t213 - t217;
+    let t219 = u1_t * t218;
+    let t220 = t203 + t219;
+    let t221 = t163 - t204;
+    let t222 = t2 * t221;
+    let t223 = t20 - t222;
+    let t224 = v1_t * t223;
+    let t225 = 3.0 * t224;
+    let t226 = t225 - t128;
+    let t227 = t132 * t205;
+    let t228 = 3.0 * t227;
+    let t229 = t226 - t228;
+    let t230 = v1_t * t229;
+    let t231 = t220 + t230;
+    let t232 = t24 * t116;
+    let t233 = 3.0 * t232;
+    let t234 = t231 - t233;
+    let t235 = t9 * t234;
+    let t236 = t199 + t235;
+    let t237 = v1 * t48;
+    let t238 = t64 * t237;
+    let t239 = t236 + t238;
+    let t240 = t48 * t116;
+    let t241 = 3.0 * t24;
+    let t242 = t120 * 15.0;
+    let t243 = t17 * 6.0;
+    let t244 = t242 - t243;
+    let t245 = t82 * t244;
+    let t246 = t241 - t245;
+    let t247 = u1_t * t246;
+    let t248 = v1_t * t18;
+    let t249 = 3.0 * t248;
+    let t250 = t181 - t249;
+    let t251 = v1_t * t215;
+    let t252 = 3.0 * t251;
+    let t253 = t250 - t252;
+    let t254 = t247 - t253;
+    let t255 = u1_t * t254;
+    let t256 = t240 + t255;
+    let t257 = 3.0 * t215;
+    let t258 = t257 - t20;
+    let t259 = u1_t * t258;
+    let t260 = t143 * t205;
+    let t261 = t170 + t260;
+    let t262 = 3.0 * t261;
+    let t263 = t259 + t262;
+    let t264 = v1_t * t263;
+    let t265 = t256 + t264;
+    let t266 = t265 - t118;
+    let t267 = t44 * t266;
+    let t268 = t239 + t267;
+    let t269 = t24 * t114;
+    let t270 = 3.0 * t269;
+    let t271 = t268 - t270;
+    let t272 = t21 * t41;
+    let t273 = t12 * t156;
+    let t274 = t272 + t273;
+    let t275 = t7 * t64;
+    let t276 = t8 * t193;
+    let t277 = t275 + t276;
+    let t278 = t46 * t64;
+    let t279 = 3.0 * t278;
+    let t280 = t277 - t279;
+    let t281 = v1 * t280;
+    let t282 = t274 - t281;
+    let t283 = t32 * t114;
+    let t284 = 3.0 * t283;
+    let t285 = t12 * t234;
+    let t286 = t284 + t285;
+    let t287 = v1 * t266;
+    let t288 = t7 * t287;
+    let t289 = t275 + t288;
+    let t290 = t18 * t64;
+    let t291 = 3.0 * t290;
+    let t292 = t289 - t291;
+    let t293 = p * t292;
+    let t294 = t286 - t293;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
-    f[2] = t7;
-    f[3] = v1_tt * t4;
+    f[2] = t66 * t67;
+    f[3] = t67 * t70;
     mass[0] = t0;
     mass[1] = t0;
-    mass[2] = t4;
-    gyro[0] = t6 * 2.0;
-    stiffness[0] = t8 * -3.0;
-    stiffness[1] = t9 * -2.0;
+    mass[2] = t67 * t77;
+    mass[3] = t83;
+    mass[4] = t83;
+    mass[5] = t67 * t85;
+    gyro[0] = t67 * t97;
+    gyro[1] = t67 * t107;
+    gyro[2] = t67 * t110;
+    gyro[3] = t67 * t113;
+    stiffness[0] = t67 * t198;
+    stiffness[1] = t67 * t271;
+    stiffness[2] = t67 * t282;
+    stiffness[3] = t67 * t294;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -97,25 +401,26 @@ pub static INFO: KernelInfo = KernelInfo {
     gyro_pattern: &GYRO_PATTERN,
     inertia_stiffness_pattern: &STIFFNESS_PATTERN,
     ops_before: OpCounts {
-        adds: 10u32,
-        muls: 77u32,
-        divs: 12u32,
-        sqrts: 3u32,
+        adds: 327u32,
+        muls: 1954u32,
+        divs: 288u32,
+        sqrts: 285u32,
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 10u32,
-        muls: 27u32,
+        adds: 123u32,
+        muls: 241u32,
         divs: 2u32,
         sqrts: 1u32,
         transcendental: 0u32,
     },
-    source_hash: "5c9157c70c037818",
+    source_hash: "dc7074533df54853",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
 pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let e = c.e;
+    let g = c.g;
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
@@ -128,23 +433,91 @@ pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let t2 = v1 * v1;
     let t3 = t1 + t2;
     let t4 = f64::sqrt(t3);
-    let t5 = t4 - p;
-    let t6 = a * t5;
-    let t7 = t0 + t6;
-    let t8 = 1.0 / p;
-    let t9 = v2 * t8;
-    let t10 = iz * v2;
-    let t11 = t8 * t8;
-    let t12 = t10 * t11;
-    let t13 = t9 * t12;
-    let t14 = t7 - t13;
-    let t15 = e * t12;
-    let t16 = u2 * t8;
-    let t17 = t15 * t16;
-    n[0] = e * t14;
-    n[1] = 0.0;
-    n[2] = -t17;
-    n[3] = t15;
+    let t5 = 1.0 / t4;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = v1 * t7;
+    let t9 = u2 * t8;
+    let t10 = p * t7;
+    let t11 = v1 * t10;
+    let t12 = u2 * t11;
+    let t13 = t6 * t12;
+    let t14 = p * t13;
+    let t15 = t14 * 3.0;
+    let t16 = t9 - t15;
+    let t17 = v1 * t8;
+    let t18 = t6 * t17;
+    let t19 = 3.0 * t18;
+    let t20 = t19 - t7;
+    let t21 = p * v2;
+    let t22 = t20 * t21;
+    let t23 = t16 - t22;
+    let t24 = t5 - t17;
+    let t25 = v2 * t24;
+    let t26 = t12 - t25;
+    let t27 = iz * t23;
+    let t28 = t26 * t27;
+    let t29 = t0 + t28;
+    let t30 = e * t29;
+    let t31 = 1.0 - t5;
+    let t32 = a * v1;
+    let t33 = t31 * t32;
+    let t34 = t11 * t33;
+    let t35 = p * t10;
+    let t36 = t5 - t35;
+    let t37 = u2 * t36;
+    let t38 = v2 * t11;
+    let t39 = t37 - t38;
+    let t40 = t7 * 2.0;
+    let t41 = t6 * t35;
+    let t42 = 3.0 * t41;
+    let t43 = t40 - t42;
+    let t44 = p * t43;
+    let t45 = t10 + t44;
+    let t46 = u2 * t45;
+    let t47 = t7 - t42;
+    let t48 = v1 * v2;
+    let t49 = t47 * t48;
+    let t50 = t46 + t49;
+    let t51 = iz * t39;
+    let t52 = t50 * t51;
+    let t53 = t34 - t52;
+    let t54 = g * t53;
+    let t55 = g * t39;
+    let t56 = t36 * t55;
+    let t57 = e * t26;
+    let t58 = t11 * t57;
+    let t59 = t56 + t58;
+    let t60 = u2 * t10;
+    let t61 = v1 * t13;
+    let t62 = 3.0 * t61;
+    let t63 = t60 - t62;
+    let t64 = t40 - t19;
+    let t65 = v1 * t64;
+    let t66 = t8 + t65;
+    let t67 = v2 * t66;
+    let t68 = t63 + t67;
+    let t69 = iz * t68;
+    let t70 = t57 * t69;
+    let t71 = t42 - t7;
+    let t72 = u2 * v1;
+    let t73 = t71 * t72;
+    let t74 = t7 - t19;
+    let t75 = t21 * t74;
+    let t76 = t73 - t75;
+    let t77 = t51 * t76;
+    let t78 = 1.0 - t24;
+    let t79 = t33 * t78;
+    let t80 = t77 + t79;
+    let t81 = g * t80;
+    let t82 = t11 * t55;
+    let t83 = t24 * t57;
+    let t84 = t82 + t83;
+    let t85 = iz * t84;
+    n[0] = t30 + t54;
+    n[1] = iz * t59;
+    n[2] = t70 + t81;
+    n[3] = -t85;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -152,9 +525,10 @@ pub fn stress_tangent(
     q: &[f64; 4],
     c: &SectionConstants,
     n: &mut [f64; 4],
-    t: &mut [f64; 8],
+    t: &mut [f64; 16],
 ) {
     let e = c.e;
+    let g = c.g;
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
@@ -167,45 +541,369 @@ pub fn stress_tangent(
     let t2 = v1 * v1;
     let t3 = t1 + t2;
     let t4 = f64::sqrt(t3);
-    let t5 = t4 - p;
-    let t6 = a * t5;
-    let t7 = t0 + t6;
-    let t8 = 1.0 / p;
-    let t9 = v2 * t8;
-    let t10 = iz * t8;
-    let t11 = t8 * t10;
-    let t12 = v2 * t11;
-    let t13 = t9 * t12;
-    let t14 = t7 - t13;
-    let t15 = e * t11;
-    let t16 = t9 * t15;
-    let t17 = t8 * t13;
-    let t18 = t17 * 3.0;
-    let t19 = a + t18;
-    let t20 = 1.0 / t4;
-    let t21 = p * t20;
-    let t22 = t21 - 1.0;
-    let t23 = a * t22;
-    let t24 = t19 + t23;
-    let t25 = e * a;
-    let t26 = v1 * t25;
-    let t27 = u2 * t8;
-    let t28 = t16 * t27;
-    let t29 = -t16;
-    let t30 = t15 * t27;
-    let t31 = t16 * -2.0;
-    n[0] = e * t14;
-    n[1] = 0.0;
-    n[2] = u2 * t29;
-    n[3] = v2 * t15;
-    t[0] = e * t24;
-    t[1] = t20 * t26;
-    t[2] = t31;
-    t[3] = 3.0 * t28;
-    t[4] = t29;
-    t[5] = -t30;
-    t[6] = t31;
-    t[7] = t15;
+    let t5 = 1.0 / t4;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = v1 * t7;
+    let t9 = u2 * t8;
+    let t10 = p * v1;
+    let t11 = t6 * t7;
+    let t12 = t10 * t11;
+    let t13 = p * t12;
+    let t14 = u2 * t13;
+    let t15 = t14 * 3.0;
+    let t16 = t9 - t15;
+    let t17 = t2 * t11;
+    let t18 = 3.0 * t17;
+    let t19 = t18 - t7;
+    let t20 = p * t19;
+    let t21 = v2 * t20;
+    let t22 = t16 - t21;
+    let t23 = t7 * t10;
+    let t24 = u2 * t23;
+    let t25 = t2 * t7;
+    let t26 = t5 - t25;
+    let t27 = v2 * t26;
+    let t28 = t24 - t27;
+    let t29 = iz * t22;
+    let t30 = t28 * t29;
+    let t31 = t0 + t30;
+    let t32 = e * t31;
+    let t33 = 1.0 - t5;
+    let t34 = v1 * t33;
+    let t35 = a * t34;
+    let t36 = t23 * t35;
+    let t37 = t1 * t7;
+    let t38 = t5 - t37;
+    let t39 = u2 * t38;
+    let t40 = v2 * t23;
+    let t41 = t39 - t40;
+    let t42 = p * t7;
+    let t43 = t7 * 2.0;
+    let t44 = t1 * t11;
+    let t45 = 3.0 * t44;
+    let t46 = t43 - t45;
+    let t47 = p * t46;
+    let t48 = t42 + t47;
+    let t49 = u2 * t48;
+    let t50 = t7 - t45;
+    let t51 = v1 * t50;
+    let t52 = v2 * t51;
+    let t53 = t49 + t52;
+    let t54 = iz * t41;
+    let t55 = t53 * t54;
+    let t56 = t36 - t55;
+    let t57 = g * t56;
+    let t58 = g * t38;
+    let t59 = t41 * t58;
+    let t60 = e * t28;
+    let t61 = t23 * t60;
+    let t62 = t59 + t61;
+    let t63 = u2 * t42;
+    let t64 = u2 * t12;
+    let t65 = v1 * t64;
+    let t66 = 3.0 * t65;
+    let t67 = t63 - t66;
+    let t68 = t43 - t18;
+    let t69 = v1 * t68;
+    let t70 = t8 + t69;
+    let t71 = v2 * t70;
+    let t72 = t67 + t71;
+    let t73 = e * iz;
+    let t74 = t28 * t73;
+    let t75 = t72 * t74;
+    let t76 = t45 - t7;
+    let t77 = v1 * t76;
+    let t78 = u2 * t77;
+    let t79 = t7 - t18;
+    let t80 = p * t79;
+    let t81 = v2 * t80;
+    let t82 = t78 - t81;
+    let t83 = t54 * t82;
+    let t84 = 1.0 - t26;
+    let t85 = t35 * t84;
+    let t86 = t83 + t85;
+    let t87 = g * t86;
+    let t88 = g * t41;
+    let t89 = t23 * t88;
+    let t90 = t26 * t60;
+    let t91 = t89 + t90;
+    let t92 = t22 * t29;
+    let t93 = a + t92;
+    let t94 = 3.0 * t64;
+    let t95 = t6 * t44;
+    let t96 = t95 * 5.0;
+    let t97 = t11 - t96;
+    let t98 = t2 * t97;
+    let t99 = 3.0 * t98;
+    let t100 = t99 - t50;
+    let t101 = v2 * t100;
+    let t102 = t94 + t101;
+    let t103 = t11 * 2.0;
+    let t104 = t103 - t96;
+    let t105 = t10 * t104;
+    let t106 = u2 * t105;
+    let t107 = 3.0 * t106;
+    let t108 = t102 + t107;
+    let t109 = iz * t28;
+    let t110 = t108 * t109;
+    let t111 = t93 - t110;
+    let t112 = e * t111;
+    let t113 = 1.0 / t3;
+    let t114 = t113 * t113;
+    let t115 = p * t113;
+    let t116 = t10 * t115;
+    let t117 = t114 * t116;
+    let t118 = t8 * t33;
+    let t119 = t117 + t118;
+    let t120 = t13 * t33;
+    let t121 = 3.0 * t120;
+    let t122 = t119 - t121;
+    let t123 = a * v1;
+    let t124 = t122 * t123;
+    let t125 = t53 * t53;
+    let t126 = 2.0 * t50;
+    let t127 = t11 * 3.0;
+    let t128 = t127 - t96;
+    let t129 = t1 * t128;
+    let t130 = 3.0 * t129;
+    let t131 = t126 - t130;
+    let t132 = t50 + t131;
+    let t133 = u2 * t132;
+    let t134 = v2 * t12;
+    let t135 = v2 * t105;
+    let t136 = t134 + t135;
+    let t137 = 3.0 * t136;
+    let t138 = t137 - t133;
+    let t139 = t41 * t138;
+    let t140 = t125 + t139;
+    let t141 = iz * t140;
+    let t142 = t124 + t141;
+    let t143 = g * t142;
+    let t144 = t22 * t23;
+    let t145 = t28 * t51;
+    let t146 = t144 + t145;
+    let t147 = t73 * t146;
+    let t148 = t41 * t48;
+    let t149 = t38 * t53;
+    let t150 = t148 + t149;
+    let t151 = g * iz;
+    let t152 = t150 * t151;
+    let t153 = t22 * t72;
+    let t154 = u2 * t7;
+    let t155 = u2 * t17;
+    let t156 = 3.0 * t155;
+    let t157 = t154 - t156;
+    let t158 = t6 * t17;
+    let t159 = 5.0 * t158;
+    let t160 = t103 - t159;
+    let t161 = t10 * t160;
+    let t162 = t12 + t161;
+    let t163 = v2 * t162;
+    let t164 = 3.0 * t163;
+    let t165 = t157 - t164;
+    let t166 = t11 - t159;
+    let t167 = t1 * t166;
+    let t168 = u2 * t167;
+    let t169 = 3.0 * t168;
+    let t170 = t165 - t169;
+    let t171 = t28 * t170;
+    let t172 = t153 + t171;
+    let t173 = t73 * t172;
+    let t174 = t8 * t84;
+    let t175 = t118 + t174;
+    let t176 = t17 * t34;
+    let t177 = 3.0 * t176;
+    let t178 = t175 - t177;
+    let t179 = a * p;
+    let t180 = t178 * t179;
+    let t181 = t53 * t82;
+    let t182 = t12 * 3.0;
+    let t183 = t95 * 15.0;
+    let t184 = t11 * 6.0;
+    let t185 = t183 - t184;
+    let t186 = t10 * t185;
+    let t187 = t182 - t186;
+    let t188 = u2 * t187;
+    let t189 = v2 * t7;
+    let t190 = v2 * t17;
+    let t191 = 3.0 * t190;
+    let t192 = t189 - t191;
+    let t193 = v2 * t167;
+    let t194 = 3.0 * t193;
+    let t195 = t192 - t194;
+    let t196 = t188 - t195;
+    let t197 = t41 * t196;
+    let t198 = t197 - t181;
+    let t199 = iz * t198;
+    let t200 = t180 + t199;
+    let t201 = g * t200;
+    let t202 = t22 * t26;
+    let t203 = t20 * t28;
+    let t204 = t202 + t203;
+    let t205 = t73 * t204;
+    let t206 = t41 * t51;
+    let t207 = t23 * t53;
+    let t208 = t207 - t206;
+    let t209 = t151 * t208;
+    let t210 = e * t23;
+    let t211 = t22 * t210;
+    let t212 = t8 * t60;
+    let t213 = t211 + t212;
+    let t214 = t48 * t88;
+    let t215 = t213 - t214;
+    let t216 = t53 * t58;
+    let t217 = t215 - t216;
+    let t218 = t13 * t60;
+    let t219 = 3.0 * t218;
+    let t220 = t217 - t219;
+    let t221 = v1 * t117;
+    let t222 = e * t221;
+    let t223 = t38 * t58;
+    let t224 = t222 + t223;
+    let t225 = t77 * t88;
+    let t226 = t42 * t60;
+    let t227 = t225 + t226;
+    let t228 = t72 * t210;
+    let t229 = t227 + t228;
+    let t230 = t58 * t82;
+    let t231 = t229 + t230;
+    let t232 = v1 * t12;
+    let t233 = t60 * t232;
+    let t234 = 3.0 * t233;
+    let t235 = t231 - t234;
+    let t236 = t7 * t58;
+    let t237 = e * t26;
+    let t238 = t7 * t237;
+    let t239 = t236 + t238;
+    let t240 = t10 * t239;
+    let t241 = t72 * t73;
+    let t242 = t22 * t241;
+    let t243 = u2 * t44;
+    let t244 = 3.0 * t243;
+    let t245 = t154 - t244;
+    let t246 = t158 * 15.0;
+    let t247 = t246 - t184;
+    let t248 = t10 * t247;
+    let t249 = t182 - t248;
+    let t250 = v2 * t249;
+    let t251 = t245 - t250;
+    let t252 = u2 * t98;
+    let t253 = 3.0 * t252;
+    let t254 = t251 - t253;
+    let t255 = t74 * t254;
+    let t256 = t242 + t255;
+    let t257 = t23 * t84;
+    let t258 = t19 * t33;
+    let t259 = t10 * t258;
+    let t260 = t257 - t259;
+    let t261 = a * t260;
+    let t262 = t12 + t105;
+    let t263 = u2 * t262;
+    let t264 = 3.0 * t263;
+    let t265 = v2 * t44;
+    let t266 = 3.0 * t265;
+    let t267 = t189 - t266;
+    let t268 = v2 * t98;
+    let t269 = 3.0 * t268;
+    let t270 = t267 - t269;
+    let t271 = t264 - t270;
+    let t272 = t41 * t271;
+    let t273 = t272 - t181;
+    let t274 = iz * t273;
+    let t275 = t261 + t274;
+    let t276 = g * t275;
+    let t277 = t74 * t80;
+    let t278 = t23 * t241;
+    let t279 = t277 + t278;
+    let t280 = t41 * t77;
+    let t281 = t38 * t82;
+    let t282 = t280 + t281;
+    let t283 = t151 * t282;
+    let t284 = t72 * t241;
+    let t285 = 2.0 * t79;
+    let t286 = t127 - t159;
+    let t287 = t2 * t286;
+    let t288 = 3.0 * t287;
+    let t289 = t285 - t288;
+    let t290 = t79 + t289;
+    let t291 = v2 * t290;
+    let t292 = t291 - t94;
+    let t293 = u2 * t161;
+    let t294 = 3.0 * t293;
+    let t295 = t292 - t294;
+    let t296 = t74 * t295;
+    let t297 = t284 + t296;
+    let t298 = t84 * t84;
+    let t299 = t34 * t70;
+    let t300 = t298 + t299;
+    let t301 = a * t300;
+    let t302 = t82 * t82;
+    let t303 = 3.0 * t167;
+    let t304 = t303 - t79;
+    let t305 = u2 * t304;
+    let t306 = v2 * t161;
+    let t307 = t134 + t306;
+    let t308 = 3.0 * t307;
+    let t309 = t305 + t308;
+    let t310 = t41 * t309;
+    let t311 = t302 + t310;
+    let t312 = iz * t311;
+    let t313 = t301 + t312;
+    let t314 = g * t313;
+    let t315 = t41 * t80;
+    let t316 = t23 * t82;
+    let t317 = t315 + t316;
+    let t318 = t151 * t317;
+    let t319 = t26 * t241;
+    let t320 = t318 + t319;
+    let t321 = t70 * t74;
+    let t322 = t7 * t41;
+    let t323 = t42 * t53;
+    let t324 = t322 - t323;
+    let t325 = t41 * t44;
+    let t326 = 3.0 * t325;
+    let t327 = t324 - t326;
+    let t328 = v1 * t327;
+    let t329 = t151 * t328;
+    let t330 = t205 + t329;
+    let t331 = t26 * t72;
+    let t332 = t28 * t70;
+    let t333 = t331 - t332;
+    let t334 = t73 * t333;
+    let t335 = t8 * t82;
+    let t336 = t322 + t335;
+    let t337 = t17 * t41;
+    let t338 = 3.0 * t337;
+    let t339 = t336 - t338;
+    let t340 = p * t339;
+    let t341 = t151 * t340;
+    let t342 = t334 + t341;
+    let t343 = g * t221;
+    let t344 = t26 * t237;
+    let t345 = t343 + t344;
+    let t346 = -iz;
+    let t347 = t240 * t346;
+    n[0] = t32 + t57;
+    n[1] = iz * t62;
+    n[2] = t75 + t87;
+    n[3] = t91 * t346;
+    t[0] = t112 + t143;
+    t[1] = t147 - t152;
+    t[2] = t173 + t201;
+    t[3] = t209 - t205;
+    t[4] = iz * t220;
+    t[5] = iz * t224;
+    t[6] = iz * t235;
+    t[7] = t347;
+    t[8] = t256 + t276;
+    t[9] = t279 + t283;
+    t[10] = t297 + t314;
+    t[11] = t321 - t320;
+    t[12] = -t330;
+    t[13] = t347;
+    t[14] = -t342;
+    t[15] = iz * t345;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

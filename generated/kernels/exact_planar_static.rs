@@ -3,7 +3,7 @@
 //!
 //! Variant: `exact_planar_static` (theory `exact`, fields `planar`, static).
 //! Aliases: none.
-//! Source hash: `6fcf13e789544428` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `c908cc76ab661466` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,23 +11,31 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 32 = 5 + 23 + 3 + 1 + 0 | 21 = 6 + 13 + 1 + 1 + 0 |
-//! | stress + tangent | 102 = 10 + 77 + 12 + 3 + 0 | 40 = 10 + 27 + 2 + 1 + 0 |
+//! | stress | 356 = 45 + 233 + 39 + 39 + 0 | 91 = 30 + 59 + 1 + 1 + 0 |
+//! | stress + tangent | 2854 = 327 + 1954 + 288 + 285 + 0 | 367 = 123 + 241 + 2 + 1 + 0 |
 //!
-//! Tangent: 8 of 16 entries are structural non-zeros.
+//! Tangent: 16 of 16 entries are structural non-zeros.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
 pub const N_JETS: usize = 4;
 /// Structural non-zeros `(j, k)` of `dN_j / d jet_k`, row-major.
-pub const TANGENT_PATTERN: [(u8, u8); 8] = [
+pub const TANGENT_PATTERN: [(u8, u8); 16] = [
     (0, 0),
+    (0, 1),
     (0, 2),
     (0, 3),
+    (1, 0),
+    (1, 1),
+    (1, 2),
+    (1, 3),
     (2, 0),
     (2, 1),
+    (2, 2),
     (2, 3),
     (3, 0),
+    (3, 1),
+    (3, 2),
     (3, 3),
 ];
 /// The variant's static description.
@@ -44,25 +52,26 @@ pub static INFO: KernelInfo = KernelInfo {
     gyro_pattern: &[],
     inertia_stiffness_pattern: &[],
     ops_before: OpCounts {
-        adds: 10u32,
-        muls: 77u32,
-        divs: 12u32,
-        sqrts: 3u32,
+        adds: 327u32,
+        muls: 1954u32,
+        divs: 288u32,
+        sqrts: 285u32,
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 10u32,
-        muls: 27u32,
+        adds: 123u32,
+        muls: 241u32,
         divs: 2u32,
         sqrts: 1u32,
         transcendental: 0u32,
     },
-    source_hash: "6fcf13e789544428",
+    source_hash: "c908cc76ab661466",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
 pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let e = c.e;
+    let g = c.g;
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
@@ -75,23 +84,91 @@ pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
     let t2 = v1 * v1;
     let t3 = t1 + t2;
     let t4 = f64::sqrt(t3);
-    let t5 = t4 - p;
-    let t6 = a * t5;
-    let t7 = t0 + t6;
-    let t8 = 1.0 / p;
-    let t9 = v2 * t8;
-    let t10 = iz * v2;
-    let t11 = t8 * t8;
-    let t12 = t10 * t11;
-    let t13 = t9 * t12;
-    let t14 = t7 - t13;
-    let t15 = e * t12;
-    let t16 = u2 * t8;
-    let t17 = t15 * t16;
-    n[0] = e * t14;
-    n[1] = 0.0;
-    n[2] = -t17;
-    n[3] = t15;
+    let t5 = 1.0 / t4;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = v1 * t7;
+    let t9 = u2 * t8;
+    let t10 = p * t7;
+    let t11 = v1 * t10;
+    let t12 = u2 * t11;
+    let t13 = t6 * t12;
+    let t14 = p * t13;
+    let t15 = t14 * 3.0;
+    let t16 = t9 - t15;
+    let t17 = v1 * t8;
+    let t18 = t6 * t17;
+    let t19 = 3.0 * t18;
+    let t20 = t19 - t7;
+    let t21 = p * v2;
+    let t22 = t20 * t21;
+    let t23 = t16 - t22;
+    let t24 = t5 - t17;
+    let t25 = v2 * t24;
+    let t26 = t12 - t25;
+    let t27 = iz * t23;
+    let t28 = t26 * t27;
+    let t29 = t0 + t28;
+    let t30 = e * t29;
+    let t31 = 1.0 - t5;
+    let t32 = a * v1;
+    let t33 = t31 * t32;
+    let t34 = t11 * t33;
+    let t35 = p * t10;
+    let t36 = t5 - t35;
+    let t37 = u2 * t36;
+    let t38 = v2 * t11;
+    let t39 = t37 - t38;
+    let t40 = t7 * 2.0;
+    let t41 = t6 * t35;
+    let t42 = 3.0 * t41;
+    let t43 = t40 - t42;
+    let t44 = p * t43;
+    let t45 = t10 + t44;
+    let t46 = u2 * t45;
+    let t47 = t7 - t42;
+    let t48 = v1 * v2;
+    let t49 = t47 * t48;
+    let t50 = t46 + t49;
+    let t51 = iz * t39;
+    let t52 = t50 * t51;
+    let t53 = t34 - t52;
+    let t54 = g * t53;
+    let t55 = g * t39;
+    let t56 = t36 * t55;
+    let t57 = e * t26;
+    let t58 = t11 * t57;
+    let t59 = t56 + t58;
+    let t60 = u2 * t10;
+    let t61 = v1 * t13;
+    let t62 = 3.0 * t61;
+    let t63 = t60 - t62;
+    let t64 = t40 - t19;
+    let t65 = v1 * t64;
+    let t66 = t8 + t65;
+    let t67 = v2 * t66;
+    let t68 = t63 + t67;
+    let t69 = iz * t68;
+    let t70 = t57 * t69;
+    let t71 = t42 - t7;
+    let t72 = u2 * v1;
+    let t73 = t71 * t72;
+    let t74 = t7 - t19;
+    let t75 = t21 * t74;
+    let t76 = t73 - t75;
+    let t77 = t51 * t76;
+    let t78 = 1.0 - t24;
+    let t79 = t33 * t78;
+    let t80 = t77 + t79;
+    let t81 = g * t80;
+    let t82 = t11 * t55;
+    let t83 = t24 * t57;
+    let t84 = t82 + t83;
+    let t85 = iz * t84;
+    n[0] = t30 + t54;
+    n[1] = iz * t59;
+    n[2] = t70 + t81;
+    n[3] = -t85;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -99,9 +176,10 @@ pub fn stress_tangent(
     q: &[f64; 4],
     c: &SectionConstants,
     n: &mut [f64; 4],
-    t: &mut [f64; 8],
+    t: &mut [f64; 16],
 ) {
     let e = c.e;
+    let g = c.g;
     let a = c.a;
     let iz = c.iz;
     let u1 = q[0];
@@ -114,45 +192,369 @@ pub fn stress_tangent(
     let t2 = v1 * v1;
     let t3 = t1 + t2;
     let t4 = f64::sqrt(t3);
-    let t5 = t4 - p;
-    let t6 = a * t5;
-    let t7 = t0 + t6;
-    let t8 = 1.0 / p;
-    let t9 = v2 * t8;
-    let t10 = iz * t8;
-    let t11 = t8 * t10;
-    let t12 = v2 * t11;
-    let t13 = t9 * t12;
-    let t14 = t7 - t13;
-    let t15 = e * t11;
-    let t16 = t9 * t15;
-    let t17 = t8 * t13;
-    let t18 = t17 * 3.0;
-    let t19 = a + t18;
-    let t20 = 1.0 / t4;
-    let t21 = p * t20;
-    let t22 = t21 - 1.0;
-    let t23 = a * t22;
-    let t24 = t19 + t23;
-    let t25 = e * a;
-    let t26 = v1 * t25;
-    let t27 = u2 * t8;
-    let t28 = t16 * t27;
-    let t29 = -t16;
-    let t30 = t15 * t27;
-    let t31 = t16 * -2.0;
-    n[0] = e * t14;
-    n[1] = 0.0;
-    n[2] = u2 * t29;
-    n[3] = v2 * t15;
-    t[0] = e * t24;
-    t[1] = t20 * t26;
-    t[2] = t31;
-    t[3] = 3.0 * t28;
-    t[4] = t29;
-    t[5] = -t30;
-    t[6] = t31;
-    t[7] = t15;
+    let t5 = 1.0 / t4;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = v1 * t7;
+    let t9 = u2 * t8;
+    let t10 = p * v1;
+    let t11 = t6 * t7;
+    let t12 = t10 * t11;
+    let t13 = p * t12;
+    let t14 = u2 * t13;
+    let t15 = t14 * 3.0;
+    let t16 = t9 - t15;
+    let t17 = t2 * t11;
+    let t18 = 3.0 * t17;
+    let t19 = t18 - t7;
+    let t20 = p * t19;
+    let t21 = v2 * t20;
+    let t22 = t16 - t21;
+    let t23 = t7 * t10;
+    let t24 = u2 * t23;
+    let t25 = t2 * t7;
+    let t26 = t5 - t25;
+    let t27 = v2 * t26;
+    let t28 = t24 - t27;
+    let t29 = iz * t22;
+    let t30 = t28 * t29;
+    let t31 = t0 + t30;
+    let t32 = e * t31;
+    let t33 = 1.0 - t5;
+    let t34 = v1 * t33;
+    let t35 = a * t34;
+    let t36 = t23 * t35;
+    let t37 = t1 * t7;
+    let t38 = t5 - t37;
+    let t39 = u2 * t38;
+    let t40 = v2 * t23;
+    let t41 = t39 - t40;
+    let t42 = p * t7;
+    let t43 = t7 * 2.0;
+    let t44 = t1 * t11;
+    let t45 = 3.0 * t44;
+    let t46 = t43 - t45;
+    let t47 = p * t46;
+    let t48 = t42 + t47;
+    let t49 = u2 * t48;
+    let t50 = t7 - t45;
+    let t51 = v1 * t50;
+    let t52 = v2 * t51;
+    let t53 = t49 + t52;
+    let t54 = iz * t41;
+    let t55 = t53 * t54;
+    let t56 = t36 - t55;
+    let t57 = g * t56;
+    let t58 = g * t38;
+    let t59 = t41 * t58;
+    let t60 = e * t28;
+    let t61 = t23 * t60;
+    let t62 = t59 + t61;
+    let t63 = u2 * t42;
+    let t64 = u2 * t12;
+    let t65 = v1 * t64;
+    let t66 = 3.0 * t65;
+    let t67 = t63 - t66;
+    let t68 = t43 - t18;
+    let t69 = v1 * t68;
+    let t70 = t8 + t69;
+    let t71 = v2 * t70;
+    let t72 = t67 + t71;
+    let t73 = e * iz;
+    let t74 = t28 * t73;
+    let t75 = t72 * t74;
+    let t76 = t45 - t7;
+    let t77 = v1 * t76;
+    let t78 = u2 * t77;
+    let t79 = t7 - t18;
+    let t80 = p * t79;
+    let t81 = v2 * t80;
+    let t82 = t78 - t81;
+    let t83 = t54 * t82;
+    let t84 = 1.0 - t26;
+    let t85 = t35 * t84;
+    let t86 = t83 + t85;
+    let t87 = g * t86;
+    let t88 = g * t41;
+    let t89 = t23 * t88;
+    let t90 = t26 * t60;
+    let t91 = t89 + t90;
+    let t92 = t22 * t29;
+    let t93 = a + t92;
+    let t94 = 3.0 * t64;
+    let t95 = t6 * t44;
+    let t96 = t95 * 5.0;
+    let t97 = t11 - t96;
+    let t98 = t2 * t97;
+    let t99 = 3.0 * t98;
+    let t100 = t99 - t50;
+    let t101 = v2 * t100;
+    let t102 = t94 + t101;
+    let t103 = t11 * 2.0;
+    let t104 = t103 - t96;
+    let t105 = t10 * t104;
+    let t106 = u2 * t105;
+    let t107 = 3.0 * t106;
+    let t108 = t102 + t107;
+    let t109 = iz * t28;
+    let t110 = t108 * t109;
+    let t111 = t93 - t110;
+    let t112 = e * t111;
+    let t113 = 1.0 / t3;
+    let t114 = t113 * t113;
+    let t115 = p * t113;
+    let t116 = t10 * t115;
+    let t117 = t114 * t116;
+    let t118 = t8 * t33;
+    let t119 = t117 + t118;
+    let t120 = t13 * t33;
+    let t121 = 3.0 * t120;
+    let t122 = t119 - t121;
+    let t123 = a * v1;
+    let t124 = t122 * t123;
+    let t125 = t53 * t53;
+    let t126 = 2.0 * t50;
+    let t127 = t11 * 3.0;
+    let t128 = t127 - t96;
+    let t129 = t1 * t128;
+    let t130 = 3.0 * t129;
+    let t131 = t126 - t130;
+    let t132 = t50 + t131;
+    let t133 = u2 * t132;
+    let t134 = v2 * t12;
+    let t135 = v2 * t105;
+    let t136 = t134 + t135;
+    let t137 = 3.0 * t136;
+    let t138 = t137 - t133;
+    let t139 = t41 * t138;
+    let t140 = t125 + t139;
+    let t141 = iz * t140;
+    let t142 = t124 + t141;
+    let t143 = g * t142;
+    let t144 = t22 * t23;
+    let t145 = t28 * t51;
+    let t146 = t144 + t145;
+    let t147 = t73 * t146;
+    let t148 = t41 * t48;
+    let t149 = t38 * t53;
+    let t150 = t148 + t149;
+    let t151 = g * iz;
+    let t152 = t150 * t151;
+    let t153 = t22 * t72;
+    let t154 = u2 * t7;
+    let t155 = u2 * t17;
+    let t156 = 3.0 * t155;
+    let t157 = t154 - t156;
+    let t158 = t6 * t17;
+    let t159 = 5.0 * t158;
+    let t160 = t103 - t159;
+    let t161 = t10 * t160;
+    let t162 = t12 + t161;
+    let t163 = v2 * t162;
+    let t164 = 3.0 * t163;
+    let t165 = t157 - t164;
+    let t166 = t11 - t159;
+    let t167 = t1 * t166;
+    let t168 = u2 * t167;
+    let t169 = 3.0 * t168;
+    let t170 = t165 - t169;
+    let t171 = t28 * t170;
+    let t172 = t153 + t171;
+    let t173 = t73 * t172;
+    let t174 = t8 * t84;
+    let t175 = t118 + t174;
+    let t176 = t17 * t34;
+    let t177 = 3.0 * t176;
+    let t178 = t175 - t177;
+    let t179 = a * p;
+    let t180 = t178 * t179;
+    let t181 = t53 * t82;
+    let t182 = t12 * 3.0;
+    let t183 = t95 * 15.0;
+    let t184 = t11 * 6.0;
+    let t185 = t183 - t184;
+    let t186 = t10 * t185;
+    let t187 = t182 - t186;
+    let t188 = u2 * t187;
+    let t189 = v2 * t7;
+    let t190 = v2 * t17;
+    let t191 = 3.0 * t190;
+    let t192 = t189 - t191;
+    let t193 = v2 * t167;
+    let t194 = 3.0 * t193;
+    let t195 = t192 - t194;
+    let t196 = t188 - t195;
+    let t197 = t41 * t196;
+    let t198 = t197 - t181;
+    let t199 = iz * t198;
+    let t200 = t180 + t199;
+    let t201 = g * t200;
+    let t202 = t22 * t26;
+    let t203 = t20 * t28;
+    let t204 = t202 + t203;
+    let t205 = t73 * t204;
+    let t206 = t41 * t51;
+    let t207 = t23 * t53;
+    let t208 = t207 - t206;
+    let t209 = t151 * t208;
+    let t210 = e * t23;
+    let t211 = t22 * t210;
+    let t212 = t8 * t60;
+    let t213 = t211 + t212;
+    let t214 = t48 * t88;
+    let t215 = t213 - t214;
+    let t216 = t53 * t58;
+    let t217 = t215 - t216;
+    let t218 = t13 * t60;
+    let t219 = 3.0 * t218;
+    let t220 = t217 - t219;
+    let t221 = v1 * t117;
+    let t222 = e * t221;
+    let t223 = t38 * t58;
+    let t224 = t222 + t223;
+    let t225 = t77 * t88;
+    let t226 = t42 * t60;
+    let t227 = t225 + t226;
+    let t228 = t72 * t210;
+    let t229 = t227 + t228;
+    let t230 = t58 * t82;
+    let t231 = t229 + t230;
+    let t232 = v1 * t12;
+    let t233 = t60 * t232;
+    let t234 = 3.0 * t233;
+    let t235 = t231 - t234;
+    let t236 = t7 * t58;
+    let t237 = e * t26;
+    let t238 = t7 * t237;
+    let t239 = t236 + t238;
+    let t240 = t10 * t239;
+    let t241 = t72 * t73;
+    let t242 = t22 * t241;
+    let t243 = u2 * t44;
+    let t244 = 3.0 * t243;
+    let t245 = t154 - t244;
+    let t246 = t158 * 15.0;
+    let t247 = t246 - t184;
+    let t248 = t10 * t247;
+    let t249 = t182 - t248;
+    let t250 = v2 * t249;
+    let t251 = t245 - t250;
+    let t252 = u2 * t98;
+    let t253 = 3.0 * t252;
+    let t254 = t251 - t253;
+    let t255 = t74 * t254;
+    let t256 = t242 + t255;
+    let t257 = t23 * t84;
+    let t258 = t19 * t33;
+    let t259 = t10 * t258;
+    let t260 = t257 - t259;
+    let t261 = a * t260;
+    let t262 = t12 + t105;
+    let t263 = u2 * t262;
+    let t264 = 3.0 * t263;
+    let t265 = v2 * t44;
+    let t266 = 3.0 * t265;
+    let t267 = t189 - t266;
+    let t268 = v2 * t98;
+    let t269 = 3.0 * t268;
+    let t270 = t267 - t269;
+    let t271 = t264 - t270;
+    let t272 = t41 * t271;
+    let t273 = t272 - t181;
+    let t274 = iz * t273;
+    let t275 = t261 + t274;
+    let t276 = g * t275;
+    let t277 = t74 * t80;
+    let t278 = t23 * t241;
+    let t279 = t277 + t278;
+    let t280 = t41 * t77;
+    let t281 = t38 * t82;
+    let t282 = t280 + t281;
+    let t283 = t151 * t282;
+    let t284 = t72 * t241;
+    let t285 = 2.0 * t79;
+    let t286 = t127 - t159;
+    let t287 = t2 * t286;
+    let t288 = 3.0 * t287;
+    let t289 = t285 - t288;
+    let t290 = t79 + t289;
+    let t291 = v2 * t290;
+    let t292 = t291 - t94;
+    let t293 = u2 * t161;
+    let t294 = 3.0 * t293;
+    let t295 = t292 - t294;
+    let t296 = t74 * t295;
+    let t297 = t284 + t296;
+    let t298 = t84 * t84;
+    let t299 = t34 * t70;
+    let t300 = t298 + t299;
+    let t301 = a * t300;
+    let t302 = t82 * t82;
+    let t303 = 3.0 * t167;
+    let t304 = t303 - t79;
+    let t305 = u2 * t304;
+    let t306 = v2 * t161;
+    let t307 = t134 + t306;
+    let t308 = 3.0 * t307;
+    let t309 = t305 + t308;
+    let t310 = t41 * t309;
+    let t311 = t302 + t310;
+    let t312 = iz * t311;
+    let t313 = t301 + t312;
+    let t314 = g * t313;
+    let t315 = t41 * t80;
+    let t316 = t23 * t82;
+    let t317 = t315 + t316;
+    let t318 = t151 * t317;
+    let t319 = t26 * t241;
+    let t320 = t318 + t319;
+    let t321 = t70 * t74;
+    let t322 = t7 * t41;
+    let t323 = t42 * t53;
+    let t324 = t322 - t323;
+    let t325 = t41 * t44;
+    let t326 = 3.0 * t325;
+    let t327 = t324 - t326;
+    let t328 = v1 * t327;
+    let t329 = t151 * t328;
+    let t330 = t205 + t329;
+    let t331 = t26 * t72;
+    let t332 = t28 * t70;
+    let t333 = t331 - t332;
+    let t334 = t73 * t333;
+    let t335 = t8 * t82;
+    let t336 = t322 + t335;
+    let t337 = t17 * t41;
+    let t338 = 3.0 * t337;
+    let t339 = t336 - t338;
+    let t340 = p * t339;
+    let t341 = t151 * t340;
+    let t342 = t334 + t341;
+    let t343 = g * t221;
+    let t344 = t26 * t237;
+    let t345 = t343 + t344;
+    let t346 = -iz;
+    let t347 = t240 * t346;
+    n[0] = t32 + t57;
+    n[1] = iz * t62;
+    n[2] = t75 + t87;
+    n[3] = t91 * t346;
+    t[0] = t112 + t143;
+    t[1] = t147 - t152;
+    t[2] = t173 + t201;
+    t[3] = t209 - t205;
+    t[4] = iz * t220;
+    t[5] = iz * t224;
+    t[6] = iz * t235;
+    t[7] = t347;
+    t[8] = t256 + t276;
+    t[9] = t279 + t283;
+    t[10] = t297 + t314;
+    t[11] = t321 - t320;
+    t[12] = -t330;
+    t[13] = t347;
+    t[14] = -t342;
+    t[15] = iz * t345;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

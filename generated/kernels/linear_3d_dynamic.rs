@@ -3,7 +3,7 @@
 //!
 //! Variant: `linear_3d_dynamic` (theory `linear`, fields `3d`, dynamic).
 //! Aliases: none.
-//! Source hash: `ddd5405f48c4229f` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `d22a27498301d818` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,12 +11,12 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 10 = 2 + 8 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
-//! | stress + tangent | 15 = 3 + 12 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
-//! | inertia | 127 = 10 + 96 + 21 + 0 + 0 | 50 = 10 + 39 + 1 + 0 + 0 |
+//! | stress | 12 = 2 + 10 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | stress + tangent | 18 = 3 + 15 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | inertia | 21 = 2 + 19 + 0 + 0 + 0 | 11 = 1 + 10 + 0 + 0 + 0 |
 //!
 //! Tangent: 4 of 64 entries are structural non-zeros.
-//! Mass, gyroscopic, inertia stiffness: 7, 5, 5 of 49.
+//! Mass, gyroscopic, inertia stiffness: 6, 0, 0 of 49.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
@@ -26,31 +26,23 @@ pub const TANGENT_PATTERN: [(u8, u8); 4] = [(0, 0), (3, 3), (5, 5), (7, 7)];
 /// Number of inertia jets.
 pub const N_INERTIA_JETS: usize = 7;
 /// Structural non-zeros `(j, k)` of `dF_j / d qa_k`.
-pub const MASS_PATTERN: [(u8, u8); 7] = [
-    (0, 0),
-    (1, 1),
-    (2, 2),
-    (4, 4),
-    (5, 5),
-    (6, 4),
-    (6, 6),
-];
+pub const MASS_PATTERN: [(u8, u8); 6] = [(0, 0), (1, 1), (2, 2), (4, 4), (5, 5), (6, 6)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qv_k`.
-pub const GYRO_PATTERN: [(u8, u8); 5] = [(3, 4), (4, 5), (4, 6), (5, 4), (5, 6)];
+pub const GYRO_PATTERN: [(u8, u8); 0] = [];
 /// Structural non-zeros `(j, k)` of `dF_j / d qd_k`.
-pub const STIFFNESS_PATTERN: [(u8, u8); 5] = [(3, 3), (4, 3), (5, 3), (6, 3), (6, 5)];
+pub const STIFFNESS_PATTERN: [(u8, u8); 0] = [];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn inertia(
-    qd: &[f64; 7],
-    qv: &[f64; 7],
+    _qd: &[f64; 7],
+    _qv: &[f64; 7],
     qa: &[f64; 7],
     c: &SectionConstants,
     f: &mut [f64; 7],
-    mass: &mut [f64; 7],
-    gyro: &mut [f64; 5],
-    stiffness: &mut [f64; 5],
+    mass: &mut [f64; 6],
+    _gyro: &mut [f64; 0],
+    _stiffness: &mut [f64; 0],
 ) {
     let a = c.a;
     let iy = c.iy;
@@ -59,71 +51,27 @@ pub fn inertia(
     let u_tt = qa[0];
     let v_tt = qa[1];
     let w_tt = qa[2];
-    let u1 = qd[3];
-    let p = u1 + 1.0;
-    let v1_t = qv[4];
     let v1_tt = qa[4];
-    let w1 = qd[5];
-    let w1_t = qv[5];
     let w1_tt = qa[5];
-    let g0_t = qv[6];
     let g0_tt = qa[6];
     let t0 = a * rho;
-    let t1 = 1.0 / p;
-    let t2 = rho * t1;
-    let t3 = t1 * t2;
-    let t4 = iz * t3;
-    let t5 = v1_t * t1;
-    let t6 = t4 * t5;
-    let t7 = v1_t * t6;
-    let t8 = v1_tt * t1;
-    let t9 = w1_t * g0_t;
-    let t10 = t8 + t9;
-    let t11 = iz * t2;
-    let t12 = w1_tt * t1;
-    let t13 = v1_t * g0_t;
-    let t14 = t12 - t13;
-    let t15 = iy * t2;
-    let t16 = iy + iz;
-    let t17 = v1_tt * w1;
-    let t18 = t1 * t17;
-    let t19 = g0_tt + t18;
-    let t20 = rho * t16;
-    let t21 = iy * t3;
-    let t22 = t2 * t16;
-    let t23 = t1 * t7;
-    let t24 = t8 * 2.0;
-    let t25 = t9 + t24;
-    let t26 = t4 * t25;
-    let t27 = t12 * 2.0;
-    let t28 = t13 - t27;
-    let t29 = t3 * t16;
-    let t30 = t17 * t29;
-    let t31 = -t15;
+    let t1 = iz * rho;
+    let t2 = iy * rho;
+    let t3 = iy + iz;
+    let t4 = rho * t3;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
-    f[3] = t7;
-    f[4] = t10 * t11;
-    f[5] = t14 * t15;
-    f[6] = t19 * t20;
+    f[3] = 0.0;
+    f[4] = v1_tt * t1;
+    f[5] = w1_tt * t2;
+    f[6] = g0_tt * t4;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
-    mass[3] = t4;
-    mass[4] = t21;
-    mass[5] = w1 * t22;
-    mass[6] = t20;
-    gyro[0] = t6 * 2.0;
-    gyro[1] = g0_t * t11;
-    gyro[2] = w1_t * t11;
-    gyro[3] = g0_t * t31;
-    gyro[4] = v1_t * t31;
-    stiffness[0] = t23 * -3.0;
-    stiffness[1] = -t26;
-    stiffness[2] = t21 * t28;
-    stiffness[3] = -t30;
-    stiffness[4] = v1_tt * t22;
+    mass[3] = t1;
+    mass[4] = t2;
+    mass[5] = t4;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -140,7 +88,7 @@ pub static INFO: KernelInfo = KernelInfo {
     inertia_stiffness_pattern: &STIFFNESS_PATTERN,
     ops_before: OpCounts {
         adds: 3u32,
-        muls: 12u32,
+        muls: 15u32,
         divs: 0u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -152,7 +100,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "ddd5405f48c4229f",
+    source_hash: "d22a27498301d818",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]

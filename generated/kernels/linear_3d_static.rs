@@ -3,7 +3,7 @@
 //!
 //! Variant: `linear_3d_static` (theory `linear`, fields `3d`, static).
 //! Aliases: none.
-//! Source hash: `b6e5005c337cdd4c` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `aec44f8fbcd2abcc` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 10 = 2 + 8 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
-//! | stress + tangent | 15 = 3 + 12 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | stress | 12 = 2 + 10 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | stress + tangent | 18 = 3 + 15 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
 //!
 //! Tangent: 4 of 64 entries are structural non-zeros.
 
@@ -36,7 +36,7 @@ pub static INFO: KernelInfo = KernelInfo {
     inertia_stiffness_pattern: &[],
     ops_before: OpCounts {
         adds: 3u32,
-        muls: 12u32,
+        muls: 15u32,
         divs: 0u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -48,7 +48,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "b6e5005c337cdd4c",
+    source_hash: "aec44f8fbcd2abcc",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]

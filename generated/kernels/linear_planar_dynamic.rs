@@ -3,7 +3,7 @@
 //!
 //! Variant: `linear_planar_dynamic` (theory `linear`, fields `planar`, dynamic).
 //! Aliases: none.
-//! Source hash: `5fb8353b7bfa1166` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `e7b1c860f0b62181` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -13,10 +13,10 @@
 //! |---|---|---|
 //! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
 //! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
-//! | inertia | 45 = 0 + 39 + 6 + 0 + 0 | 17 = 1 + 15 + 1 + 0 + 0 |
+//! | inertia | 9 = 0 + 9 + 0 + 0 + 0 | 5 = 0 + 5 + 0 + 0 + 0 |
 //!
 //! Tangent: 2 of 16 entries are structural non-zeros.
-//! Mass, gyroscopic, inertia stiffness: 3, 1, 2 of 16.
+//! Mass, gyroscopic, inertia stiffness: 3, 0, 0 of 16.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
@@ -28,51 +28,37 @@ pub const N_INERTIA_JETS: usize = 4;
 /// Structural non-zeros `(j, k)` of `dF_j / d qa_k`.
 pub const MASS_PATTERN: [(u8, u8); 3] = [(0, 0), (1, 1), (3, 3)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qv_k`.
-pub const GYRO_PATTERN: [(u8, u8); 1] = [(2, 3)];
+pub const GYRO_PATTERN: [(u8, u8); 0] = [];
 /// Structural non-zeros `(j, k)` of `dF_j / d qd_k`.
-pub const STIFFNESS_PATTERN: [(u8, u8); 2] = [(2, 2), (3, 2)];
+pub const STIFFNESS_PATTERN: [(u8, u8); 0] = [];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub fn inertia(
-    qd: &[f64; 4],
-    qv: &[f64; 4],
+    _qd: &[f64; 4],
+    _qv: &[f64; 4],
     qa: &[f64; 4],
     c: &SectionConstants,
     f: &mut [f64; 4],
     mass: &mut [f64; 3],
-    gyro: &mut [f64; 1],
-    stiffness: &mut [f64; 2],
+    _gyro: &mut [f64; 0],
+    _stiffness: &mut [f64; 0],
 ) {
     let a = c.a;
     let iz = c.iz;
     let rho = c.rho;
     let u_tt = qa[0];
     let v_tt = qa[1];
-    let u1 = qd[2];
-    let p = u1 + 1.0;
-    let v1_t = qv[3];
     let v1_tt = qa[3];
     let t0 = a * rho;
-    let t1 = 1.0 / p;
-    let t2 = iz * rho;
-    let t3 = t1 * t1;
-    let t4 = t2 * t3;
-    let t5 = t1 * t4;
-    let t6 = v1_t * t5;
-    let t7 = v1_t * t6;
-    let t8 = t1 * t7;
-    let t9 = v1_tt * t5;
+    let t1 = iz * rho;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
-    f[2] = t7;
-    f[3] = v1_tt * t4;
+    f[2] = 0.0;
+    f[3] = v1_tt * t1;
     mass[0] = t0;
     mass[1] = t0;
-    mass[2] = t4;
-    gyro[0] = t6 * 2.0;
-    stiffness[0] = t8 * -3.0;
-    stiffness[1] = t9 * -2.0;
+    mass[2] = t1;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -101,7 +87,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "5fb8353b7bfa1166",
+    source_hash: "e7b1c860f0b62181",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]

@@ -3,7 +3,7 @@
 //!
 //! Variant: `naive_3d_dynamic` (theory `naive`, fields `3d`, dynamic).
 //! Aliases: none.
-//! Source hash: `ba40b57c63529848` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `99d7046a73139332` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,12 +11,12 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 58 = 7 + 44 + 7 + 0 + 0 | 32 = 7 + 24 + 1 + 0 + 0 |
-//! | stress + tangent | 200 = 17 + 157 + 26 + 0 + 0 | 61 = 11 + 49 + 1 + 0 + 0 |
-//! | inertia | 127 = 10 + 96 + 21 + 0 + 0 | 50 = 10 + 39 + 1 + 0 + 0 |
+//! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 35 = 8 + 26 + 1 + 0 + 0 |
+//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 73 = 15 + 57 + 1 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 76 = 16 + 59 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
-//! Mass, gyroscopic, inertia stiffness: 7, 5, 5 of 49.
+//! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
 
 use crate::kernel::{KernelInfo, OpCounts, PointKernel, SectionConstants};
 /// Number of stress jets.
@@ -46,19 +46,22 @@ pub const TANGENT_PATTERN: [(u8, u8); 19] = [
 /// Number of inertia jets.
 pub const N_INERTIA_JETS: usize = 7;
 /// Structural non-zeros `(j, k)` of `dF_j / d qa_k`.
-pub const MASS_PATTERN: [(u8, u8); 7] = [
-    (0, 0),
-    (1, 1),
-    (2, 2),
-    (4, 4),
-    (5, 5),
-    (6, 4),
-    (6, 6),
-];
+pub const MASS_PATTERN: [(u8, u8); 6] = [(0, 0), (1, 1), (2, 2), (4, 4), (5, 5), (6, 6)];
 /// Structural non-zeros `(j, k)` of `dF_j / d qv_k`.
-pub const GYRO_PATTERN: [(u8, u8); 5] = [(3, 4), (4, 5), (4, 6), (5, 4), (5, 6)];
+pub const GYRO_PATTERN: [(u8, u8); 10] = [
+    (4, 3),
+    (4, 4),
+    (4, 5),
+    (4, 6),
+    (5, 3),
+    (5, 4),
+    (5, 5),
+    (5, 6),
+    (6, 4),
+    (6, 5),
+];
 /// Structural non-zeros `(j, k)` of `dF_j / d qd_k`.
-pub const STIFFNESS_PATTERN: [(u8, u8); 5] = [(3, 3), (4, 3), (5, 3), (6, 3), (6, 5)];
+pub const STIFFNESS_PATTERN: [(u8, u8); 3] = [(4, 3), (5, 3), (6, 3)];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
 #[inline]
 #[allow(clippy::too_many_arguments)]
@@ -68,9 +71,9 @@ pub fn inertia(
     qa: &[f64; 7],
     c: &SectionConstants,
     f: &mut [f64; 7],
-    mass: &mut [f64; 7],
-    gyro: &mut [f64; 5],
-    stiffness: &mut [f64; 5],
+    mass: &mut [f64; 6],
+    gyro: &mut [f64; 10],
+    stiffness: &mut [f64; 3],
 ) {
     let a = c.a;
     let iy = c.iy;
@@ -81,69 +84,94 @@ pub fn inertia(
     let w_tt = qa[2];
     let u1 = qd[3];
     let p = u1 + 1.0;
+    let u1_t = qv[3];
     let v1_t = qv[4];
     let v1_tt = qa[4];
-    let w1 = qd[5];
     let w1_t = qv[5];
     let w1_tt = qa[5];
     let g0_t = qv[6];
     let g0_tt = qa[6];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = rho * t1;
-    let t3 = t1 * t2;
-    let t4 = iz * t3;
-    let t5 = v1_t * t1;
-    let t6 = t4 * t5;
-    let t7 = v1_t * t6;
-    let t8 = v1_tt * t1;
-    let t9 = w1_t * g0_t;
-    let t10 = t8 + t9;
-    let t11 = iz * t2;
-    let t12 = w1_tt * t1;
+    let t2 = u1_t * t1;
+    let t3 = v1_t * t2;
+    let t4 = t3 * 2.0;
+    let t5 = t4 - v1_tt;
+    let t6 = w1_t * g0_t;
+    let t7 = 2.0 * t6;
+    let t8 = t5 - t7;
+    let t9 = t1 * t1;
+    let t10 = rho * t9;
+    let t11 = iz * t10;
+    let t12 = t8 * t11;
     let t13 = v1_t * g0_t;
-    let t14 = t12 - t13;
-    let t15 = iy * t2;
-    let t16 = iy + iz;
-    let t17 = v1_tt * w1;
-    let t18 = t1 * t17;
-    let t19 = g0_tt + t18;
-    let t20 = rho * t16;
-    let t21 = iy * t3;
-    let t22 = t2 * t16;
-    let t23 = t1 * t7;
-    let t24 = t8 * 2.0;
-    let t25 = t9 + t24;
-    let t26 = t4 * t25;
-    let t27 = t12 * 2.0;
-    let t28 = t13 - t27;
-    let t29 = t3 * t16;
-    let t30 = t17 * t29;
-    let t31 = -t15;
+    let t14 = 2.0 * t13;
+    let t15 = w1_t * t2;
+    let t16 = 2.0 * t15;
+    let t17 = t14 + t16;
+    let t18 = t17 - w1_tt;
+    let t19 = iy * t10;
+    let t20 = t18 * t19;
+    let t21 = iz * g0_tt;
+    let t22 = v1_t * w1_t;
+    let t23 = t9 * t22;
+    let t24 = 2.0 * t23;
+    let t25 = g0_tt + t24;
+    let t26 = iy * t25;
+    let t27 = t21 + t26;
+    let t28 = iy + iz;
+    let t29 = v1_t * t1;
+    let t30 = t11 * t29;
+    let t31 = t2 * t11;
+    let t32 = g0_t * t11;
+    let t33 = w1_t * t11;
+    let t34 = w1_t * t19;
+    let t35 = t1 * t34;
+    let t36 = g0_t * t19;
+    let t37 = t2 * t19;
+    let t38 = v1_t * t19;
+    let t39 = t8 * t9;
+    let t40 = v1_tt + t7;
+    let t41 = t3 * 4.0;
+    let t42 = t40 - t41;
+    let t43 = t9 * t42;
+    let t44 = t39 - t43;
+    let t45 = iz * t44;
+    let t46 = rho * t1;
+    let t47 = t9 * t18;
+    let t48 = w1_tt - t14;
+    let t49 = t15 * 4.0;
+    let t50 = t48 - t49;
+    let t51 = t9 * t50;
+    let t52 = t47 - t51;
+    let t53 = iy * t52;
+    let t54 = t29 * t34;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
-    f[3] = t7;
-    f[4] = t10 * t11;
-    f[5] = t14 * t15;
-    f[6] = t19 * t20;
+    f[3] = 0.0;
+    f[4] = -t12;
+    f[5] = -t20;
+    f[6] = rho * t27;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
-    mass[3] = t4;
-    mass[4] = t21;
-    mass[5] = w1 * t22;
-    mass[6] = t20;
-    gyro[0] = t6 * 2.0;
-    gyro[1] = g0_t * t11;
-    gyro[2] = w1_t * t11;
-    gyro[3] = g0_t * t31;
-    gyro[4] = v1_t * t31;
-    stiffness[0] = t23 * -3.0;
-    stiffness[1] = -t26;
-    stiffness[2] = t21 * t28;
-    stiffness[3] = -t30;
-    stiffness[4] = v1_tt * t22;
+    mass[3] = t11;
+    mass[4] = t19;
+    mass[5] = rho * t28;
+    gyro[0] = t30 * -2.0;
+    gyro[1] = t31 * -2.0;
+    gyro[2] = 2.0 * t32;
+    gyro[3] = 2.0 * t33;
+    gyro[4] = t35 * -2.0;
+    gyro[5] = t36 * -2.0;
+    gyro[6] = t37 * -2.0;
+    gyro[7] = t38 * -2.0;
+    gyro[8] = 2.0 * t34;
+    gyro[9] = 2.0 * t38;
+    stiffness[0] = t45 * t46;
+    stiffness[1] = t46 * t53;
+    stiffness[2] = t54 * -4.0;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -160,19 +188,19 @@ pub static INFO: KernelInfo = KernelInfo {
     inertia_stiffness_pattern: &STIFFNESS_PATTERN,
     ops_before: OpCounts {
         adds: 17u32,
-        muls: 157u32,
-        divs: 26u32,
+        muls: 200u32,
+        divs: 36u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 11u32,
-        muls: 49u32,
+        adds: 15u32,
+        muls: 57u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "ba40b57c63529848",
+    source_hash: "99d7046a73139332",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
@@ -188,39 +216,42 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = e * t2;
-    let t9 = t2 * t8;
-    let t10 = t2 * t9;
-    let t11 = t7 * t10;
-    let t12 = u2 * t3;
-    let t13 = t10 * t12;
-    let t14 = iy + iz;
-    let t15 = g * t14;
-    let t16 = g1 * t15;
-    let t17 = v2 * t16;
-    let t18 = u2 * t8;
-    let t19 = t5 * t18;
-    let t20 = t17 - t19;
-    let t21 = t2 * t2;
-    let t22 = iz - iy;
-    let t23 = v2 * w2;
-    let t24 = t22 * t23;
-    n[0] = t1 - t11;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = iz * v2;
+    let t3 = v2 * t2;
+    let t4 = t1 * t1;
+    let t5 = t1 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = iy * w2;
+    let t9 = w2 * t8;
+    let t10 = t5 * t9;
+    let t11 = t7 - t10;
+    let t12 = u2 * t1;
+    let t13 = e * t4;
+    let t14 = t2 * t13;
+    let t15 = t12 * t14;
+    let t16 = iy * v2;
+    let t17 = g * g1;
+    let t18 = t16 * t17;
+    let t19 = t2 * t17;
+    let t20 = t18 + t19;
+    let t21 = e * t8;
+    let t22 = t12 * t21;
+    let t23 = t20 - t22;
+    let t24 = iz - iy;
+    let t25 = v2 * w2;
+    let t26 = t24 * t25;
+    let t27 = iy + iz;
+    n[0] = e * t11;
     n[1] = 0.0;
-    n[2] = -t13;
-    n[3] = t3 * t9;
-    n[4] = t20 * t21;
-    n[5] = t5 * t9;
-    n[6] = t9 * t24;
-    n[7] = t16;
+    n[2] = -t15;
+    n[3] = t14;
+    n[4] = t4 * t23;
+    n[5] = t8 * t13;
+    n[6] = t13 * t26;
+    n[7] = t17 * t27;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -241,73 +272,85 @@ pub fn stress_tangent(
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = t2 * t2;
-    let t9 = e * t8;
-    let t10 = t2 * t9;
-    let t11 = t7 * t10;
-    let t12 = u2 * t10;
-    let t13 = t3 * t12;
-    let t14 = iy + iz;
-    let t15 = g * t14;
-    let t16 = g1 * t15;
-    let t17 = v2 * t16;
-    let t18 = e * u2;
-    let t19 = t2 * t5;
-    let t20 = t18 * t19;
-    let t21 = t17 - t20;
-    let t22 = iz - iy;
-    let t23 = v2 * t22;
-    let t24 = w2 * t9;
-    let t25 = t2 * t11;
-    let t26 = t25 * 3.0;
-    let t27 = t3 * t10;
-    let t28 = t5 * t10;
-    let t29 = t2 * t13;
-    let t30 = t20 * 3.0;
-    let t31 = t17 * 2.0;
-    let t32 = t30 - t31;
-    let t33 = t2 * t32;
-    let t34 = v2 * t8;
-    let t35 = w2 * t10;
-    let t36 = t23 * t35;
-    let t37 = -t12;
-    let t38 = t27 * -2.0;
-    let t39 = t28 * -2.0;
-    n[0] = t1 - t11;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = t1 * t1;
+    let t3 = t1 * t2;
+    let t4 = iz * v2;
+    let t5 = v2 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = iy * w2;
+    let t9 = w2 * t3;
+    let t10 = t8 * t9;
+    let t11 = t7 - t10;
+    let t12 = e * t2;
+    let t13 = t1 * t12;
+    let t14 = u2 * t13;
+    let t15 = t4 * t14;
+    let t16 = g * g1;
+    let t17 = iy * v2;
+    let t18 = t16 * t17;
+    let t19 = t4 * t16;
+    let t20 = t18 + t19;
+    let t21 = t1 * t8;
+    let t22 = e * u2;
+    let t23 = t21 * t22;
+    let t24 = t20 - t23;
+    let t25 = iz - iy;
+    let t26 = t12 * t25;
+    let t27 = v2 * w2;
+    let t28 = iy + iz;
+    let t29 = t16 * t28;
+    let t30 = t1 * t6;
+    let t31 = t30 * 3.0;
+    let t32 = a + t31;
+    let t33 = t9 * t21;
+    let t34 = 3.0 * t33;
+    let t35 = t32 + t34;
+    let t36 = t4 * t13;
+    let t37 = t8 * t13;
+    let t38 = t1 * t15;
+    let t39 = t23 * 3.0;
+    let t40 = t18 * 2.0;
+    let t41 = t39 - t40;
+    let t42 = t19 * 2.0;
+    let t43 = t41 - t42;
+    let t44 = v2 * t2;
+    let t45 = g * t28;
+    let t46 = iy - iz;
+    let t47 = t13 * t46;
+    let t48 = t27 * t47;
+    let t49 = -t14;
+    let t50 = t36 * -2.0;
+    let t51 = t37 * -2.0;
+    n[0] = e * t11;
     n[1] = 0.0;
-    n[2] = t3 * t37;
-    n[3] = t3 * t9;
-    n[4] = t8 * t21;
-    n[5] = t5 * t9;
-    n[6] = t23 * t24;
-    n[7] = t16;
-    t[0] = t0 + t26;
-    t[1] = t38;
-    t[2] = t39;
-    t[3] = 3.0 * t29;
-    t[4] = -t27;
-    t[5] = iz * t37;
-    t[6] = t38;
-    t[7] = iz * t9;
-    t[8] = t8 * t33;
-    t[9] = -t28;
-    t[10] = t8 * t16;
-    t[11] = iy * t37;
-    t[12] = t15 * t34;
-    t[13] = t39;
-    t[14] = iy * t9;
-    t[15] = t36 * -2.0;
-    t[16] = t22 * t24;
-    t[17] = t9 * t23;
-    t[18] = t15;
+    n[2] = t4 * t49;
+    n[3] = t4 * t12;
+    n[4] = t2 * t24;
+    n[5] = t8 * t12;
+    n[6] = t26 * t27;
+    n[7] = t29;
+    t[0] = e * t35;
+    t[1] = t50;
+    t[2] = t51;
+    t[3] = 3.0 * t38;
+    t[4] = -t36;
+    t[5] = iz * t49;
+    t[6] = t50;
+    t[7] = iz * t12;
+    t[8] = t3 * t43;
+    t[9] = -t37;
+    t[10] = t2 * t29;
+    t[11] = iy * t49;
+    t[12] = t44 * t45;
+    t[13] = t51;
+    t[14] = iy * t12;
+    t[15] = 2.0 * t48;
+    t[16] = w2 * t26;
+    t[17] = v2 * t26;
+    t[18] = t45;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -3,7 +3,7 @@
 //!
 //! Variant: `naive_3d_static` (theory `naive`, fields `3d`, static).
 //! Aliases: none.
-//! Source hash: `d539888ae031c69d` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `0566674b766c26e7` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 58 = 7 + 44 + 7 + 0 + 0 | 32 = 7 + 24 + 1 + 0 + 0 |
-//! | stress + tangent | 200 = 17 + 157 + 26 + 0 + 0 | 61 = 11 + 49 + 1 + 0 + 0 |
+//! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 35 = 8 + 26 + 1 + 0 + 0 |
+//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 73 = 15 + 57 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 
@@ -56,19 +56,19 @@ pub static INFO: KernelInfo = KernelInfo {
     inertia_stiffness_pattern: &[],
     ops_before: OpCounts {
         adds: 17u32,
-        muls: 157u32,
-        divs: 26u32,
+        muls: 200u32,
+        divs: 36u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 11u32,
-        muls: 49u32,
+        adds: 15u32,
+        muls: 57u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "d539888ae031c69d",
+    source_hash: "0566674b766c26e7",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
@@ -84,39 +84,42 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = e * t2;
-    let t9 = t2 * t8;
-    let t10 = t2 * t9;
-    let t11 = t7 * t10;
-    let t12 = u2 * t3;
-    let t13 = t10 * t12;
-    let t14 = iy + iz;
-    let t15 = g * t14;
-    let t16 = g1 * t15;
-    let t17 = v2 * t16;
-    let t18 = u2 * t8;
-    let t19 = t5 * t18;
-    let t20 = t17 - t19;
-    let t21 = t2 * t2;
-    let t22 = iz - iy;
-    let t23 = v2 * w2;
-    let t24 = t22 * t23;
-    n[0] = t1 - t11;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = iz * v2;
+    let t3 = v2 * t2;
+    let t4 = t1 * t1;
+    let t5 = t1 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = iy * w2;
+    let t9 = w2 * t8;
+    let t10 = t5 * t9;
+    let t11 = t7 - t10;
+    let t12 = u2 * t1;
+    let t13 = e * t4;
+    let t14 = t2 * t13;
+    let t15 = t12 * t14;
+    let t16 = iy * v2;
+    let t17 = g * g1;
+    let t18 = t16 * t17;
+    let t19 = t2 * t17;
+    let t20 = t18 + t19;
+    let t21 = e * t8;
+    let t22 = t12 * t21;
+    let t23 = t20 - t22;
+    let t24 = iz - iy;
+    let t25 = v2 * w2;
+    let t26 = t24 * t25;
+    let t27 = iy + iz;
+    n[0] = e * t11;
     n[1] = 0.0;
-    n[2] = -t13;
-    n[3] = t3 * t9;
-    n[4] = t20 * t21;
-    n[5] = t5 * t9;
-    n[6] = t9 * t24;
-    n[7] = t16;
+    n[2] = -t15;
+    n[3] = t14;
+    n[4] = t4 * t23;
+    n[5] = t8 * t13;
+    n[6] = t13 * t26;
+    n[7] = t17 * t27;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -137,73 +140,85 @@ pub fn stress_tangent(
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = u1 * t0;
-    let t2 = 1.0 / p;
-    let t3 = iz * v2;
-    let t4 = v2 * t3;
-    let t5 = iy * w2;
-    let t6 = w2 * t5;
-    let t7 = t4 + t6;
-    let t8 = t2 * t2;
-    let t9 = e * t8;
-    let t10 = t2 * t9;
-    let t11 = t7 * t10;
-    let t12 = u2 * t10;
-    let t13 = t3 * t12;
-    let t14 = iy + iz;
-    let t15 = g * t14;
-    let t16 = g1 * t15;
-    let t17 = v2 * t16;
-    let t18 = e * u2;
-    let t19 = t2 * t5;
-    let t20 = t18 * t19;
-    let t21 = t17 - t20;
-    let t22 = iz - iy;
-    let t23 = v2 * t22;
-    let t24 = w2 * t9;
-    let t25 = t2 * t11;
-    let t26 = t25 * 3.0;
-    let t27 = t3 * t10;
-    let t28 = t5 * t10;
-    let t29 = t2 * t13;
-    let t30 = t20 * 3.0;
-    let t31 = t17 * 2.0;
-    let t32 = t30 - t31;
-    let t33 = t2 * t32;
-    let t34 = v2 * t8;
-    let t35 = w2 * t10;
-    let t36 = t23 * t35;
-    let t37 = -t12;
-    let t38 = t27 * -2.0;
-    let t39 = t28 * -2.0;
-    n[0] = t1 - t11;
+    let t0 = a * u1;
+    let t1 = 1.0 / p;
+    let t2 = t1 * t1;
+    let t3 = t1 * t2;
+    let t4 = iz * v2;
+    let t5 = v2 * t4;
+    let t6 = t3 * t5;
+    let t7 = t0 - t6;
+    let t8 = iy * w2;
+    let t9 = w2 * t3;
+    let t10 = t8 * t9;
+    let t11 = t7 - t10;
+    let t12 = e * t2;
+    let t13 = t1 * t12;
+    let t14 = u2 * t13;
+    let t15 = t4 * t14;
+    let t16 = g * g1;
+    let t17 = iy * v2;
+    let t18 = t16 * t17;
+    let t19 = t4 * t16;
+    let t20 = t18 + t19;
+    let t21 = t1 * t8;
+    let t22 = e * u2;
+    let t23 = t21 * t22;
+    let t24 = t20 - t23;
+    let t25 = iz - iy;
+    let t26 = t12 * t25;
+    let t27 = v2 * w2;
+    let t28 = iy + iz;
+    let t29 = t16 * t28;
+    let t30 = t1 * t6;
+    let t31 = t30 * 3.0;
+    let t32 = a + t31;
+    let t33 = t9 * t21;
+    let t34 = 3.0 * t33;
+    let t35 = t32 + t34;
+    let t36 = t4 * t13;
+    let t37 = t8 * t13;
+    let t38 = t1 * t15;
+    let t39 = t23 * 3.0;
+    let t40 = t18 * 2.0;
+    let t41 = t39 - t40;
+    let t42 = t19 * 2.0;
+    let t43 = t41 - t42;
+    let t44 = v2 * t2;
+    let t45 = g * t28;
+    let t46 = iy - iz;
+    let t47 = t13 * t46;
+    let t48 = t27 * t47;
+    let t49 = -t14;
+    let t50 = t36 * -2.0;
+    let t51 = t37 * -2.0;
+    n[0] = e * t11;
     n[1] = 0.0;
-    n[2] = t3 * t37;
-    n[3] = t3 * t9;
-    n[4] = t8 * t21;
-    n[5] = t5 * t9;
-    n[6] = t23 * t24;
-    n[7] = t16;
-    t[0] = t0 + t26;
-    t[1] = t38;
-    t[2] = t39;
-    t[3] = 3.0 * t29;
-    t[4] = -t27;
-    t[5] = iz * t37;
-    t[6] = t38;
-    t[7] = iz * t9;
-    t[8] = t8 * t33;
-    t[9] = -t28;
-    t[10] = t8 * t16;
-    t[11] = iy * t37;
-    t[12] = t15 * t34;
-    t[13] = t39;
-    t[14] = iy * t9;
-    t[15] = t36 * -2.0;
-    t[16] = t22 * t24;
-    t[17] = t9 * t23;
-    t[18] = t15;
+    n[2] = t4 * t49;
+    n[3] = t4 * t12;
+    n[4] = t2 * t24;
+    n[5] = t8 * t12;
+    n[6] = t26 * t27;
+    n[7] = t29;
+    t[0] = e * t35;
+    t[1] = t50;
+    t[2] = t51;
+    t[3] = 3.0 * t38;
+    t[4] = -t36;
+    t[5] = iz * t49;
+    t[6] = t50;
+    t[7] = iz * t12;
+    t[8] = t3 * t43;
+    t[9] = -t37;
+    t[10] = t2 * t29;
+    t[11] = iy * t49;
+    t[12] = t44 * t45;
+    t[13] = t51;
+    t[14] = iy * t12;
+    t[15] = 2.0 * t48;
+    t[16] = w2 * t26;
+    t[17] = v2 * t26;
+    t[18] = t45;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
