@@ -237,10 +237,26 @@ fn program(
 impl Kernel {
     /// Lower the kernel's expressions.
     pub fn build(source: KernelSource, aliases: Vec<String>) -> Result<Kernel, Error> {
+        Self::build_with(source, aliases, None)
+    }
+
+    /// [`Kernel::build`], reusing the stress programs of a kernel of the same derivation.
+    pub fn build_with(
+        source: KernelSource,
+        aliases: Vec<String>,
+        same_stress: Option<&Kernel>,
+    ) -> Result<Kernel, Error> {
         let t0 = Instant::now();
-        let sb = stress_bindings(&source.jets);
-        let stress = program(&sb, &[("n", &source.stress)])?;
-        let stress_tangent = program(&sb, &[("n", &source.stress), ("t", &source.tangent.exprs)])?;
+        let (stress, stress_tangent) = match same_stress {
+            Some(k) => (k.stress.clone(), k.stress_tangent.clone()),
+            None => {
+                let sb = stress_bindings(&source.jets);
+                (
+                    program(&sb, &[("n", &source.stress)])?,
+                    program(&sb, &[("n", &source.stress), ("t", &source.tangent.exprs)])?,
+                )
+            }
+        };
         let mut st_exprs = source.stress.clone();
         st_exprs.extend(&source.tangent.exprs);
         let mut before = [
@@ -616,9 +632,15 @@ pub fn generate(config: &Config) -> Result<Generated, Error> {
             None => emitted.push((src, Vec::new())),
         }
     }
-    let mut kernels = Vec::new();
+    let mut kernels: Vec<Kernel> = Vec::new();
     for (src, aliases) in emitted {
-        kernels.push(Kernel::build(src, aliases)?);
+        let v = src.variant;
+        let same = kernels.iter().find(|k| {
+            let w = k.source.variant;
+            (w.theory, w.fields) == (v.theory, v.fields) && k.source.stress == src.stress
+        });
+        let k = Kernel::build_with(src, aliases, same)?;
+        kernels.push(k);
     }
     let mut files = Vec::new();
     for k in &kernels {

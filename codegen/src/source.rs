@@ -95,10 +95,26 @@ pub struct KernelSource {
     pub source_hash: String,
 }
 
-/// Whether `e` is identically zero: structurally, or by the CAS's zero test.
+/// `e` in `f64` at a fixed pseudo-random point (every symbol gets a value in `[0.3, 1.3)`
+/// from a hash of its name), or `None` where that point is outside its domain.
+pub fn probe(e: Expr) -> Option<f64> {
+    let env = |s: Symbol| {
+        let h = fnv1a(s.name().as_bytes(), 0xcbf2_9ce4_8422_2325);
+        Some(0.3 + (h >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    enbeam_derive::cas::eval::eval_f64(e, &env).ok().filter(|x| x.is_finite())
+}
+
+/// Whether `e` is identically zero: structurally, or by the CAS's zero test. A cheap
+/// numeric probe first settles the (usual) case of a clearly non-zero value.
 pub fn is_zero(e: Expr) -> Result<bool, Error> {
     if e.is_zero() {
         return Ok(true);
+    }
+    if let Some(x) = probe(e) {
+        if x.abs() > 1e-9 {
+            return Ok(false);
+        }
     }
     Ok(zero_test(e, 3).map_err(|x| Error::Cas(x.to_string()))? == ZeroTest::Zero)
 }
@@ -148,6 +164,8 @@ pub struct Derived {
     pub stress: Vec<Expr>,
     /// Inertia forces in kernel order.
     pub inertia: Vec<Expr>,
+    /// The tangent of the stresses.
+    pub tangent: Sparse,
 }
 
 /// Run the derivation for `theory x fields` and check its jets against the calling convention.
@@ -171,9 +189,13 @@ pub fn derive(theory: Theory, fields: Fields) -> Result<Derived, Error> {
             inertia_jets(fields)
         )));
     }
+    let stress: Vec<Expr> = wf.stresses.iter().map(|(_, e)| *e).collect();
+    let syms: Vec<Symbol> = stress_jets(fields).iter().map(|n| jet_symbol(n)).collect();
+    let tangent = jacobian(&stress, &syms)?;
     Ok(Derived {
-        stress: wf.stresses.iter().map(|(_, e)| *e).collect(),
+        stress,
         inertia: wf.inertia.iter().map(|(_, e)| *e).collect(),
+        tangent,
     })
 }
 
@@ -181,8 +203,7 @@ impl KernelSource {
     /// Build the kernel's expressions from a derived weak form.
     pub fn new(variant: Variant, d: &Derived) -> Result<KernelSource, Error> {
         let jets = stress_jets(variant.fields).to_vec();
-        let syms: Vec<Symbol> = jets.iter().map(|n| jet_symbol(n)).collect();
-        let tangent = jacobian(&d.stress, &syms)?;
+        let tangent = d.tangent.clone();
         let mut named: Vec<(&str, Expr)> = jets.iter().copied().zip(d.stress.iter().copied()).collect();
         let (mut ij, mut inertia) = (Vec::new(), Vec::new());
         let (mut mass, mut gyro, mut stiffness) = Default::default();
@@ -233,7 +254,15 @@ impl KernelSource {
             .zip(&other.stress)
             .chain(self.inertia.iter().zip(&other.inertia));
         for (&a, &b) in pairs {
-            if a != b && !is_zero(a - b)? {
+            if a == b {
+                continue;
+            }
+            if let (Some(x), Some(y)) = (probe(a), probe(b)) {
+                if (x - y).abs() > 1e-9 * (1.0 + x.abs().max(y.abs())) {
+                    return Ok(false);
+                }
+            }
+            if !is_zero(a - b)? {
                 return Ok(false);
             }
         }
