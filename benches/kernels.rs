@@ -71,8 +71,8 @@ fn closed_form(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8], t: &mut [f6
     let eiyr3 = eiy * r2 * r;
     let m2r = -2.0 * r;
     t[0] = c.e * c.a + 3.0 * (sz * v2 + sy * w2) * r; // dN_u1/du1
-    t[1] = m2r * sz; // dN_u1/dv2 = -2 E Iz v2 / p^3
-    t[2] = m2r * sy; // dN_u1/dw2
+    t[1] = -2.0 * sz; // dN_u1/dv2 = -2 E Iz v2 / p^3
+    t[2] = -2.0 * sy; // dN_u1/dw2
     t[3] = (3.0 * a1 + 2.0 * b1) * r; // dN_v1/du1
     t[4] = -sz; // dN_v1/du2
     t[5] = -eizr3 * u2; // dN_v1/dv2
@@ -100,10 +100,10 @@ fn check_closed_form() {
         let (mut n1, mut t1, mut n2, mut t2) = ([0.0; 8], [0.0; 21], [0.0; 8], [0.0; 21]);
         ek::stress_tangent(q, &SECTION, &mut n1, &mut t1);
         closed_form(q, &SECTION, &mut n2, &mut t2);
-        for (a, b) in n1.iter().chain(&t1).zip(n2.iter().chain(&t2)) {
+        for (i, (a, b)) in n1.iter().chain(&t1).zip(n2.iter().chain(&t2)).enumerate() {
             assert!(
                 (a - b).abs() <= 1e-12 * (1.0 + a.abs()),
-                "closed form disagrees with the generated kernel: {a} vs {b}"
+                "closed form disagrees with the generated kernel at output {i} (n 0-7, t 8-28): {a} vs {b}"
             );
         }
     }
