@@ -46,7 +46,7 @@ fn main() {
     let out = PathBuf::from(std::env::var("OUT_DIR").expect("OUT_DIR"));
     write_if_changed(&out.join("build_report.json"), &report).expect("write build report");
     println!(
-        "cargo:warning=enbeam kernels: {} emitted in {:.3} s (generate {:.3} s), {} file(s) rewritten",
+        "enbeam kernels: {} emitted in {:.3} s (generate {:.3} s), {} file(s) rewritten (see OUT_DIR/build_report.json)",
         generated.kernels.len(),
         total,
         t_generate,

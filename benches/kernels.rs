@@ -151,7 +151,11 @@ fn bench_variants(c: &mut Criterion) {
             });
             if info.dynamic && npts == 1000 {
                 let ni = info.inertia_jets.len();
-                let (qd, qv, qa) = (points(npts, ni, 2), points(npts, ni, 3), points(npts, ni, 4));
+                let (qd, qv, qa) = (
+                    points(npts, ni, 2),
+                    points(npts, ni, 3),
+                    points(npts, ni, 4),
+                );
                 group.bench_function(BenchmarkId::new("inertia", info.name), |b| {
                     let mut f = vec![0.0; ni];
                     let mut m = vec![0.0; info.mass_pattern.len()];
@@ -181,39 +185,48 @@ fn bench_variants(c: &mut Criterion) {
         // Baselines for enhanced_3d_static: the direct (non-virtual) generated function and
         // the hand-written closed form.
         let pts = points(npts, 8, 1);
-        group.bench_function(BenchmarkId::new("stress_tangent_direct", "enhanced_3d_static"), |b| {
-            let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
-            b.iter(|| {
-                let mut acc = 0.0;
-                for q in pts.chunks_exact(8) {
-                    ek::stress_tangent(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
-                    acc += n[0] + t[0];
-                }
-                black_box(acc)
-            })
-        });
-        group.bench_function(BenchmarkId::new("stress_direct", "enhanced_3d_static"), |b| {
-            let mut n = [0.0; 8];
-            b.iter(|| {
-                let mut acc = 0.0;
-                for q in pts.chunks_exact(8) {
-                    ek::stress(q.try_into().expect("8"), &SECTION, &mut n);
-                    acc += n[0];
-                }
-                black_box(acc)
-            })
-        });
-        group.bench_function(BenchmarkId::new("stress_tangent_closed_form", "enhanced_3d_static"), |b| {
-            let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
-            b.iter(|| {
-                let mut acc = 0.0;
-                for q in pts.chunks_exact(8) {
-                    closed_form(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
-                    acc += n[0] + t[0];
-                }
-                black_box(acc)
-            })
-        });
+        group.bench_function(
+            BenchmarkId::new("stress_tangent_direct", "enhanced_3d_static"),
+            |b| {
+                let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
+                b.iter(|| {
+                    let mut acc = 0.0;
+                    for q in pts.chunks_exact(8) {
+                        ek::stress_tangent(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
+                        acc += n[0] + t[0];
+                    }
+                    black_box(acc)
+                })
+            },
+        );
+        group.bench_function(
+            BenchmarkId::new("stress_direct", "enhanced_3d_static"),
+            |b| {
+                let mut n = [0.0; 8];
+                b.iter(|| {
+                    let mut acc = 0.0;
+                    for q in pts.chunks_exact(8) {
+                        ek::stress(q.try_into().expect("8"), &SECTION, &mut n);
+                        acc += n[0];
+                    }
+                    black_box(acc)
+                })
+            },
+        );
+        group.bench_function(
+            BenchmarkId::new("stress_tangent_closed_form", "enhanced_3d_static"),
+            |b| {
+                let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
+                b.iter(|| {
+                    let mut acc = 0.0;
+                    for q in pts.chunks_exact(8) {
+                        closed_form(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
+                        acc += n[0] + t[0];
+                    }
+                    black_box(acc)
+                })
+            },
+        );
         group.finish();
     }
 }

@@ -25,7 +25,11 @@ fn generated_is_fresh() {
     }
     // No leftover kernels of variants that kernels.toml no longer emits.
     for entry in std::fs::read_dir(root.join("generated/kernels")).expect("generated/kernels") {
-        let name = entry.expect("dir entry").file_name().into_string().expect("utf-8");
+        let name = entry
+            .expect("dir entry")
+            .file_name()
+            .into_string()
+            .expect("utf-8");
         let rel = format!("generated/kernels/{name}");
         assert!(
             files.iter().any(|(r, _)| *r == rel),
@@ -45,7 +49,10 @@ fn generator_is_deterministic() {
         assert_eq!(ra, rb);
         assert!(ca == cb, "{ra} differs between two runs");
     }
-    assert!(a == c, "a run in a used store differs from one in a fresh store");
+    assert!(
+        a == c,
+        "a run in a used store differs from one in a fresh store"
+    );
 }
 
 #[test]
@@ -57,7 +64,10 @@ fn kernels_toml_selects_variants() {
     let names: Vec<&str> = g.files.iter().map(|f| f.0.as_str()).collect();
     assert_eq!(
         names,
-        ["generated/kernels/linear_planar_static.rs", "generated/mod.rs"]
+        [
+            "generated/kernels/linear_planar_static.rs",
+            "generated/mod.rs"
+        ]
     );
     let bad = enbeam_codegen::generate_from_toml(
         "[kernels]\ntheories = [\"bogus\"]\nfields = [\"3d\"]\ninertia = [\"static\"]\n",

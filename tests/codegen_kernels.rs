@@ -48,10 +48,7 @@ fn jets(rng: &mut SplitMix64, n: usize) -> Vec<f64> {
     (0..n).map(|_| 0.6 * rng.next_f64() - 0.3).collect()
 }
 
-fn env_for(
-    c: &SectionConstants,
-    bind: &[(Symbol, f64)],
-) -> impl Fn(Symbol) -> Option<f64> {
+fn env_for(c: &SectionConstants, bind: &[(Symbol, f64)]) -> impl Fn(Symbol) -> Option<f64> {
     let mut m: HashMap<Symbol, f64> = HashMap::new();
     for (s, v) in [
         ("E", c.e),
@@ -119,7 +116,11 @@ fn kernels_agree_with_cas_eval() {
             "{}: tangent pattern",
             info.name
         );
-        assert_eq!(src.source_hash, info.source_hash, "{}: source hash", info.name);
+        assert_eq!(
+            src.source_hash, info.source_hash,
+            "{}: source hash",
+            info.name
+        );
         for _ in 0..STATES {
             let c = section(&mut rng);
             let q = jets(&mut rng, info.jets.len());
@@ -132,7 +133,12 @@ fn kernels_agree_with_cas_eval() {
             let mut n2 = vec![0.0; info.jets.len()];
             let mut t = vec![0.0; info.tangent_pattern.len()];
             k.stress_tangent(&q, &c, &mut n2, &mut t);
-            assert_close(&format!("{} stress_tangent n", info.name), &n2, &want_n, 1e-13);
+            assert_close(
+                &format!("{} stress_tangent n", info.name),
+                &n2,
+                &want_n,
+                1e-13,
+            );
             assert_close(&format!("{} tangent", info.name), &t, &want_t, 1e-13);
             if info.dynamic {
                 let ni = info.inertia_jets.len();
@@ -143,9 +149,24 @@ fn kernels_agree_with_cas_eval() {
                 let mut g = vec![0.0; info.gyro_pattern.len()];
                 let mut s = vec![0.0; info.inertia_stiffness_pattern.len()];
                 k.inertia(&qd, &qv, &qa, &c, &mut f, &mut m, &mut g, &mut s);
-                assert_close(&format!("{} f", info.name), &f, &eval_all(&src.inertia, &env), 1e-13);
-                assert_close(&format!("{} mass", info.name), &m, &eval_all(&src.mass.exprs, &env), 1e-13);
-                assert_close(&format!("{} gyro", info.name), &g, &eval_all(&src.gyro.exprs, &env), 1e-13);
+                assert_close(
+                    &format!("{} f", info.name),
+                    &f,
+                    &eval_all(&src.inertia, &env),
+                    1e-13,
+                );
+                assert_close(
+                    &format!("{} mass", info.name),
+                    &m,
+                    &eval_all(&src.mass.exprs, &env),
+                    1e-13,
+                );
+                assert_close(
+                    &format!("{} gyro", info.name),
+                    &g,
+                    &eval_all(&src.gyro.exprs, &env),
+                    1e-13,
+                );
                 assert_close(
                     &format!("{} stiffness", info.name),
                     &s,
@@ -218,12 +239,22 @@ fn derivatives_match_central_differences() {
                     (f, m, g, s)
                 };
                 let (_, m, g, s) = run(&qd, &qv, &qa);
-                check_fd(&format!("{} mass", info.name), &qa, ni, info.mass_pattern, &m, &|x| {
-                    run(&qd, &qv, x).0
-                });
-                check_fd(&format!("{} gyro", info.name), &qv, ni, info.gyro_pattern, &g, &|x| {
-                    run(&qd, x, &qa).0
-                });
+                check_fd(
+                    &format!("{} mass", info.name),
+                    &qa,
+                    ni,
+                    info.mass_pattern,
+                    &m,
+                    &|x| run(&qd, &qv, x).0,
+                );
+                check_fd(
+                    &format!("{} gyro", info.name),
+                    &qv,
+                    ni,
+                    info.gyro_pattern,
+                    &g,
+                    &|x| run(&qd, x, &qa).0,
+                );
                 check_fd(
                     &format!("{} stiffness", info.name),
                     &qd,
@@ -273,7 +304,10 @@ fn naive_and_enhanced_differ_exactly_in_terms_14() {
             let diff = a[j] - b[j];
             let tol = 1e-13 * a[j].abs().max(b[j].abs()).max(1e-300);
             if j == 2 || j == 4 {
-                assert!((diff - want).abs() <= 1e-12 * want.abs().max(a[j].abs()), "N_{j}: {diff:e} vs {want:e}");
+                assert!(
+                    (diff - want).abs() <= 1e-12 * want.abs().max(a[j].abs()),
+                    "N_{j}: {diff:e} vs {want:e}"
+                );
             } else {
                 assert!(diff.abs() <= tol, "N_{j} differs: {diff:e}");
             }
@@ -286,10 +320,17 @@ fn enhanced_3d_static_targets() {
     let i = kernel("enhanced_3d_static").info();
     assert_eq!(i.ops_after.transcendental, 0);
     assert_eq!(i.ops_after.sqrts, 0);
-    assert_eq!(i.tangent_pattern.len(), 21, "structural non-zeros of the tangent");
+    assert_eq!(
+        i.tangent_pattern.len(),
+        21,
+        "structural non-zeros of the tangent"
+    );
     let ops = i.ops_after.adds + i.ops_after.muls + i.ops_after.divs;
     assert!(ops < i.ops_before.adds + i.ops_before.muls + i.ops_before.divs);
     assert!(ops <= 100, "enhanced 3d static stress+tangent: {ops} ops");
     // The aliases resolve.
-    assert_eq!(kernel("naive_planar_static").info().name, "enhanced_planar_static");
+    assert_eq!(
+        kernel("naive_planar_static").info().name,
+        "enhanced_planar_static"
+    );
 }

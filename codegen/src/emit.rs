@@ -176,7 +176,9 @@ pub fn function(
                 quote!(f64::powf(#ea, #ek))
             }
             Op::Prod(..) => {
-                return Err(Error::Emit("unexpanded product (Builder::finish expands them)".into()))
+                return Err(Error::Emit(
+                    "unexpanded product (Builder::finish expands them)".into(),
+                ))
             }
             Op::Call(f, xs) => {
                 let a: Vec<TokenStream> = xs.iter().map(e).collect();

@@ -85,12 +85,16 @@ impl Config {
         let inertia = list("inertia")?;
         for t in &theories {
             theory_of(t).ok_or_else(|| {
-                Error::Config(format!("[kernels].theories: unknown theory `{t}` (enhanced, naive, linear, exact)"))
+                Error::Config(format!(
+                    "[kernels].theories: unknown theory `{t}` (enhanced, naive, linear, exact)"
+                ))
             })?;
         }
         for f in &fields {
             fields_of(f).ok_or_else(|| {
-                Error::Config(format!("[kernels].fields: unknown field set `{f}` (3d, planar)"))
+                Error::Config(format!(
+                    "[kernels].fields: unknown field set `{f}` (3d, planar)"
+                ))
             })?;
         }
         for i in &inertia {
@@ -106,9 +110,9 @@ impl Config {
                 .as_table()
                 .ok_or_else(|| Error::Config("[exclude]: expected a table".into()))?;
             for (name, why) in ex {
-                let why = why
-                    .as_str()
-                    .ok_or_else(|| Error::Config(format!("[exclude].{name}: expected a reason string")))?;
+                let why = why.as_str().ok_or_else(|| {
+                    Error::Config(format!("[exclude].{name}: expected a reason string"))
+                })?;
                 excluded.push((name.clone(), why.to_string()));
             }
         }
@@ -181,10 +185,22 @@ pub struct Kernel {
 }
 
 fn section_bindings() -> Vec<(enbeam_derive::cas::Symbol, Binding)> {
-    [("E", "e"), ("G", "g"), ("A", "a"), ("Iy", "iy"), ("Iz", "iz"), ("rho", "rho")]
-        .into_iter()
-        .map(|(s, f)| (enbeam_derive::cas::Symbol::new(s), Binding::Input(Input::Section(f))))
-        .collect()
+    [
+        ("E", "e"),
+        ("G", "g"),
+        ("A", "a"),
+        ("Iy", "iy"),
+        ("Iz", "iz"),
+        ("rho", "rho"),
+    ]
+    .into_iter()
+    .map(|(s, f)| {
+        (
+            enbeam_derive::cas::Symbol::new(s),
+            Binding::Input(Input::Section(f)),
+        )
+    })
+    .collect()
 }
 
 fn stress_bindings(jets: &[&str]) -> Vec<(enbeam_derive::cas::Symbol, Binding)> {
@@ -193,7 +209,11 @@ fn stress_bindings(jets: &[&str]) -> Vec<(enbeam_derive::cas::Symbol, Binding)> 
         let i = Input::Q(k as u8);
         b.push((
             jet_symbol(n),
-            if *n == "u1" { Binding::OnePlus(i) } else { Binding::Input(i) },
+            if *n == "u1" {
+                Binding::OnePlus(i)
+            } else {
+                Binding::Input(i)
+            },
         ));
     }
     b
@@ -354,7 +374,11 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
     ctx.insert("aliases", &k.aliases);
     ctx.insert("hash", &src.source_hash);
     let mut rows = vec![
-        ("stress".to_string(), counts_text(&k.before[0]), counts_text(&k.after[0])),
+        (
+            "stress".to_string(),
+            counts_text(&k.before[0]),
+            counts_text(&k.after[0]),
+        ),
         (
             "stress + tangent".to_string(),
             counts_text(&k.before[1]),
@@ -362,7 +386,11 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
         ),
     ];
     if v.dynamic {
-        rows.push(("inertia".into(), counts_text(&k.before[2]), counts_text(&k.after[2])));
+        rows.push((
+            "inertia".into(),
+            counts_text(&k.before[2]),
+            counts_text(&k.after[2]),
+        ));
     }
     ctx.insert("rows", &rows);
     ctx.insert("tangent_nnz", &src.tangent.pattern.len());
@@ -376,8 +404,16 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
 
     // Functions.
     let (qa, sec) = (arr(nj), quote!(&SectionConstants));
-    let q_param = || Param { name: "q", ty: quote!(&#qa), role: Role::Q };
-    let c_param = || Param { name: "c", ty: sec.clone(), role: Role::Section };
+    let q_param = || Param {
+        name: "q",
+        ty: quote!(&#qa),
+        role: Role::Q,
+    };
+    let c_param = || Param {
+        name: "c",
+        ty: sec.clone(),
+        role: Role::Section,
+    };
     let nt = src.tangent.pattern.len();
     let (n_ty, t_ty) = (arr(nj), arr(nt));
     let stress_fn = emit::function(
@@ -386,7 +422,11 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
         &[
             q_param(),
             c_param(),
-            Param { name: "n", ty: quote!(&mut #n_ty), role: Role::Out },
+            Param {
+                name: "n",
+                ty: quote!(&mut #n_ty),
+                role: Role::Out,
+            },
         ],
         &k.stress,
         &names,
@@ -398,8 +438,16 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
         &[
             q_param(),
             c_param(),
-            Param { name: "n", ty: quote!(&mut #n_ty), role: Role::Out },
-            Param { name: "t", ty: quote!(&mut #t_ty), role: Role::Out },
+            Param {
+                name: "n",
+                ty: quote!(&mut #n_ty),
+                role: Role::Out,
+            },
+            Param {
+                name: "t",
+                ty: quote!(&mut #t_ty),
+                role: Role::Out,
+            },
         ],
         &k.stress_tangent,
         &names,
@@ -428,14 +476,42 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
             " Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` \
              (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).",
             &[
-                Param { name: "qd", ty: quote!(&#ia), role: Role::Qd },
-                Param { name: "qv", ty: quote!(&#ia), role: Role::Qv },
-                Param { name: "qa", ty: quote!(&#ia), role: Role::Qa },
+                Param {
+                    name: "qd",
+                    ty: quote!(&#ia),
+                    role: Role::Qd,
+                },
+                Param {
+                    name: "qv",
+                    ty: quote!(&#ia),
+                    role: Role::Qv,
+                },
+                Param {
+                    name: "qa",
+                    ty: quote!(&#ia),
+                    role: Role::Qa,
+                },
                 c_param(),
-                Param { name: "f", ty: quote!(&mut #ia), role: Role::Out },
-                Param { name: "mass", ty: quote!(&mut #ma), role: Role::Out },
-                Param { name: "gyro", ty: quote!(&mut #ga), role: Role::Out },
-                Param { name: "stiffness", ty: quote!(&mut #sa), role: Role::Out },
+                Param {
+                    name: "f",
+                    ty: quote!(&mut #ia),
+                    role: Role::Out,
+                },
+                Param {
+                    name: "mass",
+                    ty: quote!(&mut #ma),
+                    role: Role::Out,
+                },
+                Param {
+                    name: "gyro",
+                    ty: quote!(&mut #ga),
+                    role: Role::Out,
+                },
+                Param {
+                    name: "stiffness",
+                    ty: quote!(&mut #sa),
+                    role: Role::Out,
+                },
             ],
             prog,
             &names,
@@ -487,7 +563,11 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
                 )
             }
         };
-        (quote!(&MASS_PATTERN), quote!(&GYRO_PATTERN), quote!(&STIFFNESS_PATTERN))
+        (
+            quote!(&MASS_PATTERN),
+            quote!(&GYRO_PATTERN),
+            quote!(&STIFFNESS_PATTERN),
+        )
     } else {
         (quote!(&[]), quote!(&[]), quote!(&[]))
     };
@@ -557,7 +637,14 @@ pub fn mod_file(kernels: &[Kernel]) -> Result<String, Error> {
             let desc = if k.aliases.is_empty() {
                 "emitted".to_string()
             } else {
-                format!("emitted, also serves {}", k.aliases.iter().map(|a| format!("`{a}`")).collect::<Vec<_>>().join(", "))
+                format!(
+                    "emitted, also serves {}",
+                    k.aliases
+                        .iter()
+                        .map(|a| format!("`{a}`"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
             };
             (k.name(), desc)
         })
@@ -618,7 +705,11 @@ pub fn generate(config: &Config) -> Result<Generated, Error> {
             ));
             derived.push((key, d));
         }
-        let d = &derived.iter().find(|d| d.0 == key).expect("derived above").1;
+        let d = &derived
+            .iter()
+            .find(|d| d.0 == key)
+            .expect("derived above")
+            .1;
         let src = KernelSource::new(v, d)?;
         let mut alias_of = None;
         for (i, (e, _)) in emitted.iter().enumerate() {
@@ -644,7 +735,10 @@ pub fn generate(config: &Config) -> Result<Generated, Error> {
     }
     let mut files = Vec::new();
     for k in &kernels {
-        files.push((format!("generated/kernels/{}.rs", k.name()), kernel_file(k)?));
+        files.push((
+            format!("generated/kernels/{}.rs", k.name()),
+            kernel_file(k)?,
+        ));
     }
     files.push(("generated/mod.rs".to_string(), mod_file(&kernels)?));
     files.sort();
@@ -689,7 +783,10 @@ impl Generated {
     /// additional top-level `(key, raw JSON value)` pairs (e.g. the build script's timings).
     pub fn report_json(&self, extra: &[(&str, String)]) -> String {
         let mut s = String::from("{\n  \"schema\": \"enbeam-build-report/1\",\n");
-        s.push_str(&format!("  \"generate_seconds\": {:.6},\n", self.total_seconds));
+        s.push_str(&format!(
+            "  \"generate_seconds\": {:.6},\n",
+            self.total_seconds
+        ));
         for (k, v) in extra {
             s.push_str(&format!("  {}: {},\n", json_str(k), v));
         }

@@ -582,7 +582,7 @@ impl Builder {
             };
             let n = n.abs();
             if n <= MAX_REPEAT {
-                out.extend(std::iter::repeat(base).take(n as usize));
+                out.extend(std::iter::repeat_n(base, n as usize));
             } else {
                 let v = self.int_pow(base, n);
                 out.push(v);
@@ -626,7 +626,11 @@ impl Builder {
         }
         flat.sort_unstable();
         let negative = coef.is_negative();
-        let mag = if negative { coef.neg().unwrap_or(coef) } else { coef };
+        let mag = if negative {
+            coef.neg().unwrap_or(coef)
+        } else {
+            coef
+        };
         let v = match flat.len() {
             0 => self.konst(mag),
             1 if mag.is_one() => flat[0],
@@ -650,7 +654,11 @@ impl Builder {
     }
 
     /// `c + sum coef_i prod(factors_i)`: common factors of all terms are multiplied once.
-    fn sum(&mut self, c: Rational, terms: Vec<(Rational, Vec<(Expr, Rational)>)>) -> Result<V, Error> {
+    fn sum(
+        &mut self,
+        c: Rational,
+        terms: Vec<(Rational, Vec<(Expr, Rational)>)>,
+    ) -> Result<V, Error> {
         if c.is_zero() && terms.len() >= 2 {
             let common: Vec<(Expr, Rational)> = terms[0]
                 .1
@@ -672,10 +680,16 @@ impl Builder {
                 .collect();
             // A common rational coefficient (other than +-1) factors out as well.
             let k0 = terms[0].0;
-            let common_coef = if terms.iter().all(|t| t.0 == k0 || t.0 == k0.neg().unwrap_or(k0))
+            let common_coef = if terms
+                .iter()
+                .all(|t| t.0 == k0 || t.0 == k0.neg().unwrap_or(k0))
                 && !(k0 == Rational::ONE || k0 == Rational::MINUS_ONE)
             {
-                Some(if k0.is_negative() { k0.neg().map_err(cerr)? } else { k0 })
+                Some(if k0.is_negative() {
+                    k0.neg().map_err(cerr)?
+                } else {
+                    k0
+                })
             } else {
                 None
             };
@@ -709,10 +723,18 @@ impl Builder {
         // Positive terms first, so that negative ones become subtractions.
         let mut order: Vec<usize> = (0..terms.len()).collect();
         order.sort_by_key(|&i| terms[i].0.is_negative());
-        let mut acc = if c.is_zero() { None } else { Some(self.konst(c)) };
+        let mut acc = if c.is_zero() {
+            None
+        } else {
+            Some(self.konst(c))
+        };
         for i in order {
             let (k, fs) = &terms[i];
-            let mag = if k.is_negative() { k.neg().map_err(cerr)? } else { *k };
+            let mag = if k.is_negative() {
+                k.neg().map_err(cerr)?
+            } else {
+                *k
+            };
             let t = self.product(mag, fs)?;
             acc = Some(match (acc, k.is_negative()) {
                 (None, false) => t,
@@ -750,6 +772,8 @@ impl Builder {
 enum Atom {
     /// The sign of a negated output product.
     Minus,
+    /// A product's rational coefficient (pairs with the factor it most often meets).
+    Coef(Rational),
     Old(V),
     Pair(u32),
 }
@@ -779,7 +803,14 @@ pub fn expand_products(prog: &Program) -> Program {
         .iter()
         .enumerate()
         .filter_map(|(v, op)| match op {
-            Op::Prod(_, xs) => Some((v, xs.iter().map(|x| Atom::Old(*x)).collect())),
+            Op::Prod(k, xs) => {
+                let mut m: Vec<Atom> = xs.iter().map(|x| Atom::Old(*x)).collect();
+                if !k.is_one() {
+                    m.push(Atom::Coef(*k));
+                }
+                m.sort_unstable();
+                Some((v, m))
+            }
             _ => None,
         })
         .collect();
@@ -790,9 +821,13 @@ pub fn expand_products(prog: &Program) -> Program {
             if let Op::Neg(x) = prog.ops[v as usize] {
                 if let Op::Prod(k, xs) = &prog.ops[x as usize] {
                     let key = n + x as usize;
-                    if k.is_one() && !prods.iter().any(|p| p.0 == key) {
+                    if !prods.iter().any(|p| p.0 == key) {
                         let mut m: Vec<Atom> = xs.iter().map(|x| Atom::Old(*x)).collect();
-                        m.push(Atom::Minus);
+                        m.push(if k.is_one() {
+                            Atom::Minus
+                        } else {
+                            Atom::Coef(k.neg().unwrap_or(*k))
+                        });
                         m.sort_unstable();
                         prods.push((key, m));
                     }
@@ -803,7 +838,7 @@ pub fn expand_products(prog: &Program) -> Program {
     let mut pairs: Vec<(Atom, Atom)> = Vec::new();
     let mut pair_const: Vec<bool> = Vec::new();
     let is_const = |a: Atom, pc: &Vec<bool>| match a {
-        Atom::Minus => true,
+        Atom::Minus | Atom::Coef(_) => true,
         Atom::Old(v) => constant[v as usize],
         Atom::Pair(i) => pc[i as usize],
     };
@@ -824,7 +859,10 @@ pub fn expand_products(prog: &Program) -> Program {
             if cnt < 2 {
                 continue;
             }
-            let score = (cnt, is_const(key.0, &pair_const) && is_const(key.1, &pair_const));
+            let score = (
+                cnt,
+                is_const(key.0, &pair_const) && is_const(key.1, &pair_const),
+            );
             if best.is_none_or(|b| score > b.1) {
                 best = Some((key, score));
             }
@@ -837,10 +875,7 @@ pub fn expand_products(prog: &Program) -> Program {
             let Some(ix) = m.iter().position(|a| *a == x) else {
                 continue;
             };
-            let iy = m
-                .iter()
-                .enumerate()
-                .position(|(i, a)| *a == y && i != ix);
+            let iy = m.iter().enumerate().position(|(i, a)| *a == y && i != ix);
             if let Some(iy) = iy {
                 let (lo, hi) = (ix.min(iy), ix.max(iy));
                 m.remove(hi);
@@ -871,8 +906,6 @@ pub fn expand_products(prog: &Program) -> Program {
     };
     let mut map = vec![0 as V; n];
     let mut pair_val: Vec<Option<V>> = vec![None; pairs.len()];
-    // The product of a `Prod`'s factors before its coefficient.
-    let mut base: HashMap<usize, V> = HashMap::new();
     fn atom_val(
         a: Atom,
         map: &[V],
@@ -883,6 +916,7 @@ pub fn expand_products(prog: &Program) -> Program {
     ) -> V {
         match a {
             Atom::Minus => unreachable!("the sign is applied, never multiplied"),
+            Atom::Coef(k) => push(Op::Const(k), ops),
             Atom::Old(v) => map[v as usize],
             Atom::Pair(i) => {
                 if let Some(v) = pair_val[i as usize] {
@@ -905,17 +939,12 @@ pub fn expand_products(prog: &Program) -> Program {
     for (v, op) in prog.ops.iter().enumerate() {
         let m = |x: &V| map[*x as usize];
         let new = match op {
-            Op::Prod(k, _) => {
+            Op::Prod(..) => {
                 let atoms = &reduced[&v];
                 let mut acc = atom_val(atoms[0], &map, &pairs, &mut pair_val, &mut ops, &mut push);
                 for &a in &atoms[1..] {
                     let av = atom_val(a, &map, &pairs, &mut pair_val, &mut ops, &mut push);
                     acc = push(Op::Mul(acc, av), &mut ops);
-                }
-                base.insert(v, acc);
-                if !k.is_one() {
-                    let kc = push(Op::Const(*k), &mut ops);
-                    acc = push(Op::Mul(acc, kc), &mut ops);
                 }
                 map[v] = acc;
                 continue;
@@ -939,28 +968,27 @@ pub fn expand_products(prog: &Program) -> Program {
         for &v in &o.values {
             let mut nv = map[v as usize];
             if let Op::Neg(x) = prog.ops[v as usize] {
-                if let Op::Prod(k, _) = &prog.ops[x as usize] {
-                    if k.is_one() {
-                        let atoms = &reduced[&(n + x as usize)];
-                        let mut acc: Option<V> = None;
-                        let mut minus = false;
-                        for &a in atoms {
-                            if a == Atom::Minus {
-                                minus = true;
-                                continue;
-                            }
-                            let av = atom_val(a, &map, &pairs, &mut pair_val, &mut ops, &mut push);
-                            acc = Some(match acc {
-                                None => av,
-                                Some(y) => push(Op::Mul(y, av), &mut ops),
-                            });
+                if let Op::Prod(..) = &prog.ops[x as usize] {
+                    let atoms = &reduced[&(n + x as usize)];
+                    let mut acc: Option<V> = None;
+                    let mut minus = false;
+                    for &a in atoms {
+                        if a == Atom::Minus {
+                            minus = true;
+                            continue;
                         }
-                        let acc = acc.expect("a product has factors");
-                        nv = if minus { push(Op::Neg(acc), &mut ops) } else { acc };
-                    } else {
-                        let kc = push(Op::Const(k.neg().unwrap_or(*k)), &mut ops);
-                        nv = push(Op::Mul(base[&(x as usize)], kc), &mut ops);
+                        let av = atom_val(a, &map, &pairs, &mut pair_val, &mut ops, &mut push);
+                        acc = Some(match acc {
+                            None => av,
+                            Some(y) => push(Op::Mul(y, av), &mut ops),
+                        });
                     }
+                    let acc = acc.expect("a product has factors");
+                    nv = if minus {
+                        push(Op::Neg(acc), &mut ops)
+                    } else {
+                        acc
+                    };
                 }
             }
             values.push(nv);

@@ -32,7 +32,12 @@ impl Variant {
 }
 
 /// Every theory, in canonical order.
-pub const THEORIES: [Theory; 4] = [Theory::Enhanced, Theory::Naive, Theory::Linear, Theory::Exact];
+pub const THEORIES: [Theory; 4] = [
+    Theory::Enhanced,
+    Theory::Naive,
+    Theory::Linear,
+    Theory::Exact,
+];
 /// Every field set, in canonical order.
 pub const FIELDS: [Fields; 2] = [Fields::Spatial, Fields::Planar];
 
@@ -102,7 +107,9 @@ pub fn probe(e: Expr) -> Option<f64> {
         let h = fnv1a(s.name().as_bytes(), 0xcbf2_9ce4_8422_2325);
         Some(0.3 + (h >> 11) as f64 / (1u64 << 53) as f64)
     };
-    enbeam_derive::cas::eval::eval_f64(e, &env).ok().filter(|x| x.is_finite())
+    enbeam_derive::cas::eval::eval_f64(e, &env)
+        .ok()
+        .filter(|x| x.is_finite())
 }
 
 /// Whether `e` is identically zero: structurally, or by the CAS's zero test. A cheap
@@ -204,7 +211,8 @@ impl KernelSource {
     pub fn new(variant: Variant, d: &Derived) -> Result<KernelSource, Error> {
         let jets = stress_jets(variant.fields).to_vec();
         let tangent = d.tangent.clone();
-        let mut named: Vec<(&str, Expr)> = jets.iter().copied().zip(d.stress.iter().copied()).collect();
+        let mut named: Vec<(&str, Expr)> =
+            jets.iter().copied().zip(d.stress.iter().copied()).collect();
         let (mut ij, mut inertia) = (Vec::new(), Vec::new());
         let (mut mass, mut gyro, mut stiffness) = Default::default();
         if variant.dynamic {

@@ -109,13 +109,13 @@ pub fn stress_tangent(
     let t7 = t0 - t6;
     let t8 = e * t4;
     let t9 = t2 * t8;
-    let t10 = t1 * t6;
-    let t11 = t10 * 3.0;
+    let t10 = t1 * 3.0;
+    let t11 = t6 * t10;
     let t12 = a + t11;
-    let t13 = u2 * t1;
-    let t14 = t9 * t13;
+    let t13 = t9 * 3.0;
+    let t14 = u2 * t1;
     let t15 = -t9;
-    let t16 = t8 * t13;
+    let t16 = t8 * t14;
     let t17 = t9 * -2.0;
     n[0] = e * t7;
     n[1] = 0.0;
@@ -123,7 +123,7 @@ pub fn stress_tangent(
     n[3] = v2 * t8;
     t[0] = e * t12;
     t[1] = t17;
-    t[2] = 3.0 * t14;
+    t[2] = t13 * t14;
     t[3] = t15;
     t[4] = -t16;
     t[5] = t17;

@@ -12,8 +12,8 @@
 //! | function | before | after |
 //! |---|---|---|
 //! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 35 = 8 + 26 + 1 + 0 + 0 |
-//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 73 = 15 + 57 + 1 + 0 + 0 |
-//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 76 = 16 + 59 + 1 + 0 + 0 |
+//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 72 = 15 + 56 + 1 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 71 = 16 + 54 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
@@ -94,84 +94,79 @@ pub fn inertia(
     let t0 = a * rho;
     let t1 = 1.0 / p;
     let t2 = u1_t * t1;
-    let t3 = v1_t * t2;
-    let t4 = t3 * 2.0;
+    let t3 = v1_t * 2.0;
+    let t4 = t2 * t3;
     let t5 = t4 - v1_tt;
-    let t6 = w1_t * g0_t;
-    let t7 = 2.0 * t6;
+    let t6 = w1_t * 2.0;
+    let t7 = g0_t * t6;
     let t8 = t5 - t7;
     let t9 = t1 * t1;
     let t10 = rho * t9;
     let t11 = iz * t10;
     let t12 = t8 * t11;
-    let t13 = v1_t * g0_t;
-    let t14 = 2.0 * t13;
-    let t15 = w1_t * t2;
-    let t16 = 2.0 * t15;
-    let t17 = t14 + t16;
-    let t18 = t17 - w1_tt;
-    let t19 = iy * t10;
-    let t20 = t18 * t19;
-    let t21 = iz * g0_tt;
-    let t22 = v1_t * w1_t;
-    let t23 = t9 * t22;
-    let t24 = 2.0 * t23;
-    let t25 = g0_tt + t24;
-    let t26 = iy * t25;
-    let t27 = t21 + t26;
-    let t28 = iy + iz;
-    let t29 = v1_t * t1;
-    let t30 = t11 * t29;
-    let t31 = t2 * t11;
-    let t32 = g0_t * t11;
-    let t33 = w1_t * t11;
-    let t34 = w1_t * t19;
-    let t35 = t1 * t34;
-    let t36 = g0_t * t19;
-    let t37 = t2 * t19;
-    let t38 = v1_t * t19;
-    let t39 = t8 * t9;
-    let t40 = v1_tt + t7;
-    let t41 = t3 * 4.0;
-    let t42 = t40 - t41;
-    let t43 = t9 * t42;
-    let t44 = t39 - t43;
-    let t45 = iz * t44;
-    let t46 = rho * t1;
-    let t47 = t9 * t18;
-    let t48 = w1_tt - t14;
-    let t49 = t15 * 4.0;
-    let t50 = t48 - t49;
-    let t51 = t9 * t50;
-    let t52 = t47 - t51;
-    let t53 = iy * t52;
-    let t54 = t29 * t34;
+    let t13 = g0_t * t3;
+    let t14 = t2 * t6;
+    let t15 = t13 + t14;
+    let t16 = t15 - w1_tt;
+    let t17 = iy * t10;
+    let t18 = t16 * t17;
+    let t19 = iz * g0_tt;
+    let t20 = v1_t * t9;
+    let t21 = t6 * t20;
+    let t22 = g0_tt + t21;
+    let t23 = iy * t22;
+    let t24 = t19 + t23;
+    let t25 = iy + iz;
+    let t26 = g0_t * 2.0;
+    let t27 = t8 * t9;
+    let t28 = v1_tt + t7;
+    let t29 = v1_t * 4.0;
+    let t30 = t2 * t29;
+    let t31 = t28 - t30;
+    let t32 = t9 * t31;
+    let t33 = t27 - t32;
+    let t34 = iz * t33;
+    let t35 = rho * t1;
+    let t36 = t9 * t16;
+    let t37 = w1_tt - t13;
+    let t38 = w1_t * 4.0;
+    let t39 = t2 * t38;
+    let t40 = t37 - t39;
+    let t41 = t9 * t40;
+    let t42 = t36 - t41;
+    let t43 = iy * t42;
+    let t44 = v1_t * t1;
+    let t45 = t17 * t44;
+    let t46 = t11 * -2.0;
+    let t47 = w1_t * t1;
+    let t48 = t17 * -2.0;
+    let t49 = w1_t * -4.0;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
     f[3] = 0.0;
     f[4] = -t12;
-    f[5] = -t20;
-    f[6] = rho * t27;
+    f[5] = -t18;
+    f[6] = rho * t24;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
     mass[3] = t11;
-    mass[4] = t19;
-    mass[5] = rho * t28;
-    gyro[0] = t30 * -2.0;
-    gyro[1] = t31 * -2.0;
-    gyro[2] = 2.0 * t32;
-    gyro[3] = 2.0 * t33;
-    gyro[4] = t35 * -2.0;
-    gyro[5] = t36 * -2.0;
-    gyro[6] = t37 * -2.0;
-    gyro[7] = t38 * -2.0;
-    gyro[8] = 2.0 * t34;
-    gyro[9] = 2.0 * t38;
-    stiffness[0] = t45 * t46;
-    stiffness[1] = t46 * t53;
-    stiffness[2] = t54 * -4.0;
+    mass[4] = t17;
+    mass[5] = rho * t25;
+    gyro[0] = t44 * t46;
+    gyro[1] = t2 * t46;
+    gyro[2] = t11 * t26;
+    gyro[3] = t6 * t11;
+    gyro[4] = t47 * t48;
+    gyro[5] = g0_t * t48;
+    gyro[6] = t2 * t48;
+    gyro[7] = v1_t * t48;
+    gyro[8] = t6 * t17;
+    gyro[9] = t3 * t17;
+    stiffness[0] = t34 * t35;
+    stiffness[1] = t35 * t43;
+    stiffness[2] = t45 * t49;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -195,7 +190,7 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     ops_after: OpCounts {
         adds: 15u32,
-        muls: 57u32,
+        muls: 56u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -281,46 +276,46 @@ pub fn stress_tangent(
     let t6 = t3 * t5;
     let t7 = t0 - t6;
     let t8 = iy * w2;
-    let t9 = w2 * t3;
-    let t10 = t8 * t9;
+    let t9 = w2 * t8;
+    let t10 = t3 * t9;
     let t11 = t7 - t10;
     let t12 = e * t2;
     let t13 = t1 * t12;
     let t14 = u2 * t13;
     let t15 = t4 * t14;
     let t16 = g * g1;
-    let t17 = iy * v2;
-    let t18 = t16 * t17;
+    let t17 = iy * t16;
+    let t18 = v2 * t17;
     let t19 = t4 * t16;
     let t20 = t18 + t19;
-    let t21 = t1 * t8;
-    let t22 = e * u2;
-    let t23 = t21 * t22;
+    let t21 = e * u2;
+    let t22 = t8 * t21;
+    let t23 = t1 * t22;
     let t24 = t20 - t23;
     let t25 = iz - iy;
     let t26 = t12 * t25;
-    let t27 = v2 * w2;
+    let t27 = v2 * t26;
     let t28 = iy + iz;
     let t29 = t16 * t28;
-    let t30 = t1 * t6;
-    let t31 = t30 * 3.0;
-    let t32 = a + t31;
-    let t33 = t9 * t21;
-    let t34 = 3.0 * t33;
-    let t35 = t32 + t34;
+    let t30 = t1 * 3.0;
+    let t31 = t3 * t30;
+    let t32 = t5 * t31;
+    let t33 = a + t32;
+    let t34 = t9 * t31;
+    let t35 = t33 + t34;
     let t36 = t4 * t13;
     let t37 = t8 * t13;
-    let t38 = t1 * t15;
-    let t39 = t23 * 3.0;
-    let t40 = t18 * 2.0;
-    let t41 = t39 - t40;
+    let t38 = t22 * t30;
+    let t39 = v2 * 2.0;
+    let t40 = t17 * t39;
+    let t41 = t38 - t40;
     let t42 = t19 * 2.0;
     let t43 = t41 - t42;
     let t44 = v2 * t2;
     let t45 = g * t28;
     let t46 = iy - iz;
-    let t47 = t13 * t46;
-    let t48 = t27 * t47;
+    let t47 = w2 * t46;
+    let t48 = t13 * t47;
     let t49 = -t14;
     let t50 = t36 * -2.0;
     let t51 = t37 * -2.0;
@@ -330,12 +325,12 @@ pub fn stress_tangent(
     n[3] = t4 * t12;
     n[4] = t2 * t24;
     n[5] = t8 * t12;
-    n[6] = t26 * t27;
+    n[6] = w2 * t27;
     n[7] = t29;
     t[0] = e * t35;
     t[1] = t50;
     t[2] = t51;
-    t[3] = 3.0 * t38;
+    t[3] = t15 * t30;
     t[4] = -t36;
     t[5] = iz * t49;
     t[6] = t50;
@@ -347,9 +342,9 @@ pub fn stress_tangent(
     t[12] = t44 * t45;
     t[13] = t51;
     t[14] = iy * t12;
-    t[15] = 2.0 * t48;
+    t[15] = t39 * t48;
     t[16] = w2 * t26;
-    t[17] = v2 * t26;
+    t[17] = t27;
     t[18] = t45;
 }
 /// The kernel as a [`PointKernel`].

@@ -12,7 +12,7 @@
 //! | function | before | after |
 //! |---|---|---|
 //! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 35 = 8 + 26 + 1 + 0 + 0 |
-//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 73 = 15 + 57 + 1 + 0 + 0 |
+//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 72 = 15 + 56 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 
@@ -63,7 +63,7 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     ops_after: OpCounts {
         adds: 15u32,
-        muls: 57u32,
+        muls: 56u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -149,46 +149,46 @@ pub fn stress_tangent(
     let t6 = t3 * t5;
     let t7 = t0 - t6;
     let t8 = iy * w2;
-    let t9 = w2 * t3;
-    let t10 = t8 * t9;
+    let t9 = w2 * t8;
+    let t10 = t3 * t9;
     let t11 = t7 - t10;
     let t12 = e * t2;
     let t13 = t1 * t12;
     let t14 = u2 * t13;
     let t15 = t4 * t14;
     let t16 = g * g1;
-    let t17 = iy * v2;
-    let t18 = t16 * t17;
+    let t17 = iy * t16;
+    let t18 = v2 * t17;
     let t19 = t4 * t16;
     let t20 = t18 + t19;
-    let t21 = t1 * t8;
-    let t22 = e * u2;
-    let t23 = t21 * t22;
+    let t21 = e * u2;
+    let t22 = t8 * t21;
+    let t23 = t1 * t22;
     let t24 = t20 - t23;
     let t25 = iz - iy;
     let t26 = t12 * t25;
-    let t27 = v2 * w2;
+    let t27 = v2 * t26;
     let t28 = iy + iz;
     let t29 = t16 * t28;
-    let t30 = t1 * t6;
-    let t31 = t30 * 3.0;
-    let t32 = a + t31;
-    let t33 = t9 * t21;
-    let t34 = 3.0 * t33;
-    let t35 = t32 + t34;
+    let t30 = t1 * 3.0;
+    let t31 = t3 * t30;
+    let t32 = t5 * t31;
+    let t33 = a + t32;
+    let t34 = t9 * t31;
+    let t35 = t33 + t34;
     let t36 = t4 * t13;
     let t37 = t8 * t13;
-    let t38 = t1 * t15;
-    let t39 = t23 * 3.0;
-    let t40 = t18 * 2.0;
-    let t41 = t39 - t40;
+    let t38 = t22 * t30;
+    let t39 = v2 * 2.0;
+    let t40 = t17 * t39;
+    let t41 = t38 - t40;
     let t42 = t19 * 2.0;
     let t43 = t41 - t42;
     let t44 = v2 * t2;
     let t45 = g * t28;
     let t46 = iy - iz;
-    let t47 = t13 * t46;
-    let t48 = t27 * t47;
+    let t47 = w2 * t46;
+    let t48 = t13 * t47;
     let t49 = -t14;
     let t50 = t36 * -2.0;
     let t51 = t37 * -2.0;
@@ -198,12 +198,12 @@ pub fn stress_tangent(
     n[3] = t4 * t12;
     n[4] = t2 * t24;
     n[5] = t8 * t12;
-    n[6] = t26 * t27;
+    n[6] = w2 * t27;
     n[7] = t29;
     t[0] = e * t35;
     t[1] = t50;
     t[2] = t51;
-    t[3] = 3.0 * t38;
+    t[3] = t15 * t30;
     t[4] = -t36;
     t[5] = iz * t49;
     t[6] = t50;
@@ -215,9 +215,9 @@ pub fn stress_tangent(
     t[12] = t44 * t45;
     t[13] = t51;
     t[14] = iy * t12;
-    t[15] = 2.0 * t48;
+    t[15] = t39 * t48;
     t[16] = w2 * t26;
-    t[17] = v2 * t26;
+    t[17] = t27;
     t[18] = t45;
 }
 /// The kernel as a [`PointKernel`].
