@@ -741,6 +741,16 @@ pub fn generate(config: &Config) -> Result<Generated, Error> {
         ));
     }
     files.push(("generated/mod.rs".to_string(), mod_file(&kernels)?));
+    let t = Instant::now();
+    files.push((
+        "generated/equations.json".to_string(),
+        enbeam_derive::beam::equations_json(),
+    ));
+    files.push((
+        "generated/equations.tex".to_string(),
+        enbeam_derive::beam::equations_latex(),
+    ));
+    derive_seconds.push(("equations".to_string(), t.elapsed().as_secs_f64()));
     files.sort();
     Ok(Generated {
         files,
