@@ -720,6 +720,51 @@ impl Builder {
                 return Ok(self.prod_of(Rational::ONE, vec![outer, inner]));
             }
         }
+        // Partial factoring: the factor shared by the most terms (at least two, not all)
+        // groups them, `f a + f b + c = f (a + b) + c`, and the rest recurses.
+        if terms.len() >= 3 {
+            let mut best: Option<(usize, Expr, bool)> = None;
+            let mut candidates: Vec<(Expr, bool)> = Vec::new();
+            for (_, fs) in &terms {
+                for &(b, k) in fs {
+                    if k.is_integer() && !candidates.contains(&(b, k.is_negative())) {
+                        candidates.push((b, k.is_negative()));
+                    }
+                }
+            }
+            for (b, neg) in candidates {
+                let cnt = terms
+                    .iter()
+                    .filter(|(_, fs)| {
+                        fs.iter()
+                            .any(|&(x, k)| x == b && k.is_integer() && k.is_negative() == neg)
+                    })
+                    .count();
+                if cnt >= 2 && cnt < terms.len() {
+                    let better = match best {
+                        None => true,
+                        Some((bc, bb, _)) => {
+                            cnt > bc
+                                || (cnt == bc
+                                    && enbeam_derive::cas::simplify::cmp(b, bb)
+                                        == std::cmp::Ordering::Less)
+                        }
+                    };
+                    if better {
+                        best = Some((cnt, b, neg));
+                    }
+                }
+            }
+            if let Some((_, b, neg)) = best {
+                let (group, rest): (Vec<_>, Vec<_>) = terms.into_iter().partition(|(_, fs)| {
+                    fs.iter()
+                        .any(|&(x, k)| x == b && k.is_integer() && k.is_negative() == neg)
+                });
+                let gv = self.sum(Rational::ZERO, group)?;
+                let rv = self.sum(c, rest)?;
+                return Ok(self.mk(Op::Add(rv, gv)));
+            }
+        }
         // Positive terms first, so that negative ones become subtractions.
         let mut order: Vec<usize> = (0..terms.len()).collect();
         order.sort_by_key(|&i| terms[i].0.is_negative());

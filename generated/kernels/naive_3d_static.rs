@@ -11,8 +11,8 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 35 = 8 + 26 + 1 + 0 + 0 |
-//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 72 = 15 + 56 + 1 + 0 + 0 |
+//! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 31 = 7 + 23 + 1 + 0 + 0 |
+//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 62 = 12 + 49 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 
@@ -62,8 +62,8 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 15u32,
-        muls: 56u32,
+        adds: 12u32,
+        muls: 49u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -84,42 +84,39 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = a * u1;
-    let t1 = 1.0 / p;
-    let t2 = iz * v2;
-    let t3 = v2 * t2;
-    let t4 = t1 * t1;
-    let t5 = t1 * t4;
-    let t6 = t3 * t5;
-    let t7 = t0 - t6;
-    let t8 = iy * w2;
-    let t9 = w2 * t8;
-    let t10 = t5 * t9;
-    let t11 = t7 - t10;
-    let t12 = u2 * t1;
-    let t13 = e * t4;
-    let t14 = t2 * t13;
-    let t15 = t12 * t14;
-    let t16 = iy * v2;
-    let t17 = g * g1;
-    let t18 = t16 * t17;
-    let t19 = t2 * t17;
-    let t20 = t18 + t19;
-    let t21 = e * t8;
-    let t22 = t12 * t21;
-    let t23 = t20 - t22;
-    let t24 = iz - iy;
-    let t25 = v2 * w2;
-    let t26 = t24 * t25;
-    let t27 = iy + iz;
-    n[0] = e * t11;
+    let t0 = iz * v2;
+    let t1 = v2 * t0;
+    let t2 = iy * w2;
+    let t3 = w2 * t2;
+    let t4 = t1 + t3;
+    let t5 = 1.0 / p;
+    let t6 = t4 * t5;
+    let t7 = t5 * t5;
+    let t8 = t6 * t7;
+    let t9 = a * u1;
+    let t10 = t9 - t8;
+    let t11 = u2 * t5;
+    let t12 = e * t7;
+    let t13 = t0 * t12;
+    let t14 = t11 * t13;
+    let t15 = iy + iz;
+    let t16 = g * t15;
+    let t17 = g1 * t16;
+    let t18 = v2 * t17;
+    let t19 = e * t2;
+    let t20 = t11 * t19;
+    let t21 = t18 - t20;
+    let t22 = iz - iy;
+    let t23 = v2 * w2;
+    let t24 = t22 * t23;
+    n[0] = e * t10;
     n[1] = 0.0;
-    n[2] = -t15;
-    n[3] = t14;
-    n[4] = t4 * t23;
-    n[5] = t8 * t13;
-    n[6] = t13 * t26;
-    n[7] = t17 * t27;
+    n[2] = -t14;
+    n[3] = t13;
+    n[4] = t7 * t21;
+    n[5] = t2 * t12;
+    n[6] = t12 * t24;
+    n[7] = t17;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -140,85 +137,75 @@ pub fn stress_tangent(
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = a * u1;
-    let t1 = 1.0 / p;
-    let t2 = t1 * t1;
-    let t3 = t1 * t2;
-    let t4 = iz * v2;
-    let t5 = v2 * t4;
-    let t6 = t3 * t5;
-    let t7 = t0 - t6;
-    let t8 = iy * w2;
-    let t9 = w2 * t8;
-    let t10 = t3 * t9;
-    let t11 = t7 - t10;
-    let t12 = e * t2;
-    let t13 = t1 * t12;
-    let t14 = u2 * t13;
-    let t15 = t4 * t14;
-    let t16 = g * g1;
-    let t17 = iy * t16;
+    let t0 = iz * v2;
+    let t1 = v2 * t0;
+    let t2 = iy * w2;
+    let t3 = w2 * t2;
+    let t4 = t1 + t3;
+    let t5 = 1.0 / p;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = t4 * t7;
+    let t9 = a * u1;
+    let t10 = t9 - t8;
+    let t11 = e * t6;
+    let t12 = t5 * t11;
+    let t13 = u2 * t12;
+    let t14 = t0 * t13;
+    let t15 = iy + iz;
+    let t16 = g * t15;
+    let t17 = g1 * t16;
     let t18 = v2 * t17;
-    let t19 = t4 * t16;
-    let t20 = t18 + t19;
-    let t21 = e * u2;
-    let t22 = t8 * t21;
-    let t23 = t1 * t22;
-    let t24 = t20 - t23;
-    let t25 = iz - iy;
-    let t26 = t12 * t25;
-    let t27 = v2 * t26;
-    let t28 = iy + iz;
-    let t29 = t16 * t28;
-    let t30 = t1 * 3.0;
-    let t31 = t3 * t30;
-    let t32 = t5 * t31;
-    let t33 = a + t32;
-    let t34 = t9 * t31;
-    let t35 = t33 + t34;
-    let t36 = t4 * t13;
-    let t37 = t8 * t13;
-    let t38 = t22 * t30;
-    let t39 = v2 * 2.0;
-    let t40 = t17 * t39;
-    let t41 = t38 - t40;
-    let t42 = t19 * 2.0;
-    let t43 = t41 - t42;
-    let t44 = v2 * t2;
-    let t45 = g * t28;
-    let t46 = iy - iz;
-    let t47 = w2 * t46;
-    let t48 = t13 * t47;
-    let t49 = -t14;
-    let t50 = t36 * -2.0;
-    let t51 = t37 * -2.0;
-    n[0] = e * t11;
+    let t19 = e * u2;
+    let t20 = t2 * t19;
+    let t21 = t5 * t20;
+    let t22 = t18 - t21;
+    let t23 = iz - iy;
+    let t24 = t11 * t23;
+    let t25 = v2 * t24;
+    let t26 = t5 * 3.0;
+    let t27 = t8 * t26;
+    let t28 = a + t27;
+    let t29 = t0 * t12;
+    let t30 = t2 * t12;
+    let t31 = v2 * 2.0;
+    let t32 = t17 * t31;
+    let t33 = t20 * t26;
+    let t34 = t33 - t32;
+    let t35 = v2 * t6;
+    let t36 = iy - iz;
+    let t37 = w2 * t36;
+    let t38 = t12 * t37;
+    let t39 = -t13;
+    let t40 = t29 * -2.0;
+    let t41 = t30 * -2.0;
+    n[0] = e * t10;
     n[1] = 0.0;
-    n[2] = t4 * t49;
-    n[3] = t4 * t12;
-    n[4] = t2 * t24;
-    n[5] = t8 * t12;
-    n[6] = w2 * t27;
-    n[7] = t29;
-    t[0] = e * t35;
-    t[1] = t50;
-    t[2] = t51;
-    t[3] = t15 * t30;
-    t[4] = -t36;
-    t[5] = iz * t49;
-    t[6] = t50;
-    t[7] = iz * t12;
-    t[8] = t3 * t43;
-    t[9] = -t37;
-    t[10] = t2 * t29;
-    t[11] = iy * t49;
-    t[12] = t44 * t45;
-    t[13] = t51;
-    t[14] = iy * t12;
-    t[15] = t39 * t48;
-    t[16] = w2 * t26;
-    t[17] = t27;
-    t[18] = t45;
+    n[2] = t0 * t39;
+    n[3] = t0 * t11;
+    n[4] = t6 * t22;
+    n[5] = t2 * t11;
+    n[6] = w2 * t25;
+    n[7] = t17;
+    t[0] = e * t28;
+    t[1] = t40;
+    t[2] = t41;
+    t[3] = t14 * t26;
+    t[4] = -t29;
+    t[5] = iz * t39;
+    t[6] = t40;
+    t[7] = iz * t11;
+    t[8] = t7 * t34;
+    t[9] = -t30;
+    t[10] = t6 * t17;
+    t[11] = iy * t39;
+    t[12] = t16 * t35;
+    t[13] = t41;
+    t[14] = iy * t11;
+    t[15] = t31 * t38;
+    t[16] = w2 * t24;
+    t[17] = t25;
+    t[18] = t16;
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
