@@ -22,7 +22,10 @@ fn write_if_changed(path: &Path, contents: &str) -> std::io::Result<bool> {
 fn main() {
     let t0 = Instant::now();
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
-    for p in ["build.rs", "kernels.toml", "derive", "codegen"] {
+    // `generated` too: a hand edit (or rustfmt) of an emitted file is repaired by the next
+    // build. Files are written only when their bytes change, so after a change there is one
+    // extra re-run that writes nothing, then builds are no-ops again.
+    for p in ["build.rs", "kernels.toml", "derive", "codegen", "generated"] {
         println!("cargo:rerun-if-changed={p}");
     }
     let toml = std::fs::read_to_string(root.join("kernels.toml")).expect("read kernels.toml");

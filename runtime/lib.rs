@@ -2,5 +2,8 @@
 
 pub mod kernel;
 
+// Emitted by build.rs (prettyplease-formatted, byte-checked by tests/codegen_fresh.rs):
+// rustfmt must leave it alone.
+#[rustfmt::skip]
 #[path = "../generated/mod.rs"]
 pub mod generated;

@@ -65,6 +65,8 @@ fn kernels_toml_selects_variants() {
     assert_eq!(
         names,
         [
+            "generated/equations.json",
+            "generated/equations.tex",
             "generated/kernels/linear_planar_static.rs",
             "generated/mod.rs"
         ]
