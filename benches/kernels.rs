@@ -5,11 +5,11 @@
 //! form of EQUATIONS.md (Eq. 13) as the practical limit.
 //!
 //! Run: `cargo bench --bench kernels` (figures in `codegen/BENCH_KERNELS.md`).
-//! Outputs go to one reused buffer per point and are summed into a black-boxed accumulator
-//! (the kernels' outputs are consumed, as assembly would), so 10^6 points measure the cost of
-//! streaming the jets, not of writing 10^6 tangents.
+//! Outputs go to one reused buffer per point, black-boxed after every point (so every output
+//! is computed and stored, none is dead code), so 10^6 points measure the cost of streaming
+//! the jets, not of writing 10^6 tangents.
 
-use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{black_box, criterion_group, BenchmarkId, Criterion, Throughput};
 use enbeam::generated::kernels::enhanced_3d_static as ek;
 use enbeam::generated::KERNELS;
 use enbeam::kernel::SectionConstants;
@@ -134,6 +134,8 @@ fn bench_variants(c: &mut Criterion) {
                     for q in pts.chunks_exact(nj) {
                         k.stress(q, &SECTION, &mut n);
                         acc += n[0];
+                        black_box(&mut n);
+                        black_box(&mut n);
                     }
                     black_box(acc)
                 })
@@ -145,6 +147,7 @@ fn bench_variants(c: &mut Criterion) {
                     for q in pts.chunks_exact(nj) {
                         k.stress_tangent(q, &SECTION, &mut n, &mut t);
                         acc += n[0] + t[0];
+                        black_box((&mut n, &mut t));
                     }
                     black_box(acc)
                 })
@@ -176,6 +179,7 @@ fn bench_variants(c: &mut Criterion) {
                                 &mut s,
                             );
                             acc += f[0];
+                            black_box((&mut f, &mut m, &mut g, &mut s));
                         }
                         black_box(acc)
                     })
@@ -194,6 +198,7 @@ fn bench_variants(c: &mut Criterion) {
                     for q in pts.chunks_exact(8) {
                         ek::stress_tangent(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
                         acc += n[0] + t[0];
+                        black_box((&mut n, &mut t));
                     }
                     black_box(acc)
                 })
@@ -208,6 +213,8 @@ fn bench_variants(c: &mut Criterion) {
                     for q in pts.chunks_exact(8) {
                         ek::stress(q.try_into().expect("8"), &SECTION, &mut n);
                         acc += n[0];
+                        black_box(&mut n);
+                        black_box(&mut n);
                     }
                     black_box(acc)
                 })
@@ -222,6 +229,7 @@ fn bench_variants(c: &mut Criterion) {
                     for q in pts.chunks_exact(8) {
                         closed_form(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
                         acc += n[0] + t[0];
+                        black_box((&mut n, &mut t));
                     }
                     black_box(acc)
                 })
@@ -283,9 +291,177 @@ fn bench_cas_eval(c: &mut Criterion) {
     group.finish();
 }
 
+/// Minimum over repeated batches, in ns per point: robust to other load on a shared machine
+/// (`ENBEAM_BENCH_MIN=1 cargo bench --bench kernels` prints this table and exits).
+fn min_ns(npts: usize, reps: usize, mut batch: impl FnMut() -> f64) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        black_box(batch());
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best * 1e9 / npts as f64
+}
+
+fn min_table() {
+    check_closed_form();
+    println!("| variant | function | 1e3 pts ns/pt | 1e6 pts ns/pt |");
+    println!("|---|---|---|---|");
+    let sizes = [(1_000usize, 3000usize), (1_000_000usize, 7usize)];
+    let row = |label: &str, f: &dyn Fn(&[f64]) -> f64, dim: usize, skip_big: bool| {
+        let mut cells = Vec::new();
+        for &(npts, reps) in &sizes {
+            if skip_big && npts > 1000 {
+                cells.push("-".to_string());
+                continue;
+            }
+            let pts = points(npts, dim, 1);
+            cells.push(format!("{:.2}", min_ns(npts, reps, || f(&pts))));
+        }
+        println!("| {label} | {} | {} |", cells[0], cells[1]);
+    };
+    row(
+        "enhanced_3d_static | stress_tangent (direct fn)",
+        &|pts| {
+            let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
+            let mut acc = 0.0;
+            for q in pts.chunks_exact(8) {
+                ek::stress_tangent(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
+                acc += n[0] + t[0];
+                black_box((&mut n, &mut t));
+            }
+            acc
+        },
+        8,
+        false,
+    );
+    row(
+        "closed form (hand-written) | stress_tangent",
+        &|pts| {
+            let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
+            let mut acc = 0.0;
+            for q in pts.chunks_exact(8) {
+                closed_form(q.try_into().expect("8"), &SECTION, &mut n, &mut t);
+                acc += n[0] + t[0];
+                black_box((&mut n, &mut t));
+            }
+            acc
+        },
+        8,
+        false,
+    );
+    row(
+        "enhanced_3d_static | stress (direct fn)",
+        &|pts| {
+            let mut n = [0.0; 8];
+            let mut acc = 0.0;
+            for q in pts.chunks_exact(8) {
+                ek::stress(q.try_into().expect("8"), &SECTION, &mut n);
+                acc += n[0];
+            }
+            acc
+        },
+        8,
+        false,
+    );
+    {
+        // The CAS's tree-walking evaluation of the same expressions (100 points).
+        let v = Variant {
+            theory: Theory::Enhanced,
+            fields: Fields::Spatial,
+            dynamic: false,
+        };
+        let src =
+            KernelSource::new(v, &derive(v.theory, v.fields).expect("derive")).expect("source");
+        let syms: Vec<Symbol> = src.jets.iter().map(|n| jet_symbol(n)).collect();
+        let consts: Vec<(Symbol, f64)> = [
+            ("E", SECTION.e),
+            ("G", SECTION.g),
+            ("A", SECTION.a),
+            ("Iy", SECTION.iy),
+            ("Iz", SECTION.iz),
+        ]
+        .iter()
+        .map(|(s, x)| (Symbol::new(s), *x))
+        .collect();
+        let pts = points(100, 8, 1);
+        for (label, exprs) in [
+            ("stress", src.stress.clone()),
+            (
+                "stress_tangent",
+                src.stress
+                    .iter()
+                    .chain(&src.tangent.exprs)
+                    .copied()
+                    .collect::<Vec<_>>(),
+            ),
+        ] {
+            let ns = min_ns(100, 5, || {
+                let mut acc = 0.0;
+                for q in pts.chunks_exact(8) {
+                    let env = |s: Symbol| {
+                        if let Some(k) = syms.iter().position(|x| *x == s) {
+                            return Some(if k == 0 { 1.0 + q[0] } else { q[k] });
+                        }
+                        consts.iter().find(|c| c.0 == s).map(|c| c.1)
+                    };
+                    for &e in &exprs {
+                        acc += eval_f64(e, &env).expect("eval");
+                    }
+                }
+                acc
+            });
+            println!("| CAS eval_f64 (enhanced_3d_static) | {label} | {ns:.0} | - |");
+        }
+    }
+    for k in KERNELS {
+        let info = k.info();
+        let nj = info.jets.len();
+        let nt = info.tangent_pattern.len();
+        let big = info.theory == "exact" && info.fields == "3d";
+        row(
+            &format!("{} | stress (dyn)", info.name),
+            &|pts| {
+                let mut n = vec![0.0; nj];
+                let mut acc = 0.0;
+                for q in pts.chunks_exact(nj) {
+                    k.stress(q, &SECTION, &mut n);
+                    acc += n[0];
+                    black_box(&mut n);
+                }
+                acc
+            },
+            nj,
+            big,
+        );
+        row(
+            &format!("{} | stress_tangent (dyn)", info.name),
+            &|pts| {
+                let (mut n, mut t) = (vec![0.0; nj], vec![0.0; nt]);
+                let mut acc = 0.0;
+                for q in pts.chunks_exact(nj) {
+                    k.stress_tangent(q, &SECTION, &mut n, &mut t);
+                    acc += n[0] + t[0];
+                    black_box((&mut n, &mut t));
+                }
+                acc
+            },
+            nj,
+            big,
+        );
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default();
     targets = bench_variants, bench_cas_eval
 }
-criterion_main!(benches);
+fn main() {
+    if std::env::var_os("ENBEAM_BENCH_MIN").is_some() {
+        min_table();
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}
