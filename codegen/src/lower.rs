@@ -21,6 +21,9 @@ use crate::Error;
 use enbeam_derive::cas::{Expr, Func, Node, Rational, Symbol};
 use std::collections::HashMap;
 
+/// Whether sums distribute small inner sums before factoring (see `Builder::distribute`).
+const DISTRIBUTE: bool = true;
+
 /// An SSA value: the index of the instruction that defines it.
 pub type V = u32;
 
@@ -654,11 +657,114 @@ impl Builder {
     }
 
     /// `c + sum coef_i prod(factors_i)`: common factors of all terms are multiplied once.
+    /// Whether `e` is a section constant (a symbol bound to `SectionConstants`).
+    fn is_section(&self, e: Expr) -> bool {
+        match e.node() {
+            Node::Sym(s) => self
+                .sym
+                .get(&s)
+                .is_some_and(|v| matches!(self.ops[*v as usize], Op::Input(Input::Section(_)))),
+            _ => false,
+        }
+    }
+
+    /// Distribute small inner sums into the term list (`E (a - b) + G c` becomes
+    /// `E a - E b + G c`), merge powers of equal bases and collect like terms, so that the
+    /// factoring in [`Builder::sum`] sees every term: `G Iy g1 w2 - E Iy g1 w2` becomes
+    /// `(G - E) Iy g1 w2`.
+    #[allow(clippy::type_complexity)]
+    fn distribute(
+        &self,
+        c: Rational,
+        terms: Vec<(Rational, Vec<(Expr, Rational)>)>,
+    ) -> Result<(Rational, Vec<(Rational, Vec<(Expr, Rational)>)>), Error> {
+        const MAX_TERMS: usize = 12;
+        let mut c = c;
+        let mut out: Vec<(Rational, Vec<(Expr, Rational)>)> = Vec::new();
+        fn push(
+            k: Rational,
+            mut fs: Vec<(Expr, Rational)>,
+            out: &mut Vec<(Rational, Vec<(Expr, Rational)>)>,
+            c: &mut Rational,
+        ) -> Result<(), Error> {
+            fs.sort_by(|a, b| enbeam_derive::cas::simplify::cmp(a.0, b.0));
+            let mut merged: Vec<(Expr, Rational)> = Vec::new();
+            for (b, e) in fs {
+                match merged.last_mut() {
+                    Some(last) if last.0 == b => last.1 = last.1.add(e).map_err(cerr)?,
+                    _ => merged.push((b, e)),
+                }
+            }
+            merged.retain(|f| !f.1.is_zero());
+            if merged.is_empty() {
+                *c = c.add(k).map_err(cerr)?;
+                return Ok(());
+            }
+            if let Some(t) = out.iter_mut().find(|t| t.1 == merged) {
+                t.0 = t.0.add(k).map_err(cerr)?;
+            } else {
+                out.push((k, merged));
+            }
+            Ok(())
+        }
+        let n_in = terms.len();
+        for (k, fs) in terms {
+            // Only sums of monomials (products of powers of symbols): distributing sums of
+            // shared subexpressions (the exact theory's radicals) would break their sharing.
+            let monomial = |t: Expr| match t.node() {
+                Node::Sym(_) => true,
+                Node::Mul(_, f3) => f3.iter().all(|(x, _)| matches!(x.node(), Node::Sym(_))),
+                _ => false,
+            };
+            let sum_at = fs.iter().position(|(b, e)| {
+                e.is_one()
+                    && matches!(b.node(), Node::Add(_, ts)
+                        if ts.len() <= 4 && ts.iter().all(|(t, _)| monomial(*t)))
+            });
+            match sum_at {
+                Some(i) if n_in + 4 <= MAX_TERMS => {
+                    let Node::Add(c2, ts) = fs[i].0.node() else {
+                        unreachable!("matched above")
+                    };
+                    let rest: Vec<(Expr, Rational)> = fs
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != i)
+                        .map(|(_, f)| *f)
+                        .collect();
+                    if !c2.is_zero() {
+                        push(k.mul(c2).map_err(cerr)?, rest.clone(), &mut out, &mut c)?;
+                    }
+                    for &(t, k2) in ts.iter() {
+                        let (k3, mut tf) = match t.node() {
+                            Node::Mul(c3, f3) => (c3, f3.to_vec()),
+                            _ => (Rational::ONE, vec![(t, Rational::ONE)]),
+                        };
+                        tf.extend(rest.iter().copied());
+                        let kk = k.mul(k2).map_err(cerr)?.mul(k3).map_err(cerr)?;
+                        push(kk, tf, &mut out, &mut c)?;
+                    }
+                }
+                _ => push(k, fs, &mut out, &mut c)?,
+            }
+        }
+        out.retain(|t| !t.0.is_zero());
+        Ok((c, out))
+    }
+
     fn sum(
         &mut self,
         c: Rational,
         terms: Vec<(Rational, Vec<(Expr, Rational)>)>,
     ) -> Result<V, Error> {
+        let (c, terms) = if DISTRIBUTE {
+            self.distribute(c, terms)?
+        } else {
+            (c, terms)
+        };
+        if terms.is_empty() {
+            return Ok(self.konst(c));
+        }
         if c.is_zero() && terms.len() >= 2 {
             let common: Vec<(Expr, Rational)> = terms[0]
                 .1
@@ -741,11 +847,14 @@ impl Builder {
                     })
                     .count();
                 if cnt >= 2 && cnt < terms.len() {
+                    // Per-point factors first: grouping by them leaves sums of section
+                    // constants, which cost nothing per point once hoisted.
+                    let score = |b: Expr, cnt: usize| (!self.is_section(b), cnt);
                     let better = match best {
                         None => true,
                         Some((bc, bb, _)) => {
-                            cnt > bc
-                                || (cnt == bc
+                            score(b, cnt) > score(bb, bc)
+                                || (score(b, cnt) == score(bb, bc)
                                     && enbeam_derive::cas::simplify::cmp(b, bb)
                                         == std::cmp::Ordering::Less)
                         }

@@ -11,9 +11,9 @@
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 84 = 9 + 63 + 12 + 0 + 0 | 38 = 9 + 28 + 1 + 0 + 0 |
-//! | stress + tangent | 302 = 23 + 235 + 44 + 0 + 0 | 88 = 18 + 69 + 1 + 0 + 0 |
-//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 71 = 16 + 54 + 1 + 0 + 0 |
+//! | stress | 84 = 9 + 63 + 12 + 0 + 0 | 40 = 9 + 30 + 1 + 0 + 0 |
+//! | stress + tangent | 302 = 23 + 235 + 44 + 0 + 0 | 81 = 15 + 65 + 1 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 67 = 13 + 53 + 1 + 0 + 0 |
 //!
 //! Tangent: 21 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
@@ -112,37 +112,33 @@ pub fn inertia(
     let t16 = t15 - w1_tt;
     let t17 = iy * t10;
     let t18 = t16 * t17;
-    let t19 = iz * g0_tt;
-    let t20 = v1_t * t9;
-    let t21 = t6 * t20;
-    let t22 = g0_tt + t21;
-    let t23 = iy * t22;
-    let t24 = t19 + t23;
-    let t25 = iy + iz;
+    let t19 = iy + iz;
+    let t20 = g0_tt * t19;
+    let t21 = iy * v1_t;
+    let t22 = t9 * t21;
+    let t23 = t6 * t22;
+    let t24 = t20 + t23;
+    let t25 = t1 * t11;
     let t26 = g0_t * 2.0;
-    let t27 = t8 * t9;
-    let t28 = v1_tt + t7;
-    let t29 = v1_t * 4.0;
-    let t30 = t2 * t29;
-    let t31 = t28 - t30;
-    let t32 = t9 * t31;
-    let t33 = t27 - t32;
-    let t34 = iz * t33;
-    let t35 = rho * t1;
-    let t36 = t9 * t16;
-    let t37 = w1_tt - t13;
-    let t38 = w1_t * 4.0;
-    let t39 = t2 * t38;
-    let t40 = t37 - t39;
-    let t41 = t9 * t40;
-    let t42 = t36 - t41;
-    let t43 = iy * t42;
-    let t44 = v1_t * t1;
-    let t45 = t17 * t44;
-    let t46 = t11 * -2.0;
-    let t47 = w1_t * t1;
-    let t48 = t17 * -2.0;
-    let t49 = w1_t * -4.0;
+    let t27 = t1 * t17;
+    let t28 = t2 * 6.0;
+    let t29 = v1_t * t28;
+    let t30 = v1_tt * 2.0;
+    let t31 = t29 - t30;
+    let t32 = w1_t * 4.0;
+    let t33 = g0_t * t32;
+    let t34 = t31 - t33;
+    let t35 = v1_t * 4.0;
+    let t36 = g0_t * t35;
+    let t37 = w1_t * t28;
+    let t38 = t36 + t37;
+    let t39 = w1_tt * 2.0;
+    let t40 = t38 - t39;
+    let t41 = w1_t * t27;
+    let t42 = v1_t * -2.0;
+    let t43 = t11 * -2.0;
+    let t44 = t17 * -2.0;
+    let t45 = v1_t * -4.0;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
@@ -155,20 +151,20 @@ pub fn inertia(
     mass[2] = t0;
     mass[3] = t11;
     mass[4] = t17;
-    mass[5] = rho * t25;
-    gyro[0] = t44 * t46;
-    gyro[1] = t2 * t46;
+    mass[5] = rho * t19;
+    gyro[0] = t25 * t42;
+    gyro[1] = t2 * t43;
     gyro[2] = t11 * t26;
     gyro[3] = t6 * t11;
-    gyro[4] = t47 * t48;
-    gyro[5] = g0_t * t48;
-    gyro[6] = t2 * t48;
-    gyro[7] = v1_t * t48;
+    gyro[4] = t41 * -2.0;
+    gyro[5] = g0_t * t44;
+    gyro[6] = t2 * t44;
+    gyro[7] = v1_t * t44;
     gyro[8] = t6 * t17;
     gyro[9] = t3 * t17;
-    stiffness[0] = t34 * t35;
-    stiffness[1] = t35 * t43;
-    stiffness[2] = t45 * t49;
+    stiffness[0] = t25 * t34;
+    stiffness[1] = t27 * t40;
+    stiffness[2] = t41 * t45;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -191,8 +187,8 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 18u32,
-        muls: 69u32,
+        adds: 15u32,
+        muls: 65u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
@@ -224,33 +220,35 @@ pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
     let t8 = t6 * t7;
     let t9 = a * u1;
     let t10 = t9 - t8;
-    let t11 = g * g1;
-    let t12 = t7 * t11;
+    let t11 = g - e;
+    let t12 = g1 * t11;
     let t13 = t2 * t12;
     let t14 = u2 * t5;
-    let t15 = t0 * t14;
-    let t16 = g1 * t2;
-    let t17 = t15 + t16;
-    let t18 = e * t7;
-    let t19 = t17 * t18;
-    let t20 = iy * v2;
-    let t21 = t12 * t20;
-    let t22 = g1 * t0;
-    let t23 = t2 * t14;
-    let t24 = t22 - t23;
-    let t25 = t18 * t24;
-    let t26 = iz - iy;
-    let t27 = v2 * w2;
-    let t28 = t26 * t27;
-    let t29 = iy + iz;
+    let t15 = e * iz;
+    let t16 = v2 * t15;
+    let t17 = t14 * t16;
+    let t18 = t13 - t17;
+    let t19 = g * iy;
+    let t20 = t15 + t19;
+    let t21 = v2 * g1;
+    let t22 = t20 * t21;
+    let t23 = e * t2;
+    let t24 = t14 * t23;
+    let t25 = t22 - t24;
+    let t26 = e * t7;
+    let t27 = iz - iy;
+    let t28 = v2 * w2;
+    let t29 = t27 * t28;
+    let t30 = iy + iz;
+    let t31 = g * g1;
     n[0] = e * t10;
     n[1] = 0.0;
-    n[2] = t13 - t19;
-    n[3] = t0 * t18;
-    n[4] = t21 + t25;
-    n[5] = t2 * t18;
-    n[6] = t18 * t28;
-    n[7] = t11 * t29;
+    n[2] = t7 * t18;
+    n[3] = t7 * t16;
+    n[4] = t7 * t25;
+    n[5] = t2 * t26;
+    n[6] = t26 * t29;
+    n[7] = t30 * t31;
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -278,25 +276,25 @@ pub fn stress_tangent(
     let t4 = t1 + t3;
     let t5 = 1.0 / p;
     let t6 = t5 * t5;
-    let t7 = t4 * t5;
-    let t8 = t6 * t7;
+    let t7 = t5 * t6;
+    let t8 = t4 * t7;
     let t9 = a * u1;
     let t10 = t9 - t8;
-    let t11 = g1 * t6;
-    let t12 = g * t11;
+    let t11 = g - e;
+    let t12 = g1 * t11;
     let t13 = t2 * t12;
-    let t14 = u2 * t5;
-    let t15 = t0 * t14;
-    let t16 = g1 * t2;
-    let t17 = t15 + t16;
+    let t14 = e * u2;
+    let t15 = t5 * t14;
+    let t16 = t0 * t15;
+    let t17 = t13 - t16;
     let t18 = e * t6;
-    let t19 = t17 * t18;
-    let t20 = iy * v2;
-    let t21 = t12 * t20;
-    let t22 = g1 * t0;
-    let t23 = t2 * t14;
-    let t24 = t22 - t23;
-    let t25 = t18 * t24;
+    let t19 = g * iy;
+    let t20 = e * iz;
+    let t21 = t19 + t20;
+    let t22 = v2 * t21;
+    let t23 = g1 * t22;
+    let t24 = t2 * t15;
+    let t25 = t23 - t24;
     let t26 = iz - iy;
     let t27 = t18 * t26;
     let t28 = v2 * w2;
@@ -307,60 +305,53 @@ pub fn stress_tangent(
     let t33 = a + t32;
     let t34 = t5 * t18;
     let t35 = 2.0 * t34;
-    let t36 = t14 * 3.0;
-    let t37 = t0 * t36;
+    let t36 = e - g;
+    let t37 = t2 * t36;
     let t38 = g1 * 2.0;
-    let t39 = t2 * t38;
-    let t40 = t37 + t39;
-    let t41 = t34 * t40;
-    let t42 = t5 * 2.0;
-    let t43 = t13 * t42;
-    let t44 = iz * u2;
-    let t45 = g - e;
-    let t46 = iy * t45;
-    let t47 = t6 * t45;
-    let t48 = t2 * t36;
-    let t49 = t0 * t38;
-    let t50 = t48 - t49;
-    let t51 = t34 * t50;
-    let t52 = t21 * t42;
-    let t53 = g * iy;
-    let t54 = e * iz;
-    let t55 = t53 + t54;
-    let t56 = iy * u2;
-    let t57 = v2 * t55;
-    let t58 = iy - iz;
-    let t59 = t35 * t58;
-    let t60 = t34 * -2.0;
-    let t61 = t0 * t60;
-    let t62 = t2 * t60;
-    let t63 = -t34;
+    let t39 = t37 * t38;
+    let t40 = t15 * 3.0;
+    let t41 = t0 * t40;
+    let t42 = t39 + t41;
+    let t43 = iz * u2;
+    let t44 = iy * t6;
+    let t45 = t6 * t11;
+    let t46 = t22 * t38;
+    let t47 = t2 * t40;
+    let t48 = t47 - t46;
+    let t49 = g1 * t21;
+    let t50 = iy * u2;
+    let t51 = iy - iz;
+    let t52 = t35 * t51;
+    let t53 = t34 * -2.0;
+    let t54 = t0 * t53;
+    let t55 = t2 * t53;
+    let t56 = -t34;
     n[0] = e * t10;
     n[1] = 0.0;
-    n[2] = t13 - t19;
+    n[2] = t6 * t17;
     n[3] = t0 * t18;
-    n[4] = t21 + t25;
+    n[4] = t6 * t25;
     n[5] = t2 * t18;
     n[6] = t27 * t28;
     n[7] = g1 * t30;
     t[0] = e * t33;
-    t[1] = t61;
-    t[2] = t62;
-    t[3] = t41 - t43;
-    t[4] = t0 * t63;
-    t[5] = t44 * t63;
-    t[6] = t11 * t46;
-    t[7] = t2 * t47;
-    t[8] = t61;
+    t[1] = t54;
+    t[2] = t55;
+    t[3] = t7 * t42;
+    t[4] = t0 * t56;
+    t[5] = t43 * t56;
+    t[6] = t12 * t44;
+    t[7] = t2 * t45;
+    t[8] = t54;
     t[9] = iz * t18;
-    t[10] = t51 - t52;
-    t[11] = t2 * t63;
-    t[12] = t11 * t55;
-    t[13] = t56 * t63;
-    t[14] = t6 * t57;
-    t[15] = t62;
+    t[10] = t7 * t48;
+    t[11] = t2 * t56;
+    t[12] = t6 * t49;
+    t[13] = t50 * t56;
+    t[14] = t6 * t22;
+    t[15] = t55;
     t[16] = iy * t18;
-    t[17] = t28 * t59;
+    t[17] = t28 * t52;
     t[18] = w2 * t27;
     t[19] = v2 * t27;
     t[20] = t30;

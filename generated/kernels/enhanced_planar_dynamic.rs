@@ -13,7 +13,7 @@
 //! |---|---|---|
 //! | stress | 23 = 2 + 18 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
 //! | stress + tangent | 74 = 3 + 61 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
-//! | inertia | 65 = 4 + 49 + 12 + 0 + 0 | 26 = 5 + 20 + 1 + 0 + 0 |
+//! | inertia | 65 = 4 + 49 + 12 + 0 + 0 | 23 = 4 + 18 + 1 + 0 + 0 |
 //!
 //! Tangent: 7 of 16 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 3, 2, 1 of 16.
@@ -64,23 +64,20 @@ pub fn inertia(
     let v1_tt = qa[3];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = u1_t * t1;
-    let t3 = v1_t * 2.0;
+    let t2 = u1_t * 2.0;
+    let t3 = v1_t * t1;
     let t4 = t2 * t3;
     let t5 = t4 - v1_tt;
-    let t6 = t1 * t1;
-    let t7 = iz * rho;
+    let t6 = iz * rho;
+    let t7 = t1 * t1;
     let t8 = t6 * t7;
     let t9 = t5 * t8;
-    let t10 = t5 * t6;
-    let t11 = v1_t * 4.0;
-    let t12 = t2 * t11;
-    let t13 = v1_tt - t12;
-    let t14 = t6 * t13;
-    let t15 = t10 - t14;
-    let t16 = t1 * t15;
-    let t17 = v1_t * t1;
-    let t18 = t8 * -2.0;
+    let t10 = t1 * t8;
+    let t11 = u1_t * 6.0;
+    let t12 = t3 * t11;
+    let t13 = v1_tt * 2.0;
+    let t14 = t12 - t13;
+    let t15 = t10 * -2.0;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = 0.0;
@@ -88,9 +85,9 @@ pub fn inertia(
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t8;
-    gyro[0] = t17 * t18;
-    gyro[1] = t2 * t18;
-    stiffness[0] = t7 * t16;
+    gyro[0] = v1_t * t15;
+    gyro[1] = u1_t * t15;
+    stiffness[0] = t10 * t14;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {

@@ -13,7 +13,7 @@
 //! |---|---|---|
 //! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 31 = 7 + 23 + 1 + 0 + 0 |
 //! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 62 = 12 + 49 + 1 + 0 + 0 |
-//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 71 = 16 + 54 + 1 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 67 = 13 + 53 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
@@ -110,37 +110,33 @@ pub fn inertia(
     let t16 = t15 - w1_tt;
     let t17 = iy * t10;
     let t18 = t16 * t17;
-    let t19 = iz * g0_tt;
-    let t20 = v1_t * t9;
-    let t21 = t6 * t20;
-    let t22 = g0_tt + t21;
-    let t23 = iy * t22;
-    let t24 = t19 + t23;
-    let t25 = iy + iz;
+    let t19 = iy + iz;
+    let t20 = g0_tt * t19;
+    let t21 = iy * v1_t;
+    let t22 = t9 * t21;
+    let t23 = t6 * t22;
+    let t24 = t20 + t23;
+    let t25 = t1 * t11;
     let t26 = g0_t * 2.0;
-    let t27 = t8 * t9;
-    let t28 = v1_tt + t7;
-    let t29 = v1_t * 4.0;
-    let t30 = t2 * t29;
-    let t31 = t28 - t30;
-    let t32 = t9 * t31;
-    let t33 = t27 - t32;
-    let t34 = iz * t33;
-    let t35 = rho * t1;
-    let t36 = t9 * t16;
-    let t37 = w1_tt - t13;
-    let t38 = w1_t * 4.0;
-    let t39 = t2 * t38;
-    let t40 = t37 - t39;
-    let t41 = t9 * t40;
-    let t42 = t36 - t41;
-    let t43 = iy * t42;
-    let t44 = v1_t * t1;
-    let t45 = t17 * t44;
-    let t46 = t11 * -2.0;
-    let t47 = w1_t * t1;
-    let t48 = t17 * -2.0;
-    let t49 = w1_t * -4.0;
+    let t27 = t1 * t17;
+    let t28 = t2 * 6.0;
+    let t29 = v1_t * t28;
+    let t30 = v1_tt * 2.0;
+    let t31 = t29 - t30;
+    let t32 = w1_t * 4.0;
+    let t33 = g0_t * t32;
+    let t34 = t31 - t33;
+    let t35 = v1_t * 4.0;
+    let t36 = g0_t * t35;
+    let t37 = w1_t * t28;
+    let t38 = t36 + t37;
+    let t39 = w1_tt * 2.0;
+    let t40 = t38 - t39;
+    let t41 = w1_t * t27;
+    let t42 = v1_t * -2.0;
+    let t43 = t11 * -2.0;
+    let t44 = t17 * -2.0;
+    let t45 = v1_t * -4.0;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
@@ -153,20 +149,20 @@ pub fn inertia(
     mass[2] = t0;
     mass[3] = t11;
     mass[4] = t17;
-    mass[5] = rho * t25;
-    gyro[0] = t44 * t46;
-    gyro[1] = t2 * t46;
+    mass[5] = rho * t19;
+    gyro[0] = t25 * t42;
+    gyro[1] = t2 * t43;
     gyro[2] = t11 * t26;
     gyro[3] = t6 * t11;
-    gyro[4] = t47 * t48;
-    gyro[5] = g0_t * t48;
-    gyro[6] = t2 * t48;
-    gyro[7] = v1_t * t48;
+    gyro[4] = t41 * -2.0;
+    gyro[5] = g0_t * t44;
+    gyro[6] = t2 * t44;
+    gyro[7] = v1_t * t44;
     gyro[8] = t6 * t17;
     gyro[9] = t3 * t17;
-    stiffness[0] = t34 * t35;
-    stiffness[1] = t35 * t43;
-    stiffness[2] = t45 * t49;
+    stiffness[0] = t25 * t34;
+    stiffness[1] = t27 * t40;
+    stiffness[2] = t41 * t45;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
