@@ -3,7 +3,7 @@
 //!
 //! Variant: `enhanced_3d_dynamic` (theory `enhanced`, fields `3d`, dynamic).
 //! Aliases: none.
-//! Source hash: `89e7005665b18374` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `bdde9d24e1faecdd` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -193,7 +193,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "89e7005665b18374",
+    source_hash: "bdde9d24e1faecdd",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]

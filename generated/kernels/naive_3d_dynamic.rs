@@ -3,7 +3,7 @@
 //!
 //! Variant: `naive_3d_dynamic` (theory `naive`, fields `3d`, dynamic).
 //! Aliases: none.
-//! Source hash: `99d7046a73139332` (FNV-1a 64 of the text of the derived expressions).
+//! Source hash: `c111b083165d0097` (FNV-1a 64 of the text of the derived expressions).
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
@@ -191,7 +191,7 @@ pub static INFO: KernelInfo = KernelInfo {
         sqrts: 0u32,
         transcendental: 0u32,
     },
-    source_hash: "99d7046a73139332",
+    source_hash: "c111b083165d0097",
 };
 /// `n[j] = N_j(q)`: the generalised stresses.
 #[inline]
