@@ -246,7 +246,26 @@ fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
     Ok(())
 }
 
+/// The build script's report of its last regeneration (timings; see codegen/README.md).
+const BUILD_REPORT: &str = include_str!(concat!(env!("OUT_DIR"), "/build_report.json"));
+
+/// The timing lines of the build report; a report that does not parse is said so, not hidden.
+fn build_report_summary() -> String {
+    let report: serde_json::Value = match serde_json::from_str(BUILD_REPORT) {
+        Ok(v) => v,
+        Err(e) => return format!("build report unreadable ({e})"),
+    };
+    let secs = |k: &str| report.get(k).and_then(|v| v.as_f64());
+    match (secs("generate_seconds"), secs("build_seconds")) {
+        (Some(g), Some(b)) => format!(
+            "derive + emit of every variant in kernels.toml: {g:.3} s (whole build script {b:.3} s), measured by the last build that regenerated generated/"
+        ),
+        _ => "build report has no timings".to_string(),
+    }
+}
+
 fn kernels_list() {
+    println!("{}", build_report_summary());
     println!("{:<24} {:<8} {:<7} {:<7} {:>10} {:>10} {:>6} {:>5} {:>5} {:>5}  jets / inertia jets / aliases", "variant", "theory", "fields", "inertia", "ops before", "ops after", "nnz_t", "nnz_m", "nnz_g", "nnz_k");
     for k in enbeam::generated::KERNELS {
         let i = k.info();
