@@ -4,7 +4,7 @@
 //! run: the CAS's tree-walking `eval_f64` of the same expressions, and a hand-written closed
 //! form of EQUATIONS.md (Eq. 13) as the practical limit.
 //!
-//! Run: `cargo bench --bench kernels` (figures in `codegen/BENCH_KERNELS.md`).
+//! Run: `cargo bench --bench kernels` (figures in `docs/BENCHMARKS.md`).
 //! Outputs go to one reused buffer per point, black-boxed after every point (so every output
 //! is computed and stored, none is dead code), so 10^6 points measure the cost of streaming
 //! the jets, not of writing 10^6 tangents.
