@@ -2,8 +2,8 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::simplify::{add_all, add_scaled, error, mul_all, mul_pairs};
-use super::store::{node, with_store, Expr, Node, Symbol};
+use super::simplify::{add_all_in, add_scaled_in, error_in, mul_all_in, mul_pairs_in};
+use super::store::{with_store, Expr, Node, Store, Symbol, NO_MEMO};
 use super::CasError;
 
 /// `d e / d s`, treating every other symbol as independent except defined symbols, which
@@ -13,104 +13,129 @@ use super::CasError;
 /// nested calls cost one visit per node. The traversal uses an explicit stack, so deep
 /// expressions do not overflow the call stack.
 pub fn diff(e: Expr, s: Symbol) -> Expr {
-    if let Some(d) = with_store(|st| st.diff_memo.get(&(e, s)).copied()) {
+    with_store(|st| {
+        // The memo table of `s` (dense, by handle) is taken out of the store while the
+        // store is extended, and given back at the end.
+        let mut memo = st.diff_memo.take(s);
+        let d = diff_in(st, &mut memo, e, s);
+        st.diff_memo.put(s, memo);
+        d
+    })
+}
+
+#[inline]
+fn get(memo: &[u32], x: Expr) -> Option<Expr> {
+    match memo.get(x.0 as usize) {
+        Some(&d) if d != NO_MEMO => Some(Expr(d)),
+        _ => None,
+    }
+}
+
+#[inline]
+fn known(memo: &[u32], x: Expr) -> Expr {
+    get(memo, x).expect("derivative of a child is memoised")
+}
+
+fn diff_in(st: &mut Store, memo: &mut Vec<u32>, e: Expr, s: Symbol) -> Expr {
+    if let Some(d) = get(memo, e) {
         return d;
     }
     // Post-order over the nodes not yet memoised.
     let mut stack: Vec<(Expr, bool)> = vec![(e, false)];
     while let Some((x, children_done)) = stack.pop() {
-        if children_done {
-            if with_store(|st| st.diff_memo.contains_key(&(x, s))) {
-                continue;
-            }
-            let n = node(x);
-            let d = diff_node(x, &n, s);
-            with_store(|st| st.diff_memo.insert((x, s), d));
+        if get(memo, x).is_some() {
             continue;
         }
-        // One borrow of the store: memo check, and the children still to differentiate.
-        with_store(|st| {
-            if st.diff_memo.contains_key(&(x, s)) {
-                return;
+        if children_done {
+            let d = diff_node(st, memo, x, s);
+            let i = x.0 as usize;
+            if memo.len() <= i {
+                // Amortised doubling, never beyond the store's size.
+                memo.resize((memo.len() * 2).min(st.len()).max(i + 1), NO_MEMO);
             }
-            stack.push((x, true));
-            let mut push = |c: Expr| {
-                if !st.diff_memo.contains_key(&(c, s)) {
-                    stack.push((c, false));
-                }
-            };
-            match st.node(x) {
-                Node::Add(_, ts) | Node::Mul(_, ts) => ts.iter().for_each(|t| push(t.0)),
-                Node::Fun(Func::Ds(_), _) => {}
-                Node::Fun(_, args) => args.iter().for_each(|&a| push(a)),
-                Node::Sym(sym) => {
-                    // A defined symbol without rules differentiates through its definition.
-                    let info = st.symbol_info(*sym);
-                    if let (None, Some(def)) = (&info.derivatives, info.definition) {
-                        push(def);
-                    }
-                }
-                _ => {}
+            memo[i] = d.0;
+            continue;
+        }
+        stack.push((x, true));
+        let mut push = |c: Expr| {
+            if get(memo, c).is_none() {
+                stack.push((c, false));
             }
-        });
+        };
+        match st.node(x) {
+            Node::Add(_, ts) | Node::Mul(_, ts) => ts.iter().for_each(|t| push(t.0)),
+            Node::Fun(Func::Ds(_), _) => {}
+            Node::Fun(_, args) => args.iter().for_each(|&a| push(a)),
+            Node::Sym(sym) => {
+                // A defined symbol without rules differentiates through its definition.
+                let info = st.symbol_info(*sym);
+                if let (None, Some(def)) = (&info.derivatives, info.definition) {
+                    push(def);
+                }
+            }
+            _ => {}
+        }
     }
-    with_store(|st| st.diff_memo[&(e, s)])
+    known(memo, e)
 }
 
-fn memo(x: Expr, s: Symbol) -> Expr {
-    with_store(|st| st.diff_memo[&(x, s)])
-}
-
-fn diff_node(x: Expr, n: &Node, s: Symbol) -> Expr {
-    match n {
+fn diff_node(st: &mut Store, memo: &[u32], x: Expr, s: Symbol) -> Expr {
+    match st.node(x) {
         Node::Num(_) => Expr::zero(),
         Node::Error(_) => x,
         Node::Sym(sym) => {
             if *sym == s {
                 return Expr::one();
             }
-            match (sym.derivative_rules(), sym.definition()) {
+            let info = st.symbol_info(*sym);
+            match (&info.derivatives, info.definition) {
                 (Some(rules), _) => rules
                     .iter()
                     .find(|(t, _)| *t == s)
                     .map(|(_, d)| *d)
                     .unwrap_or_else(Expr::zero),
-                (None, Some(def)) => memo(def, s),
+                (None, Some(def)) => known(memo, def),
                 (None, None) => Expr::zero(),
             }
         }
         Node::Add(_, ts) => {
-            let parts: Vec<(Expr, Rational)> = ts.iter().map(|&(t, c)| (memo(t, s), c)).collect();
-            add_scaled(&parts)
+            let parts: Vec<(Expr, Rational)> =
+                ts.iter().map(|&(t, c)| (known(memo, t), c)).collect();
+            add_scaled_in(st, &parts)
         }
         Node::Mul(c, fs) => {
             // d(c prod b_i^e_i) = sum_i c e_i b_i^(e_i - 1) b_i' prod_{j != i} b_j^e_j
-            let mut parts = Vec::new();
+            let (c, fs) = (*c, fs.clone());
+            let mut parts = Vec::with_capacity(fs.len());
             for (i, &(b, ex)) in fs.iter().enumerate() {
-                let db = memo(b, s);
+                let db = known(memo, b);
                 if db.is_zero() {
                     continue;
                 }
                 let (coef, lowered) = match (c.mul(ex), ex.sub(Rational::ONE)) {
                     (Ok(k), Ok(l)) => (k, l),
-                    (Err(err), _) | (_, Err(err)) => return error(err),
+                    (Err(err), _) | (_, Err(err)) => return error_in(st, err),
                 };
-                let mut pairs = fs.to_vec();
+                let mut pairs = Vec::with_capacity(fs.len() + 4);
+                pairs.extend_from_slice(&fs);
                 pairs[i].1 = lowered;
-                parts.push(mul_pairs(coef, pairs, &[db]));
+                parts.push(mul_pairs_in(st, coef, pairs, &[db]));
             }
-            add_all(&parts)
+            add_all_in(st, &parts)
         }
-        Node::Fun(f, args) => match f.partials(args) {
-            None => error(CasError::Formal),
-            Some(ps) => {
-                let parts: Vec<Expr> = args
-                    .iter()
-                    .zip(ps)
-                    .map(|(&a, p)| mul_all(&[p, memo(a, s)]))
-                    .collect();
-                add_all(&parts)
+        Node::Fun(f, args) => {
+            let (f, args) = (*f, args.clone());
+            match f.partials_in(st, &args) {
+                None => error_in(st, CasError::Formal),
+                Some(ps) => {
+                    let mut parts: Vec<Expr> = Vec::with_capacity(ps.len());
+                    for (&a, p) in args.iter().zip(ps) {
+                        let da = known(memo, a);
+                        parts.push(mul_all_in(st, &[p, da]));
+                    }
+                    add_all_in(st, &parts)
+                }
             }
-        },
+        }
     }
 }

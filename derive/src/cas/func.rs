@@ -1,6 +1,7 @@
 //! Named functions: one table of names, arities, derivative rules and numeric values.
 
-use super::Expr;
+use super::store::Store;
+use super::{Expr, Rational};
 
 /// A named function. `sqrt` is not here: it is the power `1/2`.
 #[derive(Clone, Copy, PartialEq, Eq, Hash, Debug, PartialOrd, Ord)]
@@ -74,20 +75,39 @@ impl Func {
     /// where there is none (formal derivative; `Abs` and `Sign` at their kinks are taken
     /// as `sign(x)` and `0`).
     pub fn partials(self, args: &[Expr]) -> Option<Vec<Expr>> {
+        super::store::with_store(|s| self.partials_in(s, args))
+    }
+
+    /// [`Func::partials`] inside a borrow of the store (the same expressions, built the
+    /// same way).
+    pub(crate) fn partials_in(self, s: &mut Store, args: &[Expr]) -> Option<Vec<Expr>> {
+        use super::simplify::{add_all_in, fun_in, mul_all_in, neg_in, pow_in};
         let x = args[0];
         Some(match self {
-            Func::Sin => vec![x.cos()],
-            Func::Cos => vec![-x.sin()],
-            Func::Atan => vec![(Expr::one() + x.powi(2)).powi(-1)],
+            Func::Sin => vec![fun_in(s, Func::Cos, &[x])],
+            Func::Cos => {
+                let v = fun_in(s, Func::Sin, &[x]);
+                vec![neg_in(s, v)]
+            }
+            Func::Atan => {
+                let x2 = pow_in(s, x, Rational::int(2));
+                let d = add_all_in(s, &[Expr::one(), x2]);
+                vec![pow_in(s, d, Rational::MINUS_ONE)]
+            }
             Func::Atan2 => {
                 // atan2(y, x): d/dy = x / (x^2 + y^2), d/dx = -y / (x^2 + y^2)
                 let (y, xx) = (args[0], args[1]);
-                let r2 = (y.powi(2) + xx.powi(2)).powi(-1);
-                vec![xx * r2, -(y * r2)]
+                let y2 = pow_in(s, y, Rational::int(2));
+                let xx2 = pow_in(s, xx, Rational::int(2));
+                let d = add_all_in(s, &[y2, xx2]);
+                let r2 = pow_in(s, d, Rational::MINUS_ONE);
+                let a = mul_all_in(s, &[xx, r2]);
+                let b = mul_all_in(s, &[y, r2]);
+                vec![a, neg_in(s, b)]
             }
-            Func::Exp => vec![x.exp()],
-            Func::Ln => vec![x.powi(-1)],
-            Func::Abs => vec![x.sign()],
+            Func::Exp => vec![fun_in(s, Func::Exp, &[x])],
+            Func::Ln => vec![pow_in(s, x, Rational::MINUS_ONE)],
+            Func::Abs => vec![fun_in(s, Func::Sign, &[x])],
             Func::Sign => vec![Expr::zero()],
             Func::Ds(_) => return None,
         })

@@ -138,24 +138,24 @@ impl Expr {
     }
     /// `Ok(self)`, or the error this node carries.
     pub fn check(self) -> Result<Expr, CasError> {
-        match self.node() {
-            Node::Error(e) => Err(e),
+        store::with_store(|s| match s.node(self) {
+            Node::Error(e) => Err(*e),
             _ => Ok(self),
-        }
+        })
     }
     /// The rational value if this is a number.
     pub fn as_number(self) -> Option<Rational> {
-        match self.node() {
-            Node::Num(r) => Some(r),
+        store::with_store(|s| match s.node(self) {
+            Node::Num(r) => Some(*r),
             _ => None,
-        }
+        })
     }
     /// The symbol if this is one.
     pub fn as_symbol(self) -> Option<Symbol> {
-        match self.node() {
-            Node::Sym(s) => Some(s),
+        store::with_store(|s| match s.node(self) {
+            Node::Sym(sym) => Some(*sym),
             _ => None,
-        }
+        })
     }
     /// Whether this is the number zero.
     pub fn is_zero(self) -> bool {
@@ -206,18 +206,23 @@ impl ops::Div for Expr {
     fn div(self, o: Expr) -> Expr {
         // `o^-1` is the single factor `(o, -1)` unless `o` is a number, a product (whose
         // power distributes) or an error: then go through `pow`.
-        match o.node() {
+        store::with_store(|s| match s.node(o) {
             Node::Sym(_) | Node::Add(..) | Node::Fun(..) => {
-                simplify::mul_pairs(Rational::ONE, vec![(o, Rational::MINUS_ONE)], &[self])
+                let mut factors = Vec::with_capacity(8);
+                factors.push((o, Rational::MINUS_ONE));
+                simplify::mul_pairs_in(s, Rational::ONE, factors, &[self])
             }
-            _ => simplify::mul_all(&[self, o.recip()]),
-        }
+            _ => {
+                let r = simplify::pow_in(s, o, Rational::MINUS_ONE);
+                simplify::mul_all_in(s, &[self, r])
+            }
+        })
     }
 }
 impl ops::Neg for Expr {
     type Output = Expr;
     fn neg(self) -> Expr {
-        simplify::mul_all(&[Expr::int(-1), self])
+        store::with_store(|s| simplify::neg_in(s, self))
     }
 }
 macro_rules! scalar_ops {

@@ -18,11 +18,14 @@ pub struct Rational {
 
 impl std::hash::Hash for Rational {
     fn hash<H: std::hash::Hasher>(&self, state: &mut H) {
-        // One word for the usual small values (consistent with `Eq`: equal rationals have
-        // equal reduced fields).
-        let fold = |x: i128| (x as u64) ^ ((x >> 64) as u64).rotate_left(29);
-        state.write_u64(fold(self.num) ^ fold(self.den).rotate_left(32));
+        state.write_u64(self.hash_word());
     }
+}
+
+/// Whether `x` fits `i64` (then products of two such values cannot overflow `i128`).
+#[inline]
+fn small(x: i128) -> bool {
+    x as i64 as i128 == x
 }
 
 fn gcd(mut a: i128, mut b: i128) -> i128 {
@@ -99,6 +102,14 @@ impl Rational {
         Ok(Rational { num: n, den: d })
     }
 
+    /// One word for the usual small values (consistent with `Eq`: equal rationals have
+    /// equal reduced fields).
+    #[inline]
+    pub(crate) fn hash_word(self) -> u64 {
+        let fold = |x: i128| (x as u64) ^ ((x >> 64) as u64).rotate_left(29);
+        fold(self.num) ^ fold(self.den).rotate_left(32)
+    }
+
     /// Numerator (sign carrier).
     pub fn numer(self) -> i128 {
         self.num
@@ -135,6 +146,7 @@ impl Rational {
     }
 
     /// Checked sum.
+    #[inline]
     pub fn add(self, o: Rational) -> Result<Rational, CasError> {
         if self.den == 1 && o.den == 1 {
             return Ok(Rational {
@@ -166,8 +178,15 @@ impl Rational {
     }
 
     /// Checked product.
+    #[inline]
     pub fn mul(self, o: Rational) -> Result<Rational, CasError> {
         if self.den == 1 && o.den == 1 {
+            if small(self.num) && small(o.num) {
+                return Ok(Rational {
+                    num: self.num * o.num,
+                    den: 1,
+                });
+            }
             return Ok(Rational {
                 num: self.num.checked_mul(o.num).ok_or(CasError::Overflow)?,
                 den: 1,
@@ -254,6 +273,12 @@ impl PartialOrd for Rational {
 
 impl Ord for Rational {
     fn cmp(&self, o: &Self) -> Ordering {
+        // Same result as the cross-multiplication below whenever that cannot overflow.
+        if self.den == o.den
+            && (self.den == 1 || (small(self.num) && small(o.num) && small(self.den)))
+        {
+            return self.num.cmp(&o.num);
+        }
         // Cross-multiplication can overflow for huge values: compare as f64 first, then
         // exactly via i128 where it fits (it does for every coefficient we produce).
         match (self.num.checked_mul(o.den), o.num.checked_mul(self.den)) {

@@ -4,7 +4,7 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::store::{intern, node, with_store, Expr, Node, Store};
+use super::store::{with_store, Expr, Node, Store};
 use super::CasError;
 use std::cmp::Ordering;
 use std::rc::Rc;
@@ -17,12 +17,28 @@ pub fn num(r: Rational) -> Expr {
     if r.is_one() {
         return Expr::ONE;
     }
-    intern(Node::Num(r))
+    with_store(|s| s.intern(Node::Num(r)))
+}
+
+/// [`num`] inside a borrow of the store.
+pub(crate) fn num_in(s: &mut Store, r: Rational) -> Expr {
+    if r.is_zero() {
+        return Expr::ZERO;
+    }
+    if r.is_one() {
+        return Expr::ONE;
+    }
+    s.intern(Node::Num(r))
 }
 
 /// The error node for `e`.
 pub fn error(e: CasError) -> Expr {
-    intern(Node::Error(e))
+    with_store(|s| s.intern(Node::Error(e)))
+}
+
+/// [`error`] inside a borrow of the store.
+pub(crate) fn error_in(s: &mut Store, e: CasError) -> Expr {
+    s.intern(Node::Error(e))
 }
 
 fn kind_rank(n: &Node) -> u8 {
@@ -46,7 +62,7 @@ pub fn cmp(a: Expr, b: Expr) -> Ordering {
 }
 
 /// [`cmp`] inside one borrow of the store (no node is cloned).
-fn cmp_in(s: &Store, a: Expr, b: Expr) -> Ordering {
+pub(crate) fn cmp_in(s: &Store, a: Expr, b: Expr) -> Ordering {
     if a == b {
         return Ordering::Equal;
     }
@@ -84,74 +100,114 @@ fn cmp_in(s: &Store, a: Expr, b: Expr) -> Ordering {
     }
 }
 
-fn first_error(args: &[Expr]) -> Option<Expr> {
+fn first_error_in(s: &Store, args: &[Expr]) -> Option<Expr> {
     args.iter()
         .copied()
-        .find(|e| matches!(node(*e), Node::Error(_)))
+        .find(|e| matches!(s.node(*e), Node::Error(_)))
 }
 
 macro_rules! tryr {
-    ($e:expr) => {
+    ($s:expr, $e:expr) => {
         match $e {
             Ok(v) => v,
-            Err(err) => return error(err),
+            Err(err) => return error_in($s, err),
         }
     };
 }
 
 /// `coef * term` for a term that is not a number (a product gets its coefficient scaled).
-fn scale(term: Expr, coef: Rational) -> Expr {
+fn scale_in(s: &mut Store, term: Expr, coef: Rational) -> Expr {
     if coef.is_zero() {
-        return num(Rational::ZERO);
+        return num_in(s, Rational::ZERO);
     }
     if coef.is_one() {
         return term;
     }
-    match node(term) {
+    match s.node(term) {
         Node::Mul(c, fs) => {
-            let c = tryr!(c.mul(coef));
-            intern(Node::Mul(c, fs))
+            let fs = fs.clone();
+            let c = tryr!(s, c.mul(coef));
+            s.intern_mul(c, &fs)
         }
-        Node::Num(r) => num(tryr!(r.mul(coef))),
+        Node::Num(r) => {
+            let r = *r;
+            num_in(s, tryr!(s, r.mul(coef)))
+        }
         Node::Error(_) => term,
-        _ => intern(Node::Mul(coef, vec![(term, Rational::ONE)].into())),
+        _ => s.intern_mul(coef, &[(term, Rational::ONE)]),
     }
 }
 
 /// The product of canonical factors with coefficient one (`x` itself for `x^1`).
-fn unit_product(fs: Terms) -> Expr {
+fn unit_product_in(s: &mut Store, fs: &[(Expr, Rational)]) -> Expr {
     if fs.len() == 1 && fs[0].1.is_one() {
         fs[0].0
     } else {
-        intern(Node::Mul(Rational::ONE, fs))
+        s.intern_mul(Rational::ONE, fs)
     }
 }
 
 /// Canonical sum of `args`.
 pub fn add_all(args: &[Expr]) -> Expr {
-    let scaled: Vec<(Expr, Rational)> = args.iter().map(|&a| (a, Rational::ONE)).collect();
-    add_scaled(&scaled)
+    with_store(|s| add_all_in(s, args))
+}
+
+/// [`add_all`] inside a borrow of the store.
+pub(crate) fn add_all_in(s: &mut Store, args: &[Expr]) -> Expr {
+    add_iter_in(s, args.iter().map(|&a| (a, Rational::ONE)))
 }
 
 /// Operand list of a sum or product.
 type Terms = Rc<[(Expr, Rational)]>;
 
-/// Sort `(expr, _)` pairs by the structural order, in one borrow of the store.
-fn sort_structural(v: &mut [(Expr, Rational)]) {
-    if v.len() > 1 {
-        with_store(|s| v.sort_by(|x, y| cmp_in(s, x.0, y.0)));
+/// Sort `(expr, _)` pairs by the structural order (stable).
+fn sort_structural_in(s: &Store, v: &mut [(Expr, Rational)]) {
+    // Already sorted (the usual case for operands taken from canonical nodes): one pass.
+    if v.windows(2)
+        .all(|w| cmp_in(s, w[0].0, w[1].0) != Ordering::Greater)
+    {
+        return;
     }
+    v.sort_by(|x, y| cmp_in(s, x.0, y.0));
+}
+
+/// Merge adjacent pairs with equal expressions (summing the rationals) and drop the pairs
+/// whose rational is zero, in place.
+fn merge_sorted(v: &mut Vec<(Expr, Rational)>) -> Result<(), CasError> {
+    let mut w = 0usize;
+    for r in 0..v.len() {
+        let (t, c) = v[r];
+        if w > 0 && v[w - 1].0 == t {
+            v[w - 1].1 = v[w - 1].1.add(c)?;
+        } else {
+            v[w] = (t, c);
+            w += 1;
+        }
+    }
+    v.truncate(w);
+    v.retain(|(_, c)| !c.is_zero());
+    Ok(())
 }
 
 /// Canonical sum `sum k_i * a_i` of scaled arguments, without interning the scaled terms.
 pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
+    with_store(|s| add_iter_in(s, args.iter().copied()))
+}
+
+/// [`add_scaled`] inside a borrow of the store.
+pub(crate) fn add_scaled_in(s: &mut Store, args: &[(Expr, Rational)]) -> Expr {
+    add_iter_in(s, args.iter().copied())
+}
+
+/// [`add_scaled`] of an iterator, inside a borrow of the store.
+fn add_iter_in(s: &mut Store, args: impl Iterator<Item = (Expr, Rational)>) -> Expr {
     let mut constant = Rational::ZERO;
-    let mut terms: Vec<(Expr, Rational)> = Vec::with_capacity(args.len());
+    let mut terms: Vec<(Expr, Rational)> = Vec::with_capacity(8);
     // Products with a coefficient other than one contribute their unit product, interned
-    // after the store borrow below.
+    // after the gathering loop (unless it is a single factor `b^1`: then `b`).
     let mut units: Vec<(Terms, Rational)> = Vec::new();
-    let gathered: Result<Option<Expr>, CasError> = with_store(|s| {
-        for &(a, k) in args {
+    let gathered: Result<Option<Expr>, CasError> = (|| {
+        for (a, k) in args {
             if k.is_zero() {
                 continue;
             }
@@ -176,6 +232,10 @@ pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
                             }
                             continue;
                         }
+                        if e.is_one() {
+                            terms.push((*b, kc));
+                            continue;
+                        }
                     }
                     units.push((fs.clone(), kc));
                 }
@@ -183,46 +243,46 @@ pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
             }
         }
         Ok(None)
-    });
+    })();
     match gathered {
-        Err(err) => return error(err),
+        Err(err) => return error_in(s, err),
         Ok(Some(e)) => return e,
         Ok(None) => {}
     }
     for (fs, kc) in units {
-        terms.push((unit_product(fs), kc));
+        let u = unit_product_in(s, &fs);
+        terms.push((u, kc));
     }
-    sort_structural(&mut terms);
-    let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(terms.len());
-    for (t, c) in terms {
-        match merged.last_mut() {
-            Some(last) if last.0 == t => last.1 = tryr!(last.1.add(c)),
-            _ => merged.push((t, c)),
-        }
-    }
-    merged.retain(|(_, c)| !c.is_zero());
-    match merged.len() {
-        0 => num(constant),
-        1 if constant.is_zero() => scale(merged[0].0, merged[0].1),
-        _ => intern(Node::Add(constant, merged.into())),
+    sort_structural_in(s, &mut terms);
+    tryr!(s, merge_sorted(&mut terms));
+    match terms.len() {
+        0 => num_in(s, constant),
+        1 if constant.is_zero() => scale_in(s, terms[0].0, terms[0].1),
+        _ => s.intern_add(constant, &terms),
     }
 }
 
 /// Canonical product of `args`.
 pub fn mul_all(args: &[Expr]) -> Expr {
-    mul_pairs(Rational::ONE, Vec::with_capacity(args.len()), args)
+    with_store(|s| mul_all_in(s, args))
+}
+
+/// [`mul_all`] inside a borrow of the store.
+pub(crate) fn mul_all_in(s: &mut Store, args: &[Expr]) -> Expr {
+    mul_pairs_in(s, Rational::ONE, Vec::with_capacity(args.len() + 4), args)
 }
 
 /// Canonical product `coef * prod b_i^k_i * prod extra`, where each `(b_i, k_i)` is a
 /// canonical factor on its own (as taken from a canonical product, possibly with its
 /// exponent changed, base not a number unless the exponent is the original one). Saves
-/// interning the factors `b_i^k_i` separately.
-pub(crate) fn mul_pairs(
+/// interning the factors `b_i^k_i` separately. Inside a borrow of the store.
+pub(crate) fn mul_pairs_in(
+    s: &mut Store,
     mut coef: Rational,
     mut factors: Vec<(Expr, Rational)>,
     extra: &[Expr],
 ) -> Expr {
-    let gathered: Result<Option<Expr>, CasError> = with_store(|s| {
+    let gathered: Result<Option<Expr>, CasError> = (|| {
         for &a in extra {
             match s.node(a) {
                 Node::Error(_) => return Ok(Some(a)),
@@ -235,79 +295,96 @@ pub(crate) fn mul_pairs(
             }
         }
         Ok(None)
-    });
+    })();
     match gathered {
-        Err(err) => return error(err),
+        Err(err) => return error_in(s, err),
         Ok(Some(e)) => return e,
         Ok(None) => {}
     }
     if coef.is_zero() {
-        return num(Rational::ZERO);
+        return num_in(s, Rational::ZERO);
     }
-    sort_structural(&mut factors);
-    let mut merged: Vec<(Expr, Rational)> = Vec::with_capacity(factors.len());
-    for (b, e) in factors {
-        match merged.last_mut() {
-            // x^a x^b = x^(a+b): valid on the principal branch for every base.
-            Some(last) if last.0 == b => last.1 = tryr!(last.1.add(e)),
-            _ => merged.push((b, e)),
-        }
-    }
-    merged.retain(|(_, e)| !e.is_zero());
+    sort_structural_in(s, &mut factors);
+    // x^a x^b = x^(a+b): valid on the principal branch for every base.
+    tryr!(s, merge_sorted(&mut factors));
     // Numeric bases with rational exponents (sqrt(2)) that became integral fold into coef;
     // merged exponents can also re-enable simplifications (e.g. Abs(x)^2 = x^2), so route
     // every factor whose exponent changed through `pow`.
-    let mut out: Vec<(Expr, Rational)> = Vec::with_capacity(merged.len());
     let mut rebuilt = false;
-    let folded: Result<(), CasError> = with_store(|s| {
-        for (b, e) in merged {
+    let mut w = 0usize;
+    let folded: Result<(), CasError> = (|| {
+        for r in 0..factors.len() {
+            let (b, e) = factors[r];
             match s.node(b) {
-                Node::Num(r) if e.is_integer() => coef = coef.mul(r.powi(e.numer())?)?,
+                Node::Num(n) if e.is_integer() => coef = coef.mul(n.powi(e.numer())?)?,
                 Node::Fun(Func::Abs, x) if e.is_integer() && e.numer() % 2 == 0 => {
-                    out.push((x[0], e));
+                    factors[w] = (x[0], e);
+                    w += 1;
                     rebuilt = true;
                 }
-                _ => out.push((b, e)),
+                _ => {
+                    factors[w] = (b, e);
+                    w += 1;
+                }
             }
         }
         Ok(())
-    });
-    tryr!(folded);
+    })();
+    tryr!(s, folded);
+    factors.truncate(w);
+    let out = factors;
     if rebuilt {
-        let mut parts: Vec<Expr> = out.iter().map(|&(b, e)| pow(b, e)).collect();
-        parts.push(num(coef));
-        return mul_all(&parts);
+        let mut parts: Vec<Expr> = Vec::with_capacity(out.len() + 1);
+        for &(b, e) in &out {
+            let p = pow_in(s, b, e);
+            parts.push(p);
+        }
+        let c = num_in(s, coef);
+        parts.push(c);
+        return mul_all_in(s, &parts);
     }
     if coef.is_zero() {
-        return num(Rational::ZERO);
+        return num_in(s, Rational::ZERO);
     }
     match out.len() {
-        0 => num(coef),
+        0 => num_in(s, coef),
         1 if coef.is_one() && out[0].1.is_one() => out[0].0,
-        _ => intern(Node::Mul(coef, out.into())),
+        _ => s.intern_mul(coef, &out),
     }
 }
 
 /// Canonical power `base ^ exp` for a rational exponent.
 pub fn pow(base: Expr, exp: Rational) -> Expr {
+    with_store(|s| pow_in(s, base, exp))
+}
+
+/// [`pow`] inside a borrow of the store.
+pub(crate) fn pow_in(s: &mut Store, base: Expr, exp: Rational) -> Expr {
     if exp.is_zero() {
-        return num(Rational::ONE);
+        return num_in(s, Rational::ONE);
     }
     if exp.is_one() {
         return base;
     }
-    match node(base) {
+    match s.node(base) {
         Node::Error(_) => base,
-        Node::Num(r) => pow_number(r, exp),
+        Node::Num(r) => {
+            let r = *r;
+            pow_number_in(s, r, exp)
+        }
         Node::Mul(c, fs) => {
+            let (c, fs) = (*c, fs.clone());
             if exp.is_integer() {
                 // (c prod b^e)^n = c^n prod b^(e n) for integer n.
                 let mut parts = Vec::with_capacity(fs.len() + 1);
-                parts.push(num(tryr!(c.powi(exp.numer()))));
+                let cn = tryr!(s, c.powi(exp.numer()));
+                parts.push(num_in(s, cn));
                 for &(b, e) in fs.iter() {
-                    parts.push(pow(b, tryr!(e.mul(exp))));
+                    let en = tryr!(s, e.mul(exp));
+                    let p = pow_in(s, b, en);
+                    parts.push(p);
                 }
-                return mul_all(&parts);
+                return mul_all_in(s, &parts);
             }
             // Non-integer exponent: distribute only over positive bases (and a positive
             // coefficient); the rest stays one opaque base.
@@ -315,171 +392,204 @@ pub fn pow(base: Expr, exp: Rational) -> Expr {
             let mut rest: Vec<(Expr, Rational)> = Vec::new();
             let mut rest_coef = Rational::ONE;
             if c.is_positive() {
-                parts.push(pow_number(c, exp));
+                parts.push(pow_number_in(s, c, exp));
             } else {
                 rest_coef = c;
             }
             for &(b, e) in fs.iter() {
-                if b.is_positive() {
-                    parts.push(pow(b, tryr!(e.mul(exp))));
+                if s.is_positive_in(b) {
+                    let en = tryr!(s, e.mul(exp));
+                    let p = pow_in(s, b, en);
+                    parts.push(p);
                 } else if e.is_integer() && e.numer() % 2 == 0 && exp.denom() == 2 {
                     // (b^(2k))^(m/2) = |b|^(k m)
-                    let k = tryr!(e.mul(exp));
-                    parts.push(pow(abs(b), k));
+                    let k = tryr!(s, e.mul(exp));
+                    let a = fun_in(s, Func::Abs, &[b]);
+                    let p = pow_in(s, a, k);
+                    parts.push(p);
                 } else {
                     rest.push((b, e));
                 }
             }
             if rest.is_empty() && rest_coef.is_one() {
-                return mul_all(&parts);
+                return mul_all_in(s, &parts);
             }
             let inner = if rest.len() == 1 && rest_coef.is_one() && rest[0].1.is_one() {
                 rest[0].0
             } else {
-                intern(Node::Mul(rest_coef, rest.into()))
+                s.intern_mul(rest_coef, &rest)
             };
             if parts.is_empty() {
-                return intern(Node::Mul(Rational::ONE, vec![(inner, exp)].into()));
+                return s.intern_mul(Rational::ONE, &[(inner, exp)]);
             }
-            parts.push(intern(Node::Mul(Rational::ONE, vec![(inner, exp)].into())));
-            mul_all(&parts)
+            let p = s.intern_mul(Rational::ONE, &[(inner, exp)]);
+            parts.push(p);
+            mul_all_in(s, &parts)
         }
-        Node::Fun(Func::Abs, x) if exp.is_integer() && exp.numer() % 2 == 0 => pow(x[0], exp),
-        _ => intern(Node::Mul(Rational::ONE, vec![(base, exp)].into())),
+        Node::Fun(Func::Abs, x) if exp.is_integer() && exp.numer() % 2 == 0 => {
+            let x0 = x[0];
+            pow_in(s, x0, exp)
+        }
+        _ => s.intern_mul(Rational::ONE, &[(base, exp)]),
     }
 }
 
-fn pow_number(r: Rational, exp: Rational) -> Expr {
+fn pow_number_in(s: &mut Store, r: Rational, exp: Rational) -> Expr {
     if exp.is_integer() {
-        return num(tryr!(r.powi(exp.numer())));
+        return num_in(s, tryr!(s, r.powi(exp.numer())));
     }
     if r.is_zero() {
         return if exp.is_positive() {
-            num(Rational::ZERO)
+            num_in(s, Rational::ZERO)
         } else {
-            error(CasError::DivisionByZero)
+            error_in(s, CasError::DivisionByZero)
         };
     }
     if r.is_one() {
-        return num(Rational::ONE);
+        return num_in(s, Rational::ONE);
     }
     if r.is_negative() {
-        return error(CasError::NotReal);
+        return error_in(s, CasError::NotReal);
     }
     let q = exp.denom();
     let whole = exp.numer().div_euclid(q);
-    let frac = tryr!(Rational::new(exp.numer().rem_euclid(q), q));
-    let coef = tryr!(r.powi(whole));
+    let frac = tryr!(s, Rational::new(exp.numer().rem_euclid(q), q));
+    let coef = tryr!(s, r.powi(whole));
     if let Some(root) = u32::try_from(q).ok().and_then(|q| r.exact_root(q)) {
-        return num(tryr!(coef.mul(tryr!(root.powi(frac.numer())))));
+        let rp = tryr!(s, root.powi(frac.numer()));
+        return num_in(s, tryr!(s, coef.mul(rp)));
     }
+    let rn = num_in(s, r);
     if coef.is_one() {
-        return intern(Node::Mul(Rational::ONE, vec![(num(r), frac)].into()));
+        return s.intern_mul(Rational::ONE, &[(rn, frac)]);
     }
-    intern(Node::Mul(coef, vec![(num(r), frac)].into()))
+    s.intern_mul(coef, &[(rn, frac)])
 }
 
-fn neg_coef(e: Expr) -> Option<Expr> {
-    match node(e) {
-        Node::Mul(c, _) if c.is_negative() => Some(-e),
-        Node::Num(r) if r.is_negative() => Some(-e),
+/// `-e` (as `Neg` builds it: the product `(-1) e`).
+pub(crate) fn neg_in(s: &mut Store, e: Expr) -> Expr {
+    let m = num_in(s, Rational::MINUS_ONE);
+    mul_all_in(s, &[m, e])
+}
+
+fn neg_coef_in(s: &mut Store, e: Expr) -> Option<Expr> {
+    match s.node(e) {
+        Node::Mul(c, _) if c.is_negative() => Some(neg_in(s, e)),
+        Node::Num(r) if r.is_negative() => Some(neg_in(s, e)),
         _ => None,
     }
-}
-
-fn abs(x: Expr) -> Expr {
-    fun(Func::Abs, &[x])
 }
 
 /// Canonical application of a named function, with the foldings at special values and
 /// the assumption-based simplifications.
 pub fn fun(f: Func, args: &[Expr]) -> Expr {
-    if let Some(e) = first_error(args) {
+    with_store(|s| fun_in(s, f, args))
+}
+
+/// [`fun`] inside a borrow of the store.
+pub(crate) fn fun_in(s: &mut Store, f: Func, args: &[Expr]) -> Expr {
+    if let Some(e) = first_error_in(s, args) {
         return e;
     }
     if args.len() != f.arity() {
-        return error(CasError::Arity(f.name()));
+        return error_in(s, CasError::Arity(f.name()));
     }
     let x = args[0];
-    let xn = node(x);
-    let zero = || num(Rational::ZERO);
-    let is_zero = matches!(xn, Node::Num(r) if r.is_zero());
+    let xnum = match s.node(x) {
+        Node::Num(r) => Some(*r),
+        _ => None,
+    };
+    let is_zero = matches!(xnum, Some(r) if r.is_zero());
     match f {
         Func::Sin | Func::Atan => {
             if is_zero {
-                return zero();
+                return num_in(s, Rational::ZERO);
             }
-            if let Some(m) = neg_coef(x) {
-                return -fun(f, &[m]); // odd
+            if let Some(m) = neg_coef_in(s, x) {
+                let v = fun_in(s, f, &[m]); // odd
+                return neg_in(s, v);
             }
         }
         Func::Cos => {
             if is_zero {
-                return num(Rational::ONE);
+                return num_in(s, Rational::ONE);
             }
-            if let Some(m) = neg_coef(x) {
-                return fun(f, &[m]); // even
+            if let Some(m) = neg_coef_in(s, x) {
+                return fun_in(s, f, &[m]); // even
             }
         }
         Func::Exp => {
             if is_zero {
-                return num(Rational::ONE);
+                return num_in(s, Rational::ONE);
             }
         }
         Func::Ln => {
-            if let Node::Num(r) = xn {
+            if let Some(r) = xnum {
                 if r.is_one() {
-                    return zero();
+                    return num_in(s, Rational::ZERO);
                 }
                 if !r.is_positive() {
-                    return error(CasError::NotReal);
+                    return error_in(s, CasError::NotReal);
                 }
             }
         }
         Func::Abs => {
-            if let Node::Num(r) = xn {
-                return num(if r.is_negative() { tryr!(r.neg()) } else { r });
+            if let Some(r) = xnum {
+                return num_in(
+                    s,
+                    if r.is_negative() {
+                        tryr!(s, r.neg())
+                    } else {
+                        r
+                    },
+                );
             }
-            if x.is_nonnegative() {
+            if s.is_nonnegative_in(x) {
                 return x;
             }
-            if let Some(m) = neg_coef(x) {
-                return fun(f, &[m]);
+            if let Some(m) = neg_coef_in(s, x) {
+                return fun_in(s, f, &[m]);
             }
         }
         Func::Sign => {
-            if let Node::Num(r) = xn {
-                return num(if r.is_positive() {
-                    Rational::ONE
-                } else if r.is_negative() {
-                    Rational::MINUS_ONE
-                } else {
-                    Rational::ZERO
-                });
+            if let Some(r) = xnum {
+                return num_in(
+                    s,
+                    if r.is_positive() {
+                        Rational::ONE
+                    } else if r.is_negative() {
+                        Rational::MINUS_ONE
+                    } else {
+                        Rational::ZERO
+                    },
+                );
             }
-            if x.is_positive() {
-                return num(Rational::ONE);
+            if s.is_positive_in(x) {
+                return num_in(s, Rational::ONE);
             }
         }
         Func::Atan2 => {
             let xx = args[1];
             // atan2(y, x) = atan(y / x) for x > 0; atan2(0, x) = 0 then.
-            if xx.is_positive() {
-                return fun(Func::Atan, &[x * pow(xx, Rational::MINUS_ONE)]);
+            if s.is_positive_in(xx) {
+                let r = pow_in(s, xx, Rational::MINUS_ONE);
+                let q = mul_all_in(s, &[x, r]);
+                return fun_in(s, Func::Atan, &[q]);
             }
         }
         Func::Ds(0) => return x,
         Func::Ds(n) => {
-            if matches!(xn, Node::Num(_)) {
-                return zero();
+            if xnum.is_some() {
+                return num_in(s, Rational::ZERO);
             }
-            if let Node::Fun(Func::Ds(m), inner) = xn {
+            if let Node::Fun(Func::Ds(m), inner) = s.node(x) {
+                let (m, inner) = (*m, inner.clone());
                 return match n.checked_add(m) {
-                    Some(k) => fun(Func::Ds(k), &inner),
-                    None => error(CasError::Overflow),
+                    Some(k) => fun_in(s, Func::Ds(k), &inner),
+                    None => error_in(s, CasError::Overflow),
                 };
             }
         }
     }
-    intern(Node::Fun(f, args.to_vec().into()))
+    s.intern_fun(f, args)
 }

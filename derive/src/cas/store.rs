@@ -8,7 +8,6 @@ use super::func::Func;
 use super::number::Rational;
 use super::CasError;
 use std::cell::RefCell;
-use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hash, Hasher};
 use std::rc::Rc;
@@ -119,13 +118,100 @@ const NONNEGATIVE: u8 = 2;
 pub struct Store {
     nodes: Vec<Node>,
     flags: Vec<u8>,
-    /// Node hash -> handle of the first node with that hash.
-    index: FxMap<u64, u32>,
-    /// Further handles for hashes shared by several nodes (64-bit collisions: rare).
-    collisions: FxMap<u64, Vec<u32>>,
+    /// The hash of every node (for growing the index without rehashing nodes).
+    hashes: Vec<u64>,
+    /// Open-addressing (linear probing) interning index, a power of two long: each slot is
+    /// `tag << 32 | (handle + 1)` with `tag` the hash's high word, or 0 when empty.
+    /// Equality is checked on the stored node, so equal hashes (collisions) just probe on.
+    slots: Vec<u64>,
     symbols: Vec<SymbolInfo>,
     symbol_index: HashMap<String, u32>,
-    pub(crate) diff_memo: FxMap<(Expr, Symbol), Expr>,
+    pub(crate) diff_memo: DiffMemo,
+}
+
+/// The `diff` memo: for each symbol (by index), a dense table of derivative handles indexed
+/// by the handle of the differentiated node (`u32::MAX` = not yet known).
+#[derive(Default)]
+pub(crate) struct DiffMemo {
+    tables: Vec<Vec<u32>>,
+}
+
+/// "No derivative memoised" in a [`DiffMemo`] table.
+pub(crate) const NO_MEMO: u32 = u32::MAX;
+
+impl DiffMemo {
+    /// Forget every memoised derivative.
+    pub(crate) fn clear(&mut self) {
+        self.tables.clear();
+    }
+
+    /// Take the table of `s` out (to be given back with [`DiffMemo::put`]).
+    pub(crate) fn take(&mut self, s: Symbol) -> Vec<u32> {
+        self.tables
+            .get_mut(s.0 as usize)
+            .map(std::mem::take)
+            .unwrap_or_default()
+    }
+
+    /// Give back the table of `s`.
+    pub(crate) fn put(&mut self, s: Symbol, table: Vec<u32>) {
+        let i = s.0 as usize;
+        if self.tables.len() <= i {
+            self.tables.resize_with(i + 1, Vec::new);
+        }
+        self.tables[i] = table;
+    }
+}
+
+const K: u64 = 0x51_7c_c1_b7_27_22_0a_95;
+
+#[inline(always)]
+fn mix(h: u64, x: u64) -> u64 {
+    (h.rotate_left(5) ^ x).wrapping_mul(K)
+}
+
+/// Final avalanche, so that both the low bits (slot) and the high word (tag) are good.
+#[inline(always)]
+fn finish(mut h: u64) -> u64 {
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^= h >> 33;
+    h
+}
+
+#[inline]
+fn hash_terms(kind: u64, c: Rational, ts: &[(Expr, Rational)]) -> u64 {
+    let mut h = mix(mix(kind, c.hash_word()), ts.len() as u64);
+    for &(e, k) in ts {
+        h = mix(mix(h, e.0 as u64), k.hash_word());
+    }
+    finish(h)
+}
+
+#[inline]
+fn hash_fun(f: Func, args: &[Expr]) -> u64 {
+    let mut fh = FxHasher::default();
+    f.hash(&mut fh);
+    let mut h = mix(mix(4, fh.finish()), args.len() as u64);
+    for &a in args {
+        h = mix(h, a.0 as u64);
+    }
+    finish(h)
+}
+
+fn hash_node(n: &Node) -> u64 {
+    match n {
+        Node::Num(r) => finish(mix(0, r.hash_word())),
+        Node::Sym(s) => finish(mix(1, s.0 as u64)),
+        Node::Add(c, ts) => hash_terms(2, *c, ts),
+        Node::Mul(c, fs) => hash_terms(3, *c, fs),
+        Node::Fun(f, args) => hash_fun(*f, args),
+        Node::Error(e) => {
+            let mut h = FxHasher::default();
+            e.hash(&mut h);
+            finish(mix(5, h.finish()))
+        }
+    }
 }
 
 impl Default for Store {
@@ -133,11 +219,11 @@ impl Default for Store {
         let mut s = Store {
             nodes: Vec::new(),
             flags: Vec::new(),
-            index: FxMap::default(),
-            collisions: FxMap::default(),
+            hashes: Vec::new(),
+            slots: vec![0; 1 << 10],
             symbols: Vec::new(),
             symbol_index: HashMap::new(),
-            diff_memo: FxMap::default(),
+            diff_memo: DiffMemo::default(),
         };
         let zero = s.intern(Node::Num(Rational::ZERO));
         let one = s.intern(Node::Num(Rational::ONE));
@@ -162,40 +248,127 @@ pub(crate) fn with_store<R>(f: impl FnOnce(&mut Store) -> R) -> R {
 }
 
 impl Store {
-    fn intern(&mut self, node: Node) -> Expr {
-        let id = u32::try_from(self.nodes.len()).expect("expression store exceeds u32 handles");
-        let mut h = FxHasher::default();
-        node.hash(&mut h);
-        let hash = h.finish();
+    /// Intern `node` as it is (the caller guarantees canonical form).
+    pub(crate) fn intern(&mut self, node: Node) -> Expr {
+        let hash = hash_node(&node);
+        match self.find(hash, |n| *n == node) {
+            Ok(e) => e,
+            Err((i, hash)) => self.insert_at(i, hash, node),
+        }
+    }
+
+    /// Intern the sum `Add(c, ts)` (canonical), allocating its operand list only if new.
+    pub(crate) fn intern_add(&mut self, c: Rational, ts: &[(Expr, Rational)]) -> Expr {
+        let hash = hash_terms(2, c, ts);
+        self.intern_by(
+            hash,
+            |n| matches!(n, Node::Add(c2, t2) if *c2 == c && **t2 == *ts),
+            || Node::Add(c, ts.into()),
+        )
+    }
+
+    /// Intern the product `Mul(c, fs)` (canonical), allocating its factor list only if new.
+    pub(crate) fn intern_mul(&mut self, c: Rational, fs: &[(Expr, Rational)]) -> Expr {
+        let hash = hash_terms(3, c, fs);
+        self.intern_by(
+            hash,
+            |n| matches!(n, Node::Mul(c2, f2) if *c2 == c && **f2 == *fs),
+            || Node::Mul(c, fs.into()),
+        )
+    }
+
+    /// Intern the application `Fun(f, args)` (canonical), allocating only if new.
+    pub(crate) fn intern_fun(&mut self, f: Func, args: &[Expr]) -> Expr {
+        let hash = hash_fun(f, args);
+        self.intern_by(
+            hash,
+            |n| matches!(n, Node::Fun(g, a2) if *g == f && **a2 == *args),
+            || Node::Fun(f, args.into()),
+        )
+    }
+
+    /// The handle of the node with hash `hash` for which `eq` holds, or a new one for the
+    /// node `make` builds.
+    #[inline]
+    fn intern_by(
+        &mut self,
+        hash: u64,
+        eq: impl Fn(&Node) -> bool,
+        make: impl FnOnce() -> Node,
+    ) -> Expr {
+        match self.find(hash, eq) {
+            Ok(e) => e,
+            Err((i, hash)) => {
+                let node = make();
+                self.insert_at(i, hash, node)
+            }
+        }
+    }
+
+    /// The handle of the node with hash `hash` for which `eq` holds, or the empty slot
+    /// where it goes (and the hash as used by the index).
+    #[inline]
+    fn find(&mut self, hash: u64, eq: impl Fn(&Node) -> bool) -> Result<Expr, (usize, u64)> {
         #[cfg(test)]
         let hash = if FORCE_COLLISIONS.with(|c| c.get()) {
             hash & 3
         } else {
             hash
         };
-        // The index keys are hashes only (16-byte buckets); equality is checked on the
-        // stored node, so the table stays small and cache-friendly.
-        match self.index.entry(hash) {
-            Entry::Occupied(o) => {
-                let first = *o.get();
-                if self.nodes[first as usize] == node {
-                    return Expr(first);
-                }
-                if let Some(ids) = self.collisions.get(&hash) {
-                    if let Some(&other) = ids.iter().find(|&&i| self.nodes[i as usize] == node) {
-                        return Expr(other);
-                    }
-                }
-                self.collisions.entry(hash).or_default().push(id);
-            }
-            Entry::Vacant(v) => {
-                v.insert(id);
-            }
+        // Keep the load factor at most 3/4 (checked before probing: the probe's empty slot
+        // is where a new node goes).
+        if (self.nodes.len() + 1) * 4 > self.slots.len() * 3 {
+            self.grow();
         }
+        let mask = self.slots.len() - 1;
+        let tag = hash >> 32;
+        let mut i = hash as usize & mask;
+        loop {
+            let slot = self.slots[i];
+            if slot == 0 {
+                break;
+            }
+            if slot >> 32 == tag {
+                let id = (slot as u32) - 1;
+                if eq(&self.nodes[id as usize]) {
+                    return Ok(Expr(id));
+                }
+            }
+            i = (i + 1) & mask;
+        }
+        Err((i, hash))
+    }
+
+    /// Store the new `node` with index slot `i` (from [`Store::find`]).
+    #[inline]
+    fn insert_at(&mut self, i: usize, hash: u64, node: Node) -> Expr {
+        let tag = hash >> 32;
+        let id = u32::try_from(self.nodes.len())
+            .ok()
+            .filter(|&id| id < u32::MAX)
+            .expect("expression store exceeds u32 handles");
         let flags = compute_flags(&self.flags, &self.symbols, &node);
         self.nodes.push(node);
         self.flags.push(flags);
+        self.hashes.push(hash);
+        self.slots[i] = (tag << 32) | (id as u64 + 1);
         Expr(id)
+    }
+
+    /// Double the index.
+    #[cold]
+    fn grow(&mut self) {
+        let len = self.slots.len() * 2;
+        let mask = len - 1;
+        let mut slots = vec![0u64; len];
+        for (id, &hash) in self.hashes.iter().enumerate() {
+            let mut i = hash as usize & mask;
+            while slots[i] != 0 {
+                i = (i + 1) & mask;
+            }
+            slots[i] = ((hash >> 32) << 32) | (id as u64 + 1);
+        }
+        self.slots = slots;
     }
 }
 
@@ -257,6 +430,16 @@ impl Store {
     /// Symbol information.
     pub fn symbol_info(&self, s: Symbol) -> &SymbolInfo {
         &self.symbols[s.0 as usize]
+    }
+
+    /// [`Expr::is_positive`] inside a borrow of the store.
+    pub(crate) fn is_positive_in(&self, e: Expr) -> bool {
+        self.flags[e.0 as usize] & POSITIVE != 0
+    }
+
+    /// [`Expr::is_nonnegative`] inside a borrow of the store.
+    pub(crate) fn is_nonnegative_in(&self, e: Expr) -> bool {
+        self.flags[e.0 as usize] & (POSITIVE | NONNEGATIVE) != 0
     }
 }
 
