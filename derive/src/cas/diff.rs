@@ -116,7 +116,7 @@ fn diff_node(st: &mut Store, memo: &[u32], x: Expr, s: Symbol) -> Expr {
                     (Ok(k), Ok(l)) => (k, l),
                     (Err(err), _) | (_, Err(err)) => return error_in(st, err),
                 };
-                let mut pairs = Vec::with_capacity(fs.len() + 4);
+                let mut pairs = st.buf();
                 pairs.extend_from_slice(&fs);
                 pairs[i].1 = lowered;
                 parts.push(mul_pairs_in(st, coef, pairs, &[db]));

@@ -208,7 +208,7 @@ impl ops::Div for Expr {
         // power distributes) or an error: then go through `pow`.
         store::with_store(|s| match s.node(o) {
             Node::Sym(_) | Node::Add(..) | Node::Fun(..) => {
-                let mut factors = Vec::with_capacity(8);
+                let mut factors = s.buf();
                 factors.push((o, Rational::MINUS_ONE));
                 simplify::mul_pairs_in(s, Rational::ONE, factors, &[self])
             }

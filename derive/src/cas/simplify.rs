@@ -201,8 +201,18 @@ pub(crate) fn add_scaled_in(s: &mut Store, args: &[(Expr, Rational)]) -> Expr {
 
 /// [`add_scaled`] of an iterator, inside a borrow of the store.
 fn add_iter_in(s: &mut Store, args: impl Iterator<Item = (Expr, Rational)>) -> Expr {
+    let mut terms = s.buf();
+    let r = add_body(s, args, &mut terms);
+    s.recycle(terms);
+    r
+}
+
+fn add_body(
+    s: &mut Store,
+    args: impl Iterator<Item = (Expr, Rational)>,
+    terms: &mut Vec<(Expr, Rational)>,
+) -> Expr {
     let mut constant = Rational::ZERO;
-    let mut terms: Vec<(Expr, Rational)> = Vec::with_capacity(8);
     // Products with a coefficient other than one contribute their unit product, interned
     // after the gathering loop (unless it is a single factor `b^1`: then `b`).
     let mut units: Vec<(Terms, Rational)> = Vec::new();
@@ -253,12 +263,12 @@ fn add_iter_in(s: &mut Store, args: impl Iterator<Item = (Expr, Rational)>) -> E
         let u = unit_product_in(s, &fs);
         terms.push((u, kc));
     }
-    sort_structural_in(s, &mut terms);
-    tryr!(s, merge_sorted(&mut terms));
+    sort_structural_in(s, terms);
+    tryr!(s, merge_sorted(terms));
     match terms.len() {
         0 => num_in(s, constant),
         1 if constant.is_zero() => scale_in(s, terms[0].0, terms[0].1),
-        _ => s.intern_add(constant, &terms),
+        _ => s.intern_add(constant, terms),
     }
 }
 
@@ -269,7 +279,8 @@ pub fn mul_all(args: &[Expr]) -> Expr {
 
 /// [`mul_all`] inside a borrow of the store.
 pub(crate) fn mul_all_in(s: &mut Store, args: &[Expr]) -> Expr {
-    mul_pairs_in(s, Rational::ONE, Vec::with_capacity(args.len() + 4), args)
+    let factors = s.buf();
+    mul_pairs_in(s, Rational::ONE, factors, args)
 }
 
 /// Canonical product `coef * prod b_i^k_i * prod extra`, where each `(b_i, k_i)` is a
@@ -278,8 +289,19 @@ pub(crate) fn mul_all_in(s: &mut Store, args: &[Expr]) -> Expr {
 /// interning the factors `b_i^k_i` separately. Inside a borrow of the store.
 pub(crate) fn mul_pairs_in(
     s: &mut Store,
-    mut coef: Rational,
+    coef: Rational,
     mut factors: Vec<(Expr, Rational)>,
+    extra: &[Expr],
+) -> Expr {
+    let r = mul_body(s, coef, &mut factors, extra);
+    s.recycle(factors);
+    r
+}
+
+fn mul_body(
+    s: &mut Store,
+    mut coef: Rational,
+    factors: &mut Vec<(Expr, Rational)>,
     extra: &[Expr],
 ) -> Expr {
     let gathered: Result<Option<Expr>, CasError> = (|| {
@@ -304,9 +326,9 @@ pub(crate) fn mul_pairs_in(
     if coef.is_zero() {
         return num_in(s, Rational::ZERO);
     }
-    sort_structural_in(s, &mut factors);
+    sort_structural_in(s, factors);
     // x^a x^b = x^(a+b): valid on the principal branch for every base.
-    tryr!(s, merge_sorted(&mut factors));
+    tryr!(s, merge_sorted(factors));
     // Numeric bases with rational exponents (sqrt(2)) that became integral fold into coef;
     // merged exponents can also re-enable simplifications (e.g. Abs(x)^2 = x^2), so route
     // every factor whose exponent changed through `pow`.
@@ -335,7 +357,7 @@ pub(crate) fn mul_pairs_in(
     let out = factors;
     if rebuilt {
         let mut parts: Vec<Expr> = Vec::with_capacity(out.len() + 1);
-        for &(b, e) in &out {
+        for &(b, e) in out.iter() {
             let p = pow_in(s, b, e);
             parts.push(p);
         }
@@ -349,7 +371,7 @@ pub(crate) fn mul_pairs_in(
     match out.len() {
         0 => num_in(s, coef),
         1 if coef.is_one() && out[0].1.is_one() => out[0].0,
-        _ => s.intern_mul(coef, &out),
+        _ => s.intern_mul(coef, out),
     }
 }
 

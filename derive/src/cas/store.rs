@@ -127,6 +127,8 @@ pub struct Store {
     symbols: Vec<SymbolInfo>,
     symbol_index: HashMap<String, u32>,
     pub(crate) diff_memo: DiffMemo,
+    /// Spare operand buffers (cleared), reused by the canonicalisers instead of allocating.
+    bufs: Vec<Vec<(Expr, Rational)>>,
 }
 
 /// The `diff` memo: for each symbol (by index), a dense table of derivative handles indexed
@@ -224,6 +226,7 @@ impl Default for Store {
             symbols: Vec::new(),
             symbol_index: HashMap::new(),
             diff_memo: DiffMemo::default(),
+            bufs: Vec::new(),
         };
         let zero = s.intern(Node::Num(Rational::ZERO));
         let one = s.intern(Node::Num(Rational::ONE));
@@ -430,6 +433,21 @@ impl Store {
     /// Symbol information.
     pub fn symbol_info(&self, s: Symbol) -> &SymbolInfo {
         &self.symbols[s.0 as usize]
+    }
+
+    /// An empty operand buffer (a recycled one if any).
+    #[inline]
+    pub(crate) fn buf(&mut self) -> Vec<(Expr, Rational)> {
+        self.bufs.pop().unwrap_or_else(|| Vec::with_capacity(8))
+    }
+
+    /// Give an operand buffer back for reuse.
+    #[inline]
+    pub(crate) fn recycle(&mut self, mut v: Vec<(Expr, Rational)>) {
+        if self.bufs.len() < 64 && v.capacity() <= 1024 {
+            v.clear();
+            self.bufs.push(v);
+        }
     }
 
     /// [`Expr::is_positive`] inside a borrow of the store.
