@@ -2,7 +2,7 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::simplify::{add_all_in, add_scaled_in, error_in, mul_all_in, mul_pairs_in};
+use super::simplify::{add_all_in, add_scaled_in, error_in, mul_all_in, mul_term_in};
 use super::store::{with_store, Expr, Node, Store, Symbol, NO_MEMO};
 use super::CasError;
 
@@ -119,9 +119,9 @@ fn diff_node(st: &mut Store, memo: &[u32], x: Expr, s: Symbol) -> Expr {
                 let mut pairs = st.buf();
                 pairs.extend_from_slice(&fs);
                 pairs[i].1 = lowered;
-                parts.push(mul_pairs_in(st, coef, pairs, &[db]));
+                parts.push(mul_term_in(st, coef, pairs, &[db]));
             }
-            add_all_in(st, &parts)
+            add_scaled_in(st, &parts)
         }
         Node::Fun(f, args) => {
             let (f, args) = (*f, args.clone());

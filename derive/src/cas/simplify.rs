@@ -293,16 +293,55 @@ pub(crate) fn mul_pairs_in(
     mut factors: Vec<(Expr, Rational)>,
     extra: &[Expr],
 ) -> Expr {
-    let r = mul_body(s, coef, &mut factors, extra);
+    let r = mul_body(s, coef, &mut factors, extra, None);
     s.recycle(factors);
     r
 }
 
+/// [`mul_pairs_in`] as a term of a sum: `(t, k)` with `k * t` the product, where `t` is
+/// what [`add_scaled_in`] would make of a product with a coefficient `k` other than one
+/// (its unit product, or its single base), so that the scaled product itself is never
+/// interned. The sum of such terms is the sum of the products.
+pub(crate) fn mul_term_in(
+    s: &mut Store,
+    coef: Rational,
+    mut factors: Vec<(Expr, Rational)>,
+    extra: &[Expr],
+) -> (Expr, Rational) {
+    let mut lazy = None;
+    let e = mul_body(s, coef, &mut factors, extra, Some(&mut lazy));
+    let term = match lazy {
+        None => (e, Rational::ONE),
+        // A single base to the first power: the sum distributes `k` into it (a sum) or
+        // takes the term `(b, k)` (a symbol or function), as it would for `Mul(k, [b])`.
+        Some(k)
+            if factors.len() == 1
+                && factors[0].1.is_one()
+                && matches!(
+                    s.node(factors[0].0),
+                    Node::Add(..) | Node::Sym(_) | Node::Fun(..)
+                ) =>
+        {
+            (factors[0].0, k)
+        }
+        Some(k) if factors.len() == 1 && factors[0].1.is_one() => {
+            (s.intern_mul(k, &factors), Rational::ONE)
+        }
+        Some(k) => (s.intern_mul(Rational::ONE, &factors), k),
+    };
+    s.recycle(factors);
+    term
+}
+
+/// The product; with `lazy`, a product with a coefficient other than one and at least one
+/// factor is not interned: its coefficient goes to `lazy`, its factors stay in `factors`
+/// (and the returned handle is meaningless).
 fn mul_body(
     s: &mut Store,
     mut coef: Rational,
     factors: &mut Vec<(Expr, Rational)>,
     extra: &[Expr],
+    lazy: Option<&mut Option<Rational>>,
 ) -> Expr {
     let gathered: Result<Option<Expr>, CasError> = (|| {
         for &a in extra {
@@ -371,6 +410,12 @@ fn mul_body(
     match out.len() {
         0 => num_in(s, coef),
         1 if coef.is_one() && out[0].1.is_one() => out[0].0,
+        _ if !coef.is_one() && lazy.is_some() => {
+            if let Some(l) = lazy {
+                *l = Some(coef);
+            }
+            Expr::ZERO
+        }
         _ => s.intern_mul(coef, out),
     }
 }
