@@ -10,7 +10,10 @@ use std::fmt;
 /// instead of wrapping. The derivation's coefficients are small, so `i128` suffices and
 /// keeps arithmetic allocation-free (a big-rational crate would cost a dependency and
 /// an allocation per coefficient for no benefit here).
+// Packed to 8-byte alignment: 32 bytes like `i128`'s 16-byte alignment would give, but
+// operand pairs `(Expr, Rational)` take 40 bytes instead of 48 (less memory per node).
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
+#[repr(Rust, packed(8))]
 pub struct Rational {
     num: i128,
     den: i128,
@@ -277,7 +280,7 @@ impl Ord for Rational {
         if self.den == o.den
             && (self.den == 1 || (small(self.num) && small(o.num) && small(self.den)))
         {
-            return self.num.cmp(&o.num);
+            return { self.num }.cmp(&{ o.num });
         }
         // Cross-multiplication can overflow for huge values: compare as f64 first, then
         // exactly via i128 where it fits (it does for every coefficient we produce).
@@ -294,9 +297,11 @@ impl Ord for Rational {
 impl fmt::Display for Rational {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.den == 1 {
-            write!(f, "{}", self.num)
+            let n = self.num;
+            write!(f, "{n}")
         } else {
-            write!(f, "{}/{}", self.num, self.den)
+            let (n, d) = (self.num, self.den);
+            write!(f, "{n}/{d}")
         }
     }
 }

@@ -118,11 +118,10 @@ const NONNEGATIVE: u8 = 2;
 pub struct Store {
     nodes: Vec<Node>,
     flags: Vec<u8>,
-    /// The hash of every node (for growing the index without rehashing nodes).
-    hashes: Vec<u64>,
     /// Open-addressing (linear probing) interning index, a power of two long: each slot is
-    /// `tag << 32 | (handle + 1)` with `tag` the hash's high word, or 0 when empty.
-    /// Equality is checked on the stored node, so equal hashes (collisions) just probe on.
+    /// `tag << 32 | (handle + 1)` with `tag` the hash's high word, or 0 when empty. A node's
+    /// home slot is its tag modulo the length, so growing needs no rehashing. Equality is
+    /// checked on the stored node, so equal tags (collisions) just probe on.
     slots: Vec<u64>,
     symbols: Vec<SymbolInfo>,
     symbol_index: HashMap<String, u32>,
@@ -221,7 +220,6 @@ impl Default for Store {
         let mut s = Store {
             nodes: Vec::new(),
             flags: Vec::new(),
-            hashes: Vec::new(),
             slots: vec![0; 1 << 10],
             symbols: Vec::new(),
             symbol_index: HashMap::new(),
@@ -314,7 +312,7 @@ impl Store {
     fn find(&mut self, hash: u64, eq: impl Fn(&Node) -> bool) -> Result<Expr, (usize, u64)> {
         #[cfg(test)]
         let hash = if FORCE_COLLISIONS.with(|c| c.get()) {
-            hash & 3
+            hash & (3 << 32)
         } else {
             hash
         };
@@ -325,7 +323,7 @@ impl Store {
         }
         let mask = self.slots.len() - 1;
         let tag = hash >> 32;
-        let mut i = hash as usize & mask;
+        let mut i = tag as usize & mask;
         loop {
             let slot = self.slots[i];
             if slot == 0 {
@@ -353,7 +351,6 @@ impl Store {
         let flags = compute_flags(&self.flags, &self.symbols, &node);
         self.nodes.push(node);
         self.flags.push(flags);
-        self.hashes.push(hash);
         self.slots[i] = (tag << 32) | (id as u64 + 1);
         Expr(id)
     }
@@ -364,12 +361,12 @@ impl Store {
         let len = self.slots.len() * 2;
         let mask = len - 1;
         let mut slots = vec![0u64; len];
-        for (id, &hash) in self.hashes.iter().enumerate() {
-            let mut i = hash as usize & mask;
+        for &slot in self.slots.iter().filter(|&&slot| slot != 0) {
+            let mut i = (slot >> 32) as usize & mask;
             while slots[i] != 0 {
                 i = (i + 1) & mask;
             }
-            slots[i] = ((hash >> 32) << 32) | (id as u64 + 1);
+            slots[i] = slot;
         }
         self.slots = slots;
     }
