@@ -2,7 +2,7 @@
 
 use super::func::Func;
 use super::number::Rational;
-use super::simplify::{add_all_in, add_scaled_in, error_in, mul_all_in, mul_term_in};
+use super::simplify::{add_all_in, add_scaled_in, add_terms_in, error_in, mul_all_in, mul_term_in};
 use super::store::{with_store, Expr, Node, Store, Symbol, NO_MEMO};
 use super::CasError;
 
@@ -121,7 +121,7 @@ fn diff_node(st: &mut Store, memo: &[u32], x: Expr, s: Symbol) -> Expr {
                 pairs[i].1 = lowered;
                 parts.push(mul_term_in(st, coef, pairs, &[db]));
             }
-            add_scaled_in(st, &parts)
+            add_terms_in(st, &parts)
         }
         Node::Fun(f, args) => {
             let (f, args) = (*f, args.clone());

@@ -154,7 +154,7 @@ pub fn add_all(args: &[Expr]) -> Expr {
 
 /// [`add_all`] inside a borrow of the store.
 pub(crate) fn add_all_in(s: &mut Store, args: &[Expr]) -> Expr {
-    add_iter_in(s, args.iter().map(|&a| (a, Rational::ONE)))
+    add_iter_in(s, args.iter().map(|&a| (a, Rational::ONE, false)))
 }
 
 /// Operand list of a sum or product.
@@ -191,34 +191,48 @@ fn merge_sorted(v: &mut Vec<(Expr, Rational)>) -> Result<(), CasError> {
 
 /// Canonical sum `sum k_i * a_i` of scaled arguments, without interning the scaled terms.
 pub(crate) fn add_scaled(args: &[(Expr, Rational)]) -> Expr {
-    with_store(|s| add_iter_in(s, args.iter().copied()))
+    with_store(|s| add_scaled_in(s, args))
 }
 
 /// [`add_scaled`] inside a borrow of the store.
 pub(crate) fn add_scaled_in(s: &mut Store, args: &[(Expr, Rational)]) -> Expr {
+    add_iter_in(s, args.iter().map(|&(a, k)| (a, k, false)))
+}
+
+/// The sum of terms `(t, k, unit)`: `k * t`, where `unit` marks the unit product `t` of a
+/// product `k * t` with a coefficient other than one (as [`mul_term_in`] returns them): it
+/// is taken as [`add_scaled_in`] takes such a product, without interning the product.
+pub(crate) fn add_terms_in(s: &mut Store, args: &[(Expr, Rational, bool)]) -> Expr {
     add_iter_in(s, args.iter().copied())
 }
 
-/// [`add_scaled`] of an iterator, inside a borrow of the store.
-fn add_iter_in(s: &mut Store, args: impl Iterator<Item = (Expr, Rational)>) -> Expr {
+/// [`add_scaled`] of an iterator of terms as [`add_terms_in`] takes them, inside a borrow
+/// of the store.
+fn add_iter_in(s: &mut Store, args: impl Iterator<Item = (Expr, Rational, bool)>) -> Expr {
     let mut terms = s.buf();
-    let r = add_body(s, args, &mut terms);
+    let mut units = s.buf();
+    let r = add_body(s, args, &mut terms, &mut units);
     s.recycle(terms);
+    s.recycle(units);
     r
 }
 
 fn add_body(
     s: &mut Store,
-    args: impl Iterator<Item = (Expr, Rational)>,
+    args: impl Iterator<Item = (Expr, Rational, bool)>,
     terms: &mut Vec<(Expr, Rational)>,
+    units: &mut Vec<(Expr, Rational)>,
 ) -> Expr {
     let mut constant = Rational::ZERO;
-    // Products with a coefficient other than one contribute their unit product, interned
-    // after the gathering loop (unless it is a single factor `b^1`: then `b`).
-    let mut units: Vec<(Terms, Rational)> = Vec::new();
+    // Products with a coefficient other than one contribute their unit product (a single
+    // factor `b^1` is `b` itself), taken after the other terms.
     let gathered: Result<Option<Expr>, CasError> = (|| {
-        for (a, k) in args {
+        for (a, k, unit) in args {
             if k.is_zero() {
+                continue;
+            }
+            if unit {
+                units.push((a, k));
                 continue;
             }
             match s.node(a) {
@@ -243,11 +257,13 @@ fn add_body(
                             continue;
                         }
                         if e.is_one() {
-                            terms.push((*b, kc));
+                            units.push((*b, kc));
                             continue;
                         }
                     }
-                    units.push((fs.clone(), kc));
+                    let fs: Terms = fs.clone();
+                    let u = unit_product_in(s, &fs);
+                    units.push((u, kc));
                 }
                 _ => terms.push((a, k)),
             }
@@ -259,10 +275,7 @@ fn add_body(
         Ok(Some(e)) => return e,
         Ok(None) => {}
     }
-    for (fs, kc) in units {
-        let u = unit_product_in(s, &fs);
-        terms.push((u, kc));
-    }
+    terms.extend_from_slice(units);
     sort_structural_in(s, terms);
     tryr!(s, merge_sorted(terms));
     match terms.len() {
@@ -298,36 +311,29 @@ pub(crate) fn mul_pairs_in(
     r
 }
 
-/// [`mul_pairs_in`] as a term of a sum: `(t, k)` with `k * t` the product, where `t` is
-/// what [`add_scaled_in`] would make of a product with a coefficient `k` other than one
-/// (its unit product, or its single base), so that the scaled product itself is never
-/// interned. The sum of such terms is the sum of the products.
+/// [`mul_pairs_in`] as a term of a sum, for [`add_terms_in`]: the sum of such terms is the
+/// sum of the products, and a product with a coefficient other than one is never interned
+/// itself (only its unit product, which the sum would make of it anyway).
 pub(crate) fn mul_term_in(
     s: &mut Store,
     coef: Rational,
     mut factors: Vec<(Expr, Rational)>,
     extra: &[Expr],
-) -> (Expr, Rational) {
+) -> (Expr, Rational, bool) {
     let mut lazy = None;
     let e = mul_body(s, coef, &mut factors, extra, Some(&mut lazy));
     let term = match lazy {
-        None => (e, Rational::ONE),
-        // A single base to the first power: the sum distributes `k` into it (a sum) or
-        // takes the term `(b, k)` (a symbol or function), as it would for `Mul(k, [b])`.
-        Some(k)
-            if factors.len() == 1
-                && factors[0].1.is_one()
-                && matches!(
-                    s.node(factors[0].0),
-                    Node::Add(..) | Node::Sym(_) | Node::Fun(..)
-                ) =>
-        {
-            (factors[0].0, k)
-        }
+        None => (e, Rational::ONE, false),
         Some(k) if factors.len() == 1 && factors[0].1.is_one() => {
-            (s.intern_mul(k, &factors), Rational::ONE)
+            let b = factors[0].0;
+            if matches!(s.node(b), Node::Add(..)) {
+                // `k * (sum)` distributes into the sum, in place, as for `Mul(k, [b])`.
+                (b, k, false)
+            } else {
+                (b, k, true)
+            }
         }
-        Some(k) => (s.intern_mul(Rational::ONE, &factors), k),
+        Some(k) => (s.intern_mul(Rational::ONE, &factors), k, true),
     };
     s.recycle(factors);
     term
