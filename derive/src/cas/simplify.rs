@@ -296,6 +296,12 @@ pub(crate) fn mul_all_in(s: &mut Store, args: &[Expr]) -> Expr {
     mul_pairs_in(s, Rational::ONE, factors, args)
 }
 
+/// [`mul_pairs_in`] in its own borrow of the store (kept for crate-internal callers).
+#[allow(dead_code)]
+pub(crate) fn mul_pairs(coef: Rational, factors: Vec<(Expr, Rational)>, extra: &[Expr]) -> Expr {
+    with_store(|s| mul_pairs_in(s, coef, factors, extra))
+}
+
 /// Canonical product `coef * prod b_i^k_i * prod extra`, where each `(b_i, k_i)` is a
 /// canonical factor on its own (as taken from a canonical product, possibly with its
 /// exponent changed, base not a number unless the exponent is the original one). Saves
