@@ -10,8 +10,8 @@ use enbeam_derive::beam::kinematics::Kinematics;
 use enbeam_derive::beam::kinetic::rotation_jets;
 use enbeam_derive::beam::ordering::zero_orientation;
 use enbeam_derive::beam::report::circle;
-use enbeam_derive::beam::subs::Subst;
 use enbeam_derive::beam::{strong_form, weak_form, Field, Fields, Jet, Theory, WeakForm};
+use enbeam_derive::cas::subst::Subst;
 use enbeam_derive::cas::{Expr, Symbol};
 
 fn dsym(j: Jet) -> Expr {

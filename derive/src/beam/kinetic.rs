@@ -10,8 +10,8 @@
 use super::jets::{constants, d_t, Field, Jet};
 use super::kinematics::{map_mat, Kinematics};
 use super::ordering::{reference_state, zero_orientation};
-use super::subs::Subst;
 use super::{checked, DeriveError, Fields, Theory};
+use crate::cas::subst::Subst;
 use crate::cas::{sum, Expr};
 
 /// The jets on which `R` depends: `u1 (p), v1, w1, g0` (3d) or `u1, v1` (planar).

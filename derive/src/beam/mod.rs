@@ -21,7 +21,6 @@ pub mod ordering;
 pub mod report;
 pub mod strain;
 pub mod strong;
-pub mod subs;
 
 pub use jets::{constants, section_constants, Constants, Field, Jet};
 pub use report::{equations_json, equations_latex};

@@ -7,8 +7,8 @@
 use super::jets::{p, Field, Jet};
 use super::kinematics::Kinematics;
 use super::strain::{virtual_work, Strain, StrainForm};
-use super::subs::Subst;
 use super::{checked, DeriveError, Fields, Theory};
+use crate::cas::subst::Subst;
 use crate::cas::{sum, Expr};
 
 /// The zero orientation `v1 = w1 = g0 = 0` (`alpha = beta = gamma = 0`), jets `u1, u2, v2,

@@ -6,9 +6,9 @@
 use super::jets::{constants, p, u1_print, Jet};
 use super::latex::{latex, sum_terms};
 use super::strong::{collect_constants, StrongForm};
-use super::subs::Subst;
 use super::{strong_form, weak_form, Fields, Theory, WeakForm};
 use crate::cas::print::text::text;
+use crate::cas::subst::Subst;
 use crate::cas::{walk, Expr, Symbol};
 
 /// One derived theory on one field set.

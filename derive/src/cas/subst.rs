@@ -3,20 +3,45 @@
 use super::func::Func;
 use super::simplify::{add_all, fun, mul_all, num, pow};
 use super::store::{node, Expr, FxMap, Node};
+use super::walk::children;
 
 /// Replace every occurrence of each `from` by its `to`, simultaneously (a replacement is
 /// not substituted again), rebuilding canonical forms on the way up. Keys match
 /// structurally (handle equality); typical keys are symbols. Memoised per call, so the
 /// cost is linear in the DAG's size.
 pub fn subs(e: Expr, map: &[(Expr, Expr)]) -> Expr {
-    let mut memo: FxMap<Expr, Expr> = FxMap::default();
-    for &(a, b) in map {
-        memo.insert(a, b);
-    }
-    subs_memo(e, &mut memo)
+    Subst::new(map).apply(e)
 }
 
-fn subs_memo(e: Expr, memo: &mut FxMap<Expr, Expr>) -> Expr {
+/// A fixed simultaneous substitution whose memo persists across calls, so substituting
+/// into many expressions of one DAG (e.g. the zero orientation into every derivative of
+/// the strain, DESIGN.md "Derivation strategy") visits each shared node once.
+pub struct Subst {
+    memo: FxMap<Expr, Expr>,
+}
+
+impl Subst {
+    /// The substitution `from -> to` for each pair (simultaneous, as [`subs`]).
+    pub fn new(map: &[(Expr, Expr)]) -> Subst {
+        let mut memo = FxMap::default();
+        for &(a, b) in map {
+            memo.insert(a, b);
+        }
+        Subst { memo }
+    }
+
+    /// Apply the substitution to `e`.
+    pub fn apply(&mut self, e: Expr) -> Expr {
+        map_bottom_up(e, &mut self.memo, &mut |x, n, memo| rebuild(x, n, memo))
+    }
+}
+
+/// Maps a node (its handle and contents) to its image, given the memo of its children's images.
+type NodeMap<'a> = dyn FnMut(Expr, &Node, &FxMap<Expr, Expr>) -> Expr + 'a;
+
+/// Post-order over the nodes of `e` not yet in `memo`, mapping each through `f` (which sees
+/// the node and the memo holding its children's images). Explicit stack: no recursion limit.
+fn map_bottom_up(e: Expr, memo: &mut FxMap<Expr, Expr>, f: &mut NodeMap<'_>) -> Expr {
     if let Some(&r) = memo.get(&e) {
         return r;
     }
@@ -26,21 +51,16 @@ fn subs_memo(e: Expr, memo: &mut FxMap<Expr, Expr>) -> Expr {
             continue;
         }
         let n = node(x);
-        let kids: Vec<Expr> = match &n {
-            Node::Add(_, ts) | Node::Mul(_, ts) => ts.iter().map(|t| t.0).collect(),
-            Node::Fun(_, a) => a.to_vec(),
-            _ => Vec::new(),
-        };
         if !ready {
             stack.push((x, true));
-            for k in kids {
+            for k in children(&n) {
                 if !memo.contains_key(&k) {
                     stack.push((k, false));
                 }
             }
             continue;
         }
-        let r = rebuild(x, &n, memo);
+        let r = f(x, &n, memo);
         memo.insert(x, r);
     }
     memo[&e]
@@ -94,31 +114,8 @@ pub fn unfold(e: Expr) -> Expr {
 /// derivative), bottom-up.
 pub fn replace_formal(e: Expr, f: &mut dyn FnMut(Expr, u8) -> Expr) -> Expr {
     let mut memo: FxMap<Expr, Expr> = FxMap::default();
-    let mut stack: Vec<(Expr, bool)> = vec![(e, false)];
-    while let Some((x, ready)) = stack.pop() {
-        if memo.contains_key(&x) {
-            continue;
-        }
-        let n = node(x);
-        let kids: Vec<Expr> = match &n {
-            Node::Add(_, ts) | Node::Mul(_, ts) => ts.iter().map(|t| t.0).collect(),
-            Node::Fun(_, a) => a.to_vec(),
-            _ => Vec::new(),
-        };
-        if !ready {
-            stack.push((x, true));
-            for k in kids {
-                if !memo.contains_key(&k) {
-                    stack.push((k, false));
-                }
-            }
-            continue;
-        }
-        let r = match &n {
-            Node::Fun(Func::Ds(k), a) => f(memo[&a[0]], *k),
-            _ => rebuild(x, &n, &memo),
-        };
-        memo.insert(x, r);
-    }
-    memo[&e]
+    map_bottom_up(e, &mut memo, &mut |x, n, memo| match n {
+        Node::Fun(Func::Ds(k), a) => f(memo[&a[0]], *k),
+        _ => rebuild(x, n, memo),
+    })
 }
