@@ -182,6 +182,9 @@ pub struct Kernel {
     pub after: [Counts; 3],
     /// Seconds spent lowering and emitting this kernel.
     pub emit_seconds: f64,
+    /// The emitted kernel whose identical `stress` and `stress_tangent` this file re-exports
+    /// instead of emitting them again (a dynamic variant and its static sibling).
+    pub stress_from: Option<String>,
 }
 
 fn section_bindings() -> Vec<(enbeam_derive::cas::Symbol, Binding)> {
@@ -315,6 +318,7 @@ impl Kernel {
             before,
             after,
             emit_seconds: t0.elapsed().as_secs_f64(),
+            stress_from: None,
         })
     }
 
@@ -453,6 +457,17 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
         &names,
         false,
     )?;
+    // A sibling with the same derivation already emits these two functions: re-export them.
+    let (stress_fn, st_fn) = match &k.stress_from {
+        Some(sibling) => {
+            let m = proc_macro2::Ident::new(sibling, proc_macro2::Span::call_site());
+            (
+                quote! { pub use super::#m::{stress, stress_tangent}; },
+                quote!(),
+            )
+        }
+        None => (stress_fn, st_fn),
+    };
     let tp = pattern_tokens(&src.tangent);
     let nt_lit = Literal::usize_unsuffixed(nt);
     let nj_lit = Literal::usize_unsuffixed(nj);
@@ -730,7 +745,9 @@ pub fn generate(config: &Config) -> Result<Generated, Error> {
             let w = k.source.variant;
             (w.theory, w.fields) == (v.theory, v.fields) && k.source.stress == src.stress
         });
-        let k = Kernel::build_with(src, aliases, same)?;
+        let stress_from = same.map(Kernel::name);
+        let mut k = Kernel::build_with(src, aliases, same)?;
+        k.stress_from = stress_from;
         kernels.push(k);
     }
     let mut files = Vec::new();

@@ -118,77 +118,7 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     source_hash: "bf992cf596c83f29",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
-#[inline]
-pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
-    let e = c.e;
-    let a = c.a;
-    let iz = c.iz;
-    let u1 = q[0];
-    let p = u1 + 1.0;
-    let u2 = q[1];
-    let v2 = q[3];
-    let t0 = a * u1;
-    let t1 = 1.0 / p;
-    let t2 = v2 * t1;
-    let t3 = iz * v2;
-    let t4 = t1 * t1;
-    let t5 = t3 * t4;
-    let t6 = t2 * t5;
-    let t7 = t0 - t6;
-    let t8 = e * t5;
-    let t9 = u2 * t1;
-    let t10 = t8 * t9;
-    n[0] = e * t7;
-    n[1] = 0.0;
-    n[2] = -t10;
-    n[3] = t8;
-}
-/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
-#[inline]
-pub fn stress_tangent(
-    q: &[f64; 4],
-    c: &SectionConstants,
-    n: &mut [f64; 4],
-    t: &mut [f64; 7],
-) {
-    let e = c.e;
-    let a = c.a;
-    let iz = c.iz;
-    let u1 = q[0];
-    let p = u1 + 1.0;
-    let u2 = q[1];
-    let v2 = q[3];
-    let t0 = a * u1;
-    let t1 = 1.0 / p;
-    let t2 = v2 * t1;
-    let t3 = iz * t1;
-    let t4 = t1 * t3;
-    let t5 = v2 * t4;
-    let t6 = t2 * t5;
-    let t7 = t0 - t6;
-    let t8 = e * t4;
-    let t9 = t2 * t8;
-    let t10 = t1 * 3.0;
-    let t11 = t6 * t10;
-    let t12 = a + t11;
-    let t13 = t9 * 3.0;
-    let t14 = u2 * t1;
-    let t15 = -t9;
-    let t16 = t8 * t14;
-    let t17 = t9 * -2.0;
-    n[0] = e * t7;
-    n[1] = 0.0;
-    n[2] = u2 * t15;
-    n[3] = v2 * t8;
-    t[0] = e * t12;
-    t[1] = t17;
-    t[2] = t13 * t14;
-    t[3] = t15;
-    t[4] = -t16;
-    t[5] = t17;
-    t[6] = t8;
-}
+pub use super::enhanced_planar_static::{stress, stress_tangent};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

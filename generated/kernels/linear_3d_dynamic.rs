@@ -102,67 +102,7 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     source_hash: "d22a27498301d818",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
-#[inline]
-pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
-    let e = c.e;
-    let g = c.g;
-    let a = c.a;
-    let iy = c.iy;
-    let iz = c.iz;
-    let u1 = q[0];
-    let v2 = q[3];
-    let w2 = q[5];
-    let g1 = q[7];
-    let t0 = e * a;
-    let t1 = e * iz;
-    let t2 = e * iy;
-    let t3 = iy + iz;
-    let t4 = g * g1;
-    n[0] = u1 * t0;
-    n[1] = 0.0;
-    n[2] = 0.0;
-    n[3] = v2 * t1;
-    n[4] = 0.0;
-    n[5] = w2 * t2;
-    n[6] = 0.0;
-    n[7] = t3 * t4;
-}
-/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
-#[inline]
-pub fn stress_tangent(
-    q: &[f64; 8],
-    c: &SectionConstants,
-    n: &mut [f64; 8],
-    t: &mut [f64; 4],
-) {
-    let e = c.e;
-    let g = c.g;
-    let a = c.a;
-    let iy = c.iy;
-    let iz = c.iz;
-    let u1 = q[0];
-    let v2 = q[3];
-    let w2 = q[5];
-    let g1 = q[7];
-    let t0 = e * a;
-    let t1 = e * iz;
-    let t2 = e * iy;
-    let t3 = iy + iz;
-    let t4 = g * t3;
-    n[0] = u1 * t0;
-    n[1] = 0.0;
-    n[2] = 0.0;
-    n[3] = v2 * t1;
-    n[4] = 0.0;
-    n[5] = w2 * t2;
-    n[6] = 0.0;
-    n[7] = g1 * t4;
-    t[0] = t0;
-    t[1] = t1;
-    t[2] = t2;
-    t[3] = t4;
-}
+pub use super::linear_3d_static::{stress, stress_tangent};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

@@ -89,43 +89,7 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     source_hash: "e7b1c860f0b62181",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
-#[inline]
-pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
-    let e = c.e;
-    let a = c.a;
-    let iz = c.iz;
-    let u1 = q[0];
-    let v2 = q[3];
-    let t0 = e * a;
-    let t1 = e * iz;
-    n[0] = u1 * t0;
-    n[1] = 0.0;
-    n[2] = 0.0;
-    n[3] = v2 * t1;
-}
-/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
-#[inline]
-pub fn stress_tangent(
-    q: &[f64; 4],
-    c: &SectionConstants,
-    n: &mut [f64; 4],
-    t: &mut [f64; 2],
-) {
-    let e = c.e;
-    let a = c.a;
-    let iz = c.iz;
-    let u1 = q[0];
-    let v2 = q[3];
-    let t0 = e * a;
-    let t1 = e * iz;
-    n[0] = u1 * t0;
-    n[1] = 0.0;
-    n[2] = 0.0;
-    n[3] = v2 * t1;
-    t[0] = t0;
-    t[1] = t1;
-}
+pub use super::linear_planar_static::{stress, stress_tangent};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {
