@@ -336,6 +336,22 @@ fn min_table() {
         false,
     );
     row(
+        "enhanced_3d_static | stress_tangent_block (direct fn, section block once)",
+        &|pts| {
+            let (mut n, mut t) = ([0.0; 8], [0.0; 21]);
+            let b = black_box(ek::section_block(&SECTION));
+            let mut acc = 0.0;
+            for q in pts.chunks_exact(8) {
+                ek::stress_tangent_block(q.try_into().expect("8"), &b, &mut n, &mut t);
+                acc += n[0] + t[0];
+                black_box((&mut n, &mut t));
+            }
+            acc
+        },
+        8,
+        false,
+    );
+    row(
         "closed form (hand-written) | stress_tangent",
         &|pts| {
             let (mut n, mut t) = ([0.0; 8], [0.0; 21]);

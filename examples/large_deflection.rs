@@ -20,6 +20,7 @@ fn main() -> enbeam::Result<()> {
         a: 1.0,
         iy: 1.0e-4,
         iz: 1.0e-4,
+        j: None,
     };
     println!("| k | theory | -u/L | elastica | -v/L | elastica | rotation | elastica |");
     println!("|---|---|---|---|---|---|---|---|");

@@ -10,6 +10,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
+use crate::element_loop::{fixed_assembly, BasisTables, FixedAssembly};
 use crate::error::{invalid, Error, Result};
 use crate::kernel::{PointKernel, SectionConstants};
 use crate::mesh::Mesh;
@@ -71,6 +72,22 @@ pub struct Discretization {
     /// Whether the kernel is the `rod`'s, whose Euler-angle chart is singular where the
     /// tangent turns to +-z (checked at every point instead of `1 + u' > 0`).
     rod_chart: bool,
+    /// The element loop specialised for the kernel and basis ([`crate::element_loop`]), used
+    /// by [`Discretization::assemble`] unless [`force_generic_loop`] is set.
+    fixed_loop: Option<FixedAssembly>,
+    /// Basis values at the quadrature points of the distinct elements (for `fixed`).
+    tables: BasisTables,
+}
+
+thread_local! {
+    static FORCE_GENERIC_LOOP: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Makes every [`Discretization::new`] on the calling thread use the generic element loop
+/// (`true`) instead of the specialised one of [`crate::element_loop`] (`false`, the default);
+/// returns the previous setting. For tests and benchmarks that compare the two loops.
+pub fn force_generic_loop(on: bool) -> bool {
+    FORCE_GENERIC_LOOP.with(|f| f.replace(on))
 }
 
 /// The rod's Euler-angle chart is declared singular where `cos(beta)^2 = (p^2 + v'^2) /
@@ -88,7 +105,7 @@ pub fn rod_chart_regular(p: f64, v1: f64, w1: f64) -> bool {
 
 /// The admissibility of the jets `(p, v', w')` at `s`: `1 + u' > 0` for the
 /// zero-orientation and exact theories (their admissible domain), the rod's chart otherwise.
-fn admissible(rod_chart: bool, s: f64, p: f64, v1: f64, w1: f64) -> Result<()> {
+pub(crate) fn admissible(rod_chart: bool, s: f64, p: f64, v1: f64, w1: f64) -> Result<()> {
     if rod_chart {
         if rod_chart_regular(p, v1, w1) {
             return Ok(());
@@ -273,7 +290,15 @@ impl Discretization {
             f_ext: vec![],
             dead_moments: vec![],
             rod_chart: info.theory == "rod",
+            fixed_loop: None,
+            tables: BasisTables::default(),
         };
+        if !FORCE_GENERIC_LOOP.with(|f| f.get()) {
+            d.fixed_loop = fixed_assembly(&d);
+            if d.fixed_loop.is_some() {
+                d.tables = BasisTables::new(&d.space, &d.quad);
+            }
+        }
         if !p.theory.zero_orientation() {
             d.dead_moments = p
                 .point_loads
@@ -284,6 +309,40 @@ impl Discretization {
         }
         d.f_ext = d.external_loads(p);
         Ok(d)
+    }
+
+    /// Whether [`Discretization::assemble`] runs the specialised element loop of
+    /// [`crate::element_loop`] (else the generic one).
+    pub fn uses_fixed_loop(&self) -> bool {
+        self.fixed_loop.is_some()
+    }
+
+    /// The tabulated basis of the specialised loop.
+    pub(crate) fn tables(&self) -> &BasisTables {
+        &self.tables
+    }
+
+    /// `(field, derivative order)` of each stress jet, in the kernel's order.
+    pub(crate) fn jet_fields(&self) -> &[(usize, usize)] {
+        &self.jets
+    }
+
+    /// Whether admissibility is the rod's chart (else `1 + u' > 0`).
+    pub(crate) fn rod_chart(&self) -> bool {
+        self.rod_chart
+    }
+
+    /// The coordinate of quadrature point `iq` of element `e`.
+    pub(crate) fn point_s(&self, e: usize, iq: usize) -> f64 {
+        let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
+        a + 0.5 * (b - a) * (self.quad.0[iq] + 1.0)
+    }
+
+    /// The position of free row 0 of free column `col` in the CSC values (entry `(row, col)`
+    /// is at `column_base(col) + row`; rows outside the column's range are not stored).
+    #[inline]
+    pub(crate) fn column_base(&self, col: usize) -> usize {
+        self.col_ptr[col] - self.first_row[col]
     }
 
     /// Number of free dofs.
@@ -355,6 +414,9 @@ impl Discretization {
         vals: Option<&mut [f64]>,
         kscale: f64,
     ) -> Result<()> {
+        if let Some(f) = self.fixed_loop {
+            return f(self, q, r, vals, kscale);
+        }
         r.iter_mut().for_each(|x| *x = 0.0);
         let info = self.kernel.info();
         let nf = self.nf;
@@ -529,8 +591,16 @@ impl Discretization {
             if want_k {
                 w.k.iter_mut().for_each(|x| *x = 0.0);
             }
-            for (s, wt) in self.quad_points(e) {
-                self.space.eval(e, s, &mut w.lb);
+            for (iq, (s, wt)) in self.quad_points(e).enumerate() {
+                // The tabulated basis of the specialised loop where there is one (same values
+                // as the stress assembly's), else evaluated here.
+                let wt = match self.fixed_loop {
+                    Some(_) => self.tables.basis_into(e, iq, &mut w.lb),
+                    None => {
+                        self.space.eval(e, s, &mut w.lb);
+                        wt
+                    }
+                };
                 for (j, &(f, d)) in self.ijets.iter().enumerate() {
                     let b = w.lb.d(d);
                     let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
@@ -945,6 +1015,31 @@ impl SparseSystem {
         }
         if rhs.iter().any(|x| !x.is_finite()) {
             return Err(Error::Linear("singular tangent (non-finite solution): is the beam restrained against rigid motion?".into()));
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` in place with the factors of the last [`SparseSystem::solve`]
+    /// (banded path; the sparse path, which keeps no factors, factorises again). For
+    /// iterative refinement with an unchanged matrix.
+    pub fn solve_again(&mut self, rhs: &mut [f64]) -> Result<()> {
+        let Some(band) = &self.band else {
+            return self.solve(rhs);
+        };
+        if self.factorizations == 0 {
+            return self.solve(rhs);
+        }
+        for (r, d) in rhs.iter_mut().zip(&self.diag) {
+            *r *= d;
+        }
+        band.solve(rhs);
+        for (r, d) in rhs.iter_mut().zip(&self.diag) {
+            *r *= d;
+        }
+        if rhs.iter().any(|x| !x.is_finite()) {
+            return Err(Error::Linear(
+                "singular tangent (non-finite solution)".into(),
+            ));
         }
         Ok(())
     }

@@ -359,4 +359,113 @@ impl BandedLu {
             }
         }
     }
+
+    /// Solves `A^T x = b` in place with the last factorisation (`dgbtrs` with `'T'`:
+    /// `U^T` forward, then `L^T` backward undoing the interchanges in reverse order).
+    fn solve_transpose(&self, b: &mut [f64]) {
+        let ldab = self.ldab;
+        let kv = self.kl + self.ku;
+        for j in 0..self.n {
+            let diag = j * ldab + kv;
+            let top = self.utop[j];
+            let mut s = b[j];
+            if top < j {
+                let col = &self.ab[diag - (j - top)..diag];
+                for (x, &u) in b[top..j].iter().zip(col) {
+                    s -= u * x;
+                }
+            }
+            b[j] = s / self.ab[diag];
+        }
+        for j in (0..self.n).rev() {
+            let km = self.lext[j] - j;
+            if km > 0 {
+                let diag = j * ldab + kv;
+                let mult = &self.ab[diag + 1..=diag + km];
+                let s: f64 = b[j + 1..=j + km].iter().zip(mult).map(|(x, l)| x * l).sum();
+                b[j] -= s;
+            }
+            let p = self.piv[j];
+            if p != j {
+                b.swap(j, p);
+            }
+        }
+    }
+
+    /// Estimate of the 1-norm condition number `kappa_1(A) = |A|_1 |A^-1|_1` from the last
+    /// factorisation, given `a_norm1 = |A|_1` of the matrix that was factorised (the band
+    /// storage holds the factors, not `A`, so the caller supplies it: the largest column sum
+    /// of absolute values).
+    ///
+    /// `|A^-1|_1` is estimated by Hager's method with Higham's refinements (LAPACK `dlacn2`,
+    /// Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed., Alg. 15.4): a
+    /// gradient ascent of `|A^-1 x|_1` over the unit 1-norm ball using solves with `A` and
+    /// `A^T` (at most 5 iterations, i.e. at most 11 solves), and the alternating vector
+    /// `x_i = (-1)^i (1 + i / (n - 1))`, which catches the matrices the ascent misses. The
+    /// result is a lower bound of `kappa_1`, in practice within a factor 3 of it (usually
+    /// exact). It allocates three vectors of length `n` (not meant for the Newton loop).
+    ///
+    /// # Panics
+    ///
+    /// If the matrix was not (successfully) factorised since it was last loaded.
+    pub fn condition_estimate_1norm(&self, a_norm1: f64) -> f64 {
+        assert!(
+            self.factored,
+            "BandedLu::condition_estimate_1norm before a successful factor"
+        );
+        let n = self.n;
+        if n == 0 {
+            return 0.0;
+        }
+        let norm1 = |v: &[f64]| v.iter().map(|x| x.abs()).sum::<f64>();
+        // sign(0) = +1, as LAPACK's SIGN(1, x).
+        let sign = |x: f64| if x >= 0.0 { 1.0 } else { -1.0 };
+        let argmax = |v: &[f64]| {
+            let mut j = 0;
+            for (i, x) in v.iter().enumerate() {
+                if x.abs() > v[j].abs() {
+                    j = i;
+                }
+            }
+            j
+        };
+        let mut x = vec![1.0 / n as f64; n];
+        self.solve(&mut x);
+        if n == 1 {
+            return a_norm1 * x[0].abs();
+        }
+        let mut est = norm1(&x);
+        let mut xi: Vec<f64> = x.iter().map(|&v| sign(v)).collect();
+        let mut z = xi.clone();
+        self.solve_transpose(&mut z);
+        let mut j = argmax(&z);
+        for iter in 2..=5 {
+            x.iter_mut().for_each(|v| *v = 0.0);
+            x[j] = 1.0;
+            self.solve(&mut x);
+            let old = est;
+            est = norm1(&x);
+            let same = x.iter().zip(&xi).all(|(&v, &s)| sign(v) == s);
+            if same || est <= old {
+                est = est.max(old);
+                break;
+            }
+            xi.iter_mut().zip(&x).for_each(|(s, &v)| *s = sign(v));
+            z.copy_from_slice(&xi);
+            self.solve_transpose(&mut z);
+            let jlast = j;
+            j = argmax(&z);
+            if z[jlast].abs() == z[j].abs() || iter == 5 {
+                break;
+            }
+        }
+        // Higham's alternating-sign test vector.
+        for (i, v) in x.iter_mut().enumerate() {
+            let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+            *v = s * (1.0 + i as f64 / (n - 1) as f64);
+        }
+        self.solve(&mut x);
+        let alt = 2.0 * norm1(&x) / (3.0 * n as f64);
+        a_norm1 * est.max(alt)
+    }
 }

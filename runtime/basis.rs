@@ -304,6 +304,42 @@ impl Space {
         }
     }
 
+    /// Like [`Space::eval`] at the point `a + x h` of element `e = [a, a + h]`, `x` in [0, 1]
+    /// given directly: the Hermite functions are evaluated at `x` itself (no round trip
+    /// `(s - a) / h`, which costs `eps a / h` of `x`), B-splines at `s = a + x h`.
+    pub fn eval_reference(&self, e: usize, x: f64, out: &mut LocalBasis) {
+        let (a, b) = (self.nodes[e], self.nodes[e + 1]);
+        match self.kind {
+            BasisKind::Hermite => {
+                for v in [&mut out.d0, &mut out.d1, &mut out.d2] {
+                    v.clear();
+                    v.resize(4, 0.0);
+                }
+                let h = b - a;
+                let (x2, x3) = (x * x, x * x * x);
+                out.d0.copy_from_slice(&[
+                    1.0 - 3.0 * x2 + 2.0 * x3,
+                    h * (x - 2.0 * x2 + x3),
+                    3.0 * x2 - 2.0 * x3,
+                    h * (x3 - x2),
+                ]);
+                out.d1.copy_from_slice(&[
+                    (-6.0 * x + 6.0 * x2) / h,
+                    1.0 - 4.0 * x + 3.0 * x2,
+                    (6.0 * x - 6.0 * x2) / h,
+                    3.0 * x2 - 2.0 * x,
+                ]);
+                out.d2.copy_from_slice(&[
+                    (-6.0 + 12.0 * x) / (h * h),
+                    (-4.0 + 6.0 * x) / h,
+                    (6.0 - 12.0 * x) / (h * h),
+                    (6.0 * x - 2.0) / h,
+                ]);
+            }
+            BasisKind::BSpline { .. } => self.eval(e, a + x * (b - a), out),
+        }
+    }
+
     /// Cox-de Boor values and derivatives (Piegl-Tiller A2.3) of the `p + 1` B-splines of element `e`.
     fn bspline_ders(&self, e: usize, s: f64, out: &mut LocalBasis) {
         let p = self.kind.degree();

@@ -14,6 +14,7 @@ pub mod assembly;
 pub mod banded;
 pub mod basis;
 pub mod compare;
+pub mod element_loop;
 pub mod error;
 pub mod kernel;
 pub mod mesh;

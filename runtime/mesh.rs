@@ -47,11 +47,17 @@ impl Mesh {
         let total: f64 = h.iter().sum();
         h.iter_mut().for_each(|x| *x *= length / total);
         let mut nodes = Vec::with_capacity(n + 1);
-        let mut s = 0.0;
-        nodes.push(0.0);
-        for x in &h[..n - 1] {
-            s += x;
-            nodes.push(s);
+        if ratio == 1.0 {
+            // Uniform: each node to within an ulp of `L i / n` (a running sum would carry
+            // `eps sqrt(i) s` and make the element lengths differ by far more than an ulp).
+            nodes.extend((0..n).map(|i| length * (i as f64 / n as f64)));
+        } else {
+            let mut s = 0.0;
+            nodes.push(0.0);
+            for x in &h[..n - 1] {
+                s += x;
+                nodes.push(s);
+            }
         }
         nodes.push(length);
         Ok(Mesh { length, nodes })

@@ -111,6 +111,10 @@ pub struct Section {
     pub iy: f64,
     /// `Iz = int y^2 dA`.
     pub iz: f64,
+    /// St-Venant torsion constant `J`; `None` takes the polar moment `Iy + Iz`, the paper's
+    /// (exact for a circle or a tube; too stiff for any other section: a 2:1 rectangle has
+    /// `J = 0.549 (Iy + Iz)`). See [`Section::torsion_constant`].
+    pub j: Option<f64>,
 }
 
 impl Section {
@@ -125,6 +129,7 @@ impl Section {
             a,
             iy: i,
             iz: i,
+            j: None,
         }
     }
 
@@ -137,14 +142,35 @@ impl Section {
             a: b * h,
             iy: b * h.powi(3) / 12.0,
             iz: h * b.powi(3) / 12.0,
+            j: None,
         }
     }
 
-    /// The kernel's constants.
+    /// The torsion constant the kernels see: `J` if given, else `Iy + Iz`.
+    pub fn torsion_constant(&self) -> f64 {
+        self.j.unwrap_or(self.iy + self.iz)
+    }
+
+    /// Sets the St-Venant torsion constant `J` (builder style).
+    pub fn with_torsion_constant(mut self, j: f64) -> Section {
+        self.j = Some(j);
+        self
+    }
+
+    /// The kernel's constants. The kinematics keep every section rigid (no warping), so the
+    /// shear-strain energy `2 G int (eps_xy^2 + eps_xz^2) dA` integrates to the polar moment
+    /// `Iy + Iz` in torsion. With a torsion constant `J`, that whole shear-strain energy is
+    /// scaled by `J / (Iy + Iz)`: the kernels get `G J / (Iy + Iz)` as their `G` (every `G`
+    /// in the kernels comes from that energy; `G` appears nowhere else). Without `J` the
+    /// factor is exactly 1 and `G` passes unchanged.
     pub fn constants(&self) -> SectionConstants {
+        let g = match self.j {
+            Some(j) => self.g * (j / (self.iy + self.iz)),
+            None => self.g,
+        };
         SectionConstants {
             e: self.e,
-            g: self.g,
+            g,
             a: self.a,
             iy: self.iy,
             iz: self.iz,
@@ -601,6 +627,16 @@ impl Problem {
         pos(s.a, "section.A")?;
         pos(s.iy, "section.Iy")?;
         pos(s.iz, "section.Iz")?;
+        if let Some(j) = s.j {
+            pos(j, "section.J")?;
+            // St-Venant: the polar moment bounds the torsion constant (equal for a circle).
+            if j > (s.iy + s.iz) * (1.0 + 1e-12) {
+                return Err(invalid(format!(
+                    "`section.J` = {j:e} exceeds `section.Iy` + `section.Iz` = {:e}: the St-Venant torsion constant is at most the polar moment (equal for a circle or a tube)",
+                    s.iy + s.iz
+                )));
+            }
+        }
         if !(s.rho == 0.0 || (s.rho.is_finite() && (1e-100..=1e100).contains(&s.rho))) {
             return Err(invalid(format!(
                 "`section.rho` must be 0 or a positive finite number in [1e-100, 1e100], got {}",
@@ -643,8 +679,8 @@ impl Problem {
                 (s.e * s.iy / h.powi(3), "`section.E` x `section.Iy` / h^3"),
                 (s.e * s.iz / h.powi(3), "`section.E` x `section.Iz` / h^3"),
                 (
-                    s.g * (s.iy + s.iz) / h,
-                    "`section.G` x (`section.Iy` + `section.Iz`) / h",
+                    s.g * s.torsion_constant() / h,
+                    "`section.G` x `section.J` (default `section.Iy` + `section.Iz`) / h",
                 ),
             ];
             if s.rho > 0.0 {

@@ -292,7 +292,7 @@ impl Scene {
             .sub("section")?
             .ok_or_else(|| invalid("missing table [section] (with `section.E`, `section.G` and `section.A`, `section.Iy`, `section.Iz` or `section.shape`)"))?;
         sec.allow(&[
-            "E", "G", "rho", "A", "Iy", "Iz", "shape", "radius", "b", "h",
+            "E", "G", "rho", "A", "Iy", "Iz", "J", "shape", "radius", "b", "h",
         ])?;
         let e = sec.f64_req("E")?;
         let g = sec.f64_req("G")?;
@@ -357,7 +357,14 @@ impl Scene {
                 a: sec.f64_req("A")?,
                 iy: sec.f64_req("Iy")?,
                 iz: sec.f64_req("Iz")?,
+                j: None,
             },
+        };
+        // `J`: the St-Venant torsion constant (default the polar moment Iy + Iz), with any
+        // way of giving the section.
+        let section = match sec.t.get("J") {
+            Some(_) => section.with_torsion_constant(sec.f64_req("J")?),
+            None => section,
         };
         let mut p = Problem::new(length, section);
 

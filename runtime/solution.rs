@@ -19,6 +19,9 @@ pub struct StepReport {
     pub stagnated: bool,
     /// Why the step failed, if it did.
     pub failure: Option<String>,
+    /// Trial states checked with the residual alone (no tangent) because quadratic
+    /// convergence predicted them converged ([`crate::solve::newton::newton`]).
+    pub residual_only_checks: usize,
 }
 
 /// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.

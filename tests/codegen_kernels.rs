@@ -327,10 +327,53 @@ fn enhanced_3d_static_targets() {
     );
     let ops = i.ops_after.adds + i.ops_after.muls + i.ops_after.divs;
     assert!(ops < i.ops_before.adds + i.ops_before.muls + i.ops_before.divs);
-    assert!(ops <= 100, "enhanced 3d static stress+tangent: {ops} ops");
+    // The speed issue's goal for the point call (`stress_tangent_block`, the section block
+    // computed once per section): at most 62 operations (hand-written closed form: 56).
+    assert!(ops <= 62, "enhanced 3d static stress+tangent: {ops} ops");
     // The aliases resolve.
     assert_eq!(
         kernel("naive_planar_static").info().name,
         "enhanced_planar_static"
     );
+}
+
+/// The per-section block form is the same computation: `stress` / `stress_tangent` are
+/// `*_block(q, &section_block(c), ..)`, so the outputs agree bit for bit (no tolerance:
+/// the same instructions in the same order), for a static kernel and for a dynamic one that
+/// re-exports its static sibling's functions; the block has `N_SECTION` slots.
+#[test]
+fn section_block_form_is_the_point_call() {
+    use enbeam::generated::kernels::{enhanced_3d_dynamic as ed, enhanced_3d_static as es};
+    use enbeam::generated::kernels::{naive_3d_static as ns, rod_planar_static as rp};
+    let mut rng = SplitMix64(5);
+    for _ in 0..STATES {
+        let c = section(&mut rng);
+        let q8: [f64; 8] = jets(&mut rng, 8).try_into().expect("8 jets");
+        let q4: [f64; 4] = jets(&mut rng, 4).try_into().expect("4 jets");
+        let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+        macro_rules! same {
+            ($m:ident, $q:expr) => {{
+                let b: [f64; $m::N_SECTION] = $m::section_block(&c);
+                let (mut n1, mut n2, mut n3) =
+                    ([0.0; $m::N_JETS], [0.0; $m::N_JETS], [0.0; $m::N_JETS]);
+                let (mut t1, mut t2) = (
+                    [0.0; $m::TANGENT_PATTERN.len()],
+                    [0.0; $m::TANGENT_PATTERN.len()],
+                );
+                $m::stress(&$q, &c, &mut n1);
+                $m::stress_block(&$q, &b, &mut n2);
+                assert_eq!(bits(&n1), bits(&n2), "{} stress", $m::INFO.name);
+                $m::stress_tangent(&$q, &c, &mut n1, &mut t1);
+                $m::stress_tangent_block(&$q, &b, &mut n3, &mut t2);
+                assert_eq!(bits(&n1), bits(&n3), "{} stress_tangent n", $m::INFO.name);
+                assert_eq!(bits(&t1), bits(&t2), "{} stress_tangent t", $m::INFO.name);
+                bits(&t2)
+            }};
+        }
+        let a = same!(es, q8);
+        let d = same!(ed, q8);
+        assert_eq!(a, d, "the dynamic variant re-exports the static one");
+        same!(ns, q8);
+        same!(rp, q4);
+    }
 }

@@ -15,8 +15,9 @@
 //! audit reports the maximum and the median of `err` over the states.
 //!
 //! The exact value is that of the real input: `p = 1 + u1` is formed exactly in high
-//! precision, while the kernel forms it in `f64` (`p = u1 + 1.0`). For tiny states this
-//! rounding is the dominant error (see the `tiny` bounds below).
+//! precision, while the kernel forms it in `f64` (`p = u1 + 1.0`). That rounding cost
+//! digits wherever `p^k - 1` cancelled (the rod at tiny states) until codegen lowered those
+//! differences in `u1` (see the `tiny` bound below).
 //!
 //! State sets (jets uniform in the ranges, each variant and set its own seed, so the first
 //! states of a longer run are those of a shorter one and a bound measured at 10^4 states
@@ -444,16 +445,18 @@ fn audit_loads(rows: &mut Rows) {
 fn bound(kernel: &str, set: Set, output: &str) -> f64 {
     let theory = kernel.split('_').next().unwrap_or("");
     match (theory, output, set) {
-        // The rod's axial strain: `e = ((p - 1)(p + 1) + v1^2 + w1^2) / (1 + sqrt(...))`
-        // (derive's `Strain::rod`). Before that form (`sqrt(...) - 1` with `p = u1 + 1.0`
-        // rounded in f64) the 10^4-state maximum was 1.3e-4 in the tiny states and 4.4e-12 in
-        // the others. With it the other sets meet the target (measured 4.6e-14, 5.2e-14,
-        // 1.2e-13 at 100 states per set); the tiny states still lose ~6 digits (1.5e-6 at 100
-        // states, median 8e-9): the CAS's canonical form expands `(p - 1)(p + 1)` into `p^2 - 1`, so
-        // the cancellation of `p^2 - 1` with `p` rounded remains in part. A lowering rule
-        // `p^2 - 1 -> u1 (u1 + 2)` would remove it (`rod_strain_cancellation_and_its_fix`
-        // shows the full-precision form).
-        ("rod", "stress", Set::Tiny) => 1e-5,
+        // The linear limit, stresses and tangents of every theory: full precision. The rod's
+        // axial strain `e = ((p - 1)(p + 1) + v1^2 + w1^2) / (1 + sqrt(...))` (derive's
+        // `Strain::rod`) reaches codegen as `p^2 - 1 + ...` (the CAS's canonical form
+        // expands the product), and `p^2 - 1` from `p = u1 + 1.0` rounded lost ~6 digits
+        // here (max 1.5e-6, median 8e-9 at 100 states; 1.3e-4 with `sqrt(...) - 1` before
+        // `Strain::rod`). The lowering rule `p^k - 1 -> u1 (...)` (codegen
+        // `Builder::cancel_one_plus_power`, `p^2 - 1 = u1 (u1 + 2)`) removed it: max 1.3e-15
+        // over all kernels (rod stress), median 4.4e-16. Bound: with no cancellation left in
+        // the linear limit each output is a well-conditioned expression, whose error is a
+        // few roundings of 0.5 ulp (1.1e-16) along its evaluation path; 1e-14 allows ~90
+        // of them, 8x the measured maximum.
+        (_, "stress" | "tangent", Set::Tiny) => 1e-14,
         // Exact-rotation inertia (the rod re-exports it): the rotary inertia enters through
         // derivatives of the rotation, emitted as differences like 1/r - p^2/r^3 (= v1^2/r^3,
         // r = sqrt(p^2 + v1^2 + w1^2)) of O(1) terms. Entries that are small because v1 or w1
@@ -582,9 +585,10 @@ fn generic_evaluator_agrees_with_eval_f64() {
     }
 }
 
-/// The rod's strain as emitted (`sqrt(p^2 + v1^2 + w1^2) - 1`, `p = u1 + 1.0`) against the
-/// proposed form `(u1 (2 + u1) + v1^2 + w1^2) / (1 + sqrt(...))` at tiny states: the first
-/// loses ~8 digits (the `rod * stress` bounds above), the second keeps the target.
+/// The rod's strain as first emitted (`sqrt(p^2 + v1^2 + w1^2) - 1`, `p = u1 + 1.0`)
+/// against the form the kernels now compute, `(u1 (2 + u1) + v1^2 + w1^2) / (1 + sqrt(...))`
+/// (derive's `Strain::rod` and codegen's `p^2 - 1 -> u1 (u1 + 2)`), at tiny states: the
+/// first loses ~8 digits, the second keeps the target.
 #[test]
 fn rod_strain_cancellation_and_its_fix() {
     let mut rng = SplitMix64(11);

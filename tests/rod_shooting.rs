@@ -421,6 +421,7 @@ fn fe_planar_rod_mattiasson() {
         a,
         iy: i,
         iz: i,
+        j: None,
     };
     let rod = Rod::new(1.0, e, 0.5, a, i, i);
     let meshes = [16, 32, 64, 128];

@@ -692,6 +692,7 @@ fn scene_table() -> BoxedStrategy<Table> {
         ("A", 0.45, num(1e-6, 1e-2)),
         ("Iy", 0.45, num(1e-12, 1e-6)),
         ("Iz", 0.45, num(1e-12, 1e-6)),
+        ("J", 0.2, num(1e-13, 2e-6)),
         ("shape", 0.5, choice(&["circle", "rectangle", "none"])),
         ("radius", 0.3, num(1e-3, 0.1)),
         ("b", 0.2, num(1e-3, 0.1)),
@@ -1144,6 +1145,7 @@ fn eval_input() -> impl Strategy<Value = (String, bool, bool, String)> {
         ("A", 0.98, good(0.1, 3.0)),
         ("Iy", 0.98, good(0.1, 3.0)),
         ("Iz", 0.98, good(0.1, 3.0)),
+        ("J", 0.1, good(0.1, 3.0)),
         ("rho", 0.2, good(0.0, 3.0)),
     ]);
     let jets = ["u1", "u2", "v1", "v2", "w1", "w2", "g0", "g1"];
@@ -1235,7 +1237,7 @@ fn eval_refuses_unknown_keys() {
     let sec = r#"{"E": 2.0, "G": 1.0, "A": 3.0, "Iy": 0.5, "Iz": 0.25}"#;
     for (doc, key) in [
         (format!(r#"{{"section": {sec}, "states": [{{"u1": 0.1, "u2": 0.0, "v1": 0.0, "v2": 0.3, "w1": 0.2}}]}}"#), "`states[0].w1`"),
-        (r#"{"section": {"E": 2.0, "G": 1.0, "A": 3.0, "Iy": 0.5, "Iz": 0.25, "J": 1.0}, "states": []}"#.to_string(), "`section.J`"),
+        (r#"{"section": {"E": 2.0, "G": 1.0, "A": 3.0, "Iy": 0.5, "Iz": 0.25, "Ip": 1.0}, "states": []}"#.to_string(), "`section.Ip`"),
         (format!(r#"{{"section": {sec}, "states": [], "state": []}}"#), "`state`"),
     ] {
         std::fs::write(&p, &doc).unwrap();

@@ -40,6 +40,8 @@ pub enum Role {
     Section,
     /// `m`, the load components of a load kernel.
     Load,
+    /// `b`, the per-section constant block read by `Input::Block`.
+    Block,
     /// An output array (always written).
     Out,
 }
@@ -62,6 +64,7 @@ fn input_name(i: Input, names: &Names) -> String {
         Input::Qa(k) => format!("{}_tt", names.inertia[k as usize]),
         Input::Section(s) => s.to_string(),
         Input::Load(k) => ["mx", "my", "mz"][k as usize].to_string(),
+        Input::Block(k) => format!("b{k}"),
     }
 }
 
@@ -76,7 +79,7 @@ fn is_u1(i: Input, names: &Names) -> bool {
 /// Programs with more instructions than this keep their temporaries in a scratch array.
 pub const BIG: usize = 400;
 
-/// Emit one `#[inline]` function computing `prog`.
+/// Emit one `#[inline]` function computing `prog`, writing its outputs through `params`.
 pub fn function(
     name: &str,
     doc: &str,
@@ -84,6 +87,31 @@ pub fn function(
     prog: &Program,
     names: &Names,
     allow_many_args: bool,
+) -> Result<TokenStream, Error> {
+    function_impl(name, doc, params, prog, names, allow_many_args, None)
+}
+
+/// Emit one `#[inline]` function computing `prog` and returning its single output array
+/// (`-> ret`, a local `[f64; len]` named after the output).
+pub fn returning_function(
+    name: &str,
+    doc: &str,
+    params: &[Param],
+    prog: &Program,
+    names: &Names,
+    ret: TokenStream,
+) -> Result<TokenStream, Error> {
+    function_impl(name, doc, params, prog, names, false, Some(ret))
+}
+
+fn function_impl(
+    name: &str,
+    doc: &str,
+    params: &[Param],
+    prog: &Program,
+    names: &Names,
+    allow_many_args: bool,
+    ret: Option<TokenStream>,
 ) -> Result<TokenStream, Error> {
     let ops = &prog.ops;
     // Uses by other instructions, and by outputs.
@@ -137,6 +165,13 @@ pub fn function(
                     Input::Load(k) => {
                         used_roles.push(Role::Load);
                         (quote!(m), Some(k as usize))
+                    }
+                    Input::Block(k) => {
+                        // Read in place: the block is already a local array.
+                        used_roles.push(Role::Block);
+                        let k = Literal::usize_unsuffixed(k as usize);
+                        expr[v] = quote!(b[#k]);
+                        continue;
                     }
                 };
                 let id = Ident::new(&input_name(*i, names), Span::call_site());
@@ -250,6 +285,25 @@ pub fn function(
         }
     }
     let fname = Ident::new(name, Span::call_site());
+    let (ret_ty, ret_val) = match (&ret, prog.outputs.as_slice()) {
+        (Some(ty), [o]) => {
+            let arr = Ident::new(o.name, Span::call_site());
+            let len = Literal::usize_unsuffixed(o.values.len());
+            let decl = if o.values.is_empty() {
+                quote!(let #arr = [0.0f64; 0];)
+            } else {
+                quote!(let mut #arr = [0.0f64; #len];)
+            };
+            body.insert(0, decl);
+            (quote!(-> #ty), quote!(#arr))
+        }
+        (Some(_), _) => {
+            return Err(Error::Emit(format!(
+                "{name}: a returning function has exactly one output array"
+            )))
+        }
+        (None, _) => (quote!(), quote!()),
+    };
     let ps: Vec<TokenStream> = params
         .iter()
         .map(|p| {
@@ -278,8 +332,9 @@ pub fn function(
         #[doc = #doc]
         #[inline]
         #allow
-        pub fn #fname(#(#ps),*) {
+        pub fn #fname(#(#ps),*) #ret_ty {
             #(#body)*
+            #ret_val
         }
     })
 }

@@ -171,16 +171,22 @@ pub struct Kernel {
     pub source: KernelSource,
     /// Other variant names that resolve to this kernel.
     pub aliases: Vec<String>,
-    /// `stress(q, c, n)`.
+    /// `section_block(c)`: the section-constant products the point programs read
+    /// (output `b`, see [`lower::split_section`]), computed once per section.
+    pub section: Program,
+    /// `stress_block(q, b, n)`: the point program of `stress`.
     pub stress: Program,
-    /// `stress_tangent(q, c, n, t)`.
+    /// `stress_tangent_block(q, b, n, t)`: the point program of `stress_tangent`.
     pub stress_tangent: Program,
     /// `inertia(qd, qv, qa, c, f, mass, gyro, stiffness)` (dynamic variants).
     pub inertia: Option<Program>,
     /// Counts before optimisation: stress, stress + tangent, inertia.
     pub before: [Counts; 3],
-    /// Counts after optimisation: stress, stress + tangent, inertia.
+    /// Counts after optimisation: stress, stress + tangent (the point calls `*_block`, the
+    /// section block excluded), inertia.
     pub after: [Counts; 3],
+    /// Counts of the section block (once per section, shared by both point calls).
+    pub section_counts: Counts,
     /// Seconds spent lowering and emitting this kernel.
     pub emit_seconds: f64,
     /// The emitted kernel whose identical `stress` and `stress_tangent` this file re-exports
@@ -282,14 +288,20 @@ impl Kernel {
         same_stress: Option<&Kernel>,
     ) -> Result<Kernel, Error> {
         let t0 = Instant::now();
-        let (stress, stress_tangent) = match same_stress {
-            Some(k) => (k.stress.clone(), k.stress_tangent.clone()),
+        let (section, stress, stress_tangent) = match same_stress {
+            Some(k) => (
+                k.section.clone(),
+                k.stress.clone(),
+                k.stress_tangent.clone(),
+            ),
             None => {
                 let sb = stress_bindings(&source.jets);
-                (
-                    program(&sb, &[("n", &source.stress)])?,
-                    program(&sb, &[("n", &source.stress), ("t", &source.tangent.exprs)])?,
-                )
+                let s = program(&sb, &[("n", &source.stress)])?;
+                let st = program(&sb, &[("n", &source.stress), ("t", &source.tangent.exprs)])?;
+                let (section, mut points) = lower::split_section(&[&s, &st]);
+                let st = points.pop().expect("two programs in, two out");
+                let s = points.pop().expect("two programs in, two out");
+                (section, s, st)
             }
         };
         let mut st_exprs = source.stress.clone();
@@ -300,6 +312,7 @@ impl Kernel {
             Counts::default(),
         ];
         let mut after = [stress.counts(), stress_tangent.counts(), Counts::default()];
+        let section_counts = section.counts();
         let inertia = if source.variant.dynamic {
             let ib = inertia_bindings(&source.inertia_jets);
             let p = program(
@@ -324,6 +337,8 @@ impl Kernel {
         Ok(Kernel {
             source,
             aliases,
+            section,
+            section_counts,
             stress,
             stress_tangent,
             inertia,
@@ -392,14 +407,19 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
     ctx.insert("hash", &src.source_hash);
     let mut rows = vec![
         (
-            "stress".to_string(),
+            "stress (point call `stress_block`)".to_string(),
             counts_text(&k.before[0]),
             counts_text(&k.after[0]),
         ),
         (
-            "stress + tangent".to_string(),
+            "stress + tangent (point call `stress_tangent_block`)".to_string(),
             counts_text(&k.before[1]),
             counts_text(&k.after[1]),
+        ),
+        (
+            "section block (`section_block`, once per section)".to_string(),
+            "-".to_string(),
+            counts_text(&k.section_counts),
         ),
     ];
     if v.dynamic {
@@ -433,53 +453,79 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
     };
     let nt = src.tangent.pattern.len();
     let (n_ty, t_ty) = (arr(nj), arr(nt));
-    let stress_fn = emit::function(
-        "stress",
-        " `n[j] = N_j(q)`: the generalised stresses.",
-        &[
-            q_param(),
-            c_param(),
-            Param {
-                name: "n",
-                ty: quote!(&mut #n_ty),
-                role: Role::Out,
-            },
-        ],
+    let nb = k.section.outputs.first().map_or(0, |o| o.values.len());
+    let b_ty = arr(nb);
+    let b_param = || Param {
+        name: "b",
+        ty: quote!(&#b_ty),
+        role: Role::Block,
+    };
+    let n_param = || Param {
+        name: "n",
+        ty: quote!(&mut #n_ty),
+        role: Role::Out,
+    };
+    let t_param = || Param {
+        name: "t",
+        ty: quote!(&mut #t_ty),
+        role: Role::Out,
+    };
+    let section_fn = emit::returning_function(
+        "section_block",
+        " The section-constant products the point calls read (`b[i]`): computed once per \
+         section.",
+        &[c_param()],
+        &k.section,
+        &names,
+        quote!([f64; N_SECTION]),
+    )?;
+    let stress_block_fn = emit::function(
+        "stress_block",
+        " `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.",
+        &[q_param(), b_param(), n_param()],
         &k.stress,
         &names,
         false,
     )?;
-    let st_fn = emit::function(
-        "stress_tangent",
-        " `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.",
-        &[
-            q_param(),
-            c_param(),
-            Param {
-                name: "n",
-                ty: quote!(&mut #n_ty),
-                role: Role::Out,
-            },
-            Param {
-                name: "t",
-                ty: quote!(&mut #t_ty),
-                role: Role::Out,
-            },
-        ],
+    let st_block_fn = emit::function(
+        "stress_tangent_block",
+        " `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the \
+         section block `b = section_block(c)`.",
+        &[q_param(), b_param(), n_param(), t_param()],
         &k.stress_tangent,
         &names,
         false,
     )?;
-    // A sibling with the same derivation already emits these two functions: re-export them.
-    let (stress_fn, st_fn) = match &k.stress_from {
+    let nb_lit = Literal::usize_unsuffixed(nb);
+    let stress_items = quote! {
+        /// Number of slots of the section block.
+        pub const N_SECTION: usize = #nb_lit;
+        #section_fn
+        #stress_block_fn
+        #st_block_fn
+        /// `n[j] = N_j(q)`: the generalised stresses.
+        #[inline]
+        pub fn stress(q: &#qa, c: &SectionConstants, n: &mut #n_ty) {
+            stress_block(q, &section_block(c), n)
+        }
+        /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
+        #[inline]
+        pub fn stress_tangent(q: &#qa, c: &SectionConstants, n: &mut #n_ty, t: &mut #t_ty) {
+            stress_tangent_block(q, &section_block(c), n, t)
+        }
+    };
+    // A sibling with the same derivation already emits these functions: re-export them.
+    let stress_items = match &k.stress_from {
         Some(sibling) => {
             let m = proc_macro2::Ident::new(sibling, proc_macro2::Span::call_site());
-            (
-                quote! { pub use super::#m::{stress, stress_tangent}; },
-                quote!(),
-            )
+            quote! {
+                pub use super::#m::{
+                    section_block, stress, stress_block, stress_tangent, stress_tangent_block,
+                    N_SECTION,
+                };
+            }
         }
-        None => (stress_fn, st_fn),
+        None => stress_items,
     };
     let tp = pattern_tokens(&src.tangent);
     let nt_lit = Literal::usize_unsuffixed(nt);
@@ -633,8 +679,7 @@ pub fn kernel_file(k: &Kernel) -> Result<String, Error> {
             source_hash: #hash,
         };
 
-        #stress_fn
-        #st_fn
+        #stress_items
 
         /// The kernel as a [`PointKernel`].
         pub struct Kernel;

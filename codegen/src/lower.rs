@@ -14,6 +14,13 @@
 //!   `sqrt(x)^k` with one `sqrt` per base; only other rational exponents call `powf`.
 //! - **Constant folding** in exact rationals; `x + 0`, `x * 1`, `x * 0`, `x * -1`, `--x`
 //!   fold; negations move outwards and are absorbed by sums (`a + -b = a - b`).
+//! - **Section block**: [`split_section`] moves the values that depend on section
+//!   constants only (`E A`, `E Iz`, `G - E`, ...) into a per-section program, computed
+//!   once per section; section constants common to a sum stay in its terms
+//!   (`Builder::distribute_section`), where they join those products for free.
+//! - **Cancellation-free `p^k - 1`**: `k F p^n - k F` with `p = 1 + u1` is lowered in `u1`
+//!   (`p^2 - 1 = u1 (u1 + 2)`, `Builder::cancel_one_plus_power`), so the linear limit keeps
+//!   full precision.
 //! - **Zero pruning** happens before (structurally zero tangent entries have no output);
 //!   **dead code elimination** after ([`Program::dce`]).
 
@@ -42,6 +49,8 @@ pub enum Input {
     Section(&'static str),
     /// A load component `m[i]` (the moment `Mx, My, Mz` of a load kernel).
     Load(u8),
+    /// Slot `b[i]` of the per-section constant block ([`split_section`]).
+    Block(u16),
 }
 
 /// One instruction.
@@ -539,7 +548,10 @@ impl Builder {
                 }
                 self.sum(c, terms)?
             }
-            Node::Mul(c, fs) => self.product(c, &fs)?,
+            Node::Mul(c, fs) => match self.distribute_section(c, &fs)? {
+                Some(v) => v,
+                None => self.product(c, &fs)?,
+            },
             Node::Fun(Func::Ds(_), _) => {
                 return Err(Error::Convention("formal derivative in a kernel".into()))
             }
@@ -670,6 +682,180 @@ impl Builder {
         }
     }
 
+    /// `E (A u1 - Iz v2^2 / p^3) -> E A u1 - E Iz v2^2 / p^3`: the section constants of a
+    /// product with one sum factor move into the sum when every term of the sum holds a
+    /// section constant itself. There they join products of section constants (hoisted
+    /// into the section block, free per point) instead of costing a multiplication per
+    /// point outside, and the terms' products (`E Iz v2`) are those other outputs share.
+    fn distribute_section(
+        &mut self,
+        c: Rational,
+        fs: &[(Expr, Rational)],
+    ) -> Result<Option<V>, Error> {
+        let sums: Vec<usize> = (0..fs.len())
+            .filter(|&i| fs[i].1.is_one() && matches!(fs[i].0.node(), Node::Add(..)))
+            .collect();
+        let [si] = sums[..] else { return Ok(None) };
+        let section: Vec<(Expr, Rational)> = fs
+            .iter()
+            .filter(|f| self.is_section(f.0) && f.1.is_integer() && !f.1.is_negative())
+            .copied()
+            .collect();
+        if section.is_empty() {
+            return Ok(None);
+        }
+        let Node::Add(c2, ts) = fs[si].0.node() else {
+            return Ok(None);
+        };
+        let has_section = |t: Expr| match t.node() {
+            Node::Mul(_, f3) => f3.iter().any(|f| self.is_section(f.0)),
+            _ => self.is_section(t),
+        };
+        if !c2.is_zero() || !ts.iter().all(|(t, _)| has_section(*t)) {
+            return Ok(None);
+        }
+        let mut terms = Vec::with_capacity(ts.len());
+        for &(t, k) in ts.iter() {
+            let (k3, mut tf) = match t.node() {
+                Node::Mul(c3, f3) => (c3, f3.to_vec()),
+                _ => (Rational::ONE, vec![(t, Rational::ONE)]),
+            };
+            tf.extend(section.iter().copied());
+            terms.push((k.mul(k3).map_err(cerr)?, tf));
+        }
+        let inner = self.sum(Rational::ZERO, terms)?;
+        let rest: Vec<(Expr, Rational)> = fs
+            .iter()
+            .enumerate()
+            .filter(|(i, f)| *i != si && !section.contains(f))
+            .map(|(_, f)| *f)
+            .collect();
+        let outer = self.product(c, &rest)?;
+        Ok(Some(self.prod_of(Rational::ONE, vec![outer, inner])))
+    }
+
+    /// `k F p^n - k F` (`F` any factors, possibly none: then `-k` is the sum's constant)
+    /// lowered without cancellation. With `p = 1 + u1` rounded in `f64`, `p^2 - 1` loses
+    /// the digits of `u1` that `p` dropped (relative error `eps / |u1|`); instead
+    /// `p^2 - 1 = u1 (u1 + 2)`, `p^n - 1 = u1 (1 + p + ... + p^(n-1))` (`n > 2`, a sum of
+    /// positive terms) and `p^-n - 1 = -(p^n - 1) / p^n` are exact to a few ulps of the result.
+    /// `Ok(v)`: the whole sum; `Err((c, terms))`: nothing to cancel, the input back.
+    #[allow(clippy::type_complexity)]
+    fn cancel_one_plus_power(
+        &mut self,
+        c: Rational,
+        terms: Vec<(Rational, Vec<(Expr, Rational)>)>,
+    ) -> Result<Result<V, (Rational, Vec<(Rational, Vec<(Expr, Rational)>)>)>, Error> {
+        let mut found = None;
+        'outer: for (i, (k, fs)) in terms.iter().enumerate() {
+            for (fi, &(b, e)) in fs.iter().enumerate() {
+                if !e.is_integer() || e.is_zero() || !self.is_one_plus(b) {
+                    continue;
+                }
+                let rest: Vec<(Expr, Rational)> = fs
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != fi)
+                    .map(|(_, f)| *f)
+                    .collect();
+                let mk = k.neg().map_err(cerr)?;
+                let partner = if rest.is_empty() {
+                    (c == mk).then_some(None)
+                } else {
+                    terms
+                        .iter()
+                        .position(|(k2, f2)| *k2 == mk && *f2 == rest)
+                        .map(Some)
+                };
+                if let Some(j) = partner {
+                    found = Some((i, j, b, e.numer(), rest));
+                    break 'outer;
+                }
+            }
+        }
+        let Some((i, j, pb, n, rest)) = found else {
+            return Ok(Err((c, terms)));
+        };
+        let k = terms[i].0;
+        let u1 = self.one_plus_input(pb).expect("checked by is_one_plus");
+        let p = self.lower(pb)?;
+        let m = n.unsigned_abs();
+        // p^m - 1 = u1 * s, s = 1 + p + ... + p^(m-1) (u1 + 2 for m = 2).
+        let s = match m {
+            1 => None,
+            2 => {
+                let two = self.konst(Rational::int(2));
+                Some(self.mk(Op::Add(u1, two)))
+            }
+            _ => {
+                let one = self.konst(Rational::ONE);
+                let mut acc = self.mk(Op::Add(one, p));
+                for d in 2..m {
+                    let pd = self.int_pow(p, d as i128);
+                    acc = self.mk(Op::Add(acc, pd));
+                }
+                Some(acc)
+            }
+        };
+        let mut factors = vec![u1];
+        factors.extend(s);
+        let mut coef = k;
+        if n < 0 {
+            // p^-m - 1 = -(p^m - 1) p^-m.
+            coef = coef.neg().map_err(cerr)?;
+            self.power_factors(p, Rational::int(n as i64), &mut factors);
+        }
+        for &(b, e) in &rest {
+            let vb = self.lower(b)?;
+            self.power_factors(vb, e, &mut factors);
+        }
+        let v = self.prod_of(coef, factors);
+        let (c2, others): (Rational, Vec<_>) = match j {
+            None => (
+                Rational::ZERO,
+                terms
+                    .into_iter()
+                    .enumerate()
+                    .filter(|(x, _)| *x != i)
+                    .map(|(_, t)| t)
+                    .collect(),
+            ),
+            Some(j) => (
+                c,
+                terms
+                    .into_iter()
+                    .enumerate()
+                    .filter(|(x, _)| *x != i && *x != j)
+                    .map(|(_, t)| t)
+                    .collect(),
+            ),
+        };
+        if others.is_empty() && c2.is_zero() {
+            return Ok(Ok(v));
+        }
+        let r = self.sum(c2, others)?;
+        Ok(Ok(self.mk(Op::Add(r, v))))
+    }
+
+    /// Whether `e` is a symbol bound to `1 + input` (`p = 1 + u1`).
+    fn is_one_plus(&self, e: Expr) -> bool {
+        self.one_plus_input(e).is_some()
+    }
+
+    /// The input `x` of a symbol bound to `1 + x`.
+    fn one_plus_input(&self, e: Expr) -> Option<V> {
+        let Node::Sym(s) = e.node() else { return None };
+        let v = *self.sym.get(&s)?;
+        match self.ops[v as usize] {
+            Op::Add(a, b) => match (self.as_const(a), self.as_const(b)) {
+                (Some(r), None) if r.is_one() => Some(b),
+                (None, Some(r)) if r.is_one() => Some(a),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
     /// Distribute small inner sums into the term list (`E (a - b) + G c` becomes
     /// `E a - E b + G c`), merge powers of equal bases and collect like terms, so that the
     /// factoring in [`Builder::sum`] sees every term: `G Iy g1 w2 - E Iy g1 w2` becomes
@@ -718,10 +904,16 @@ impl Builder {
                 Node::Mul(_, f3) => f3.iter().all(|(x, _)| matches!(x.node(), Node::Sym(_))),
                 _ => false,
             };
+            // `p - 1` stays whole: it lowers to the input `u1` itself, while distributing it
+            // would cost an operation and cancel (`A p - A`).
+            let one_plus = |c2: Rational, ts: &[(Expr, Rational)]| {
+                !c2.is_zero() && ts.len() == 1 && self.is_one_plus(ts[0].0)
+            };
             let sum_at = fs.iter().position(|(b, e)| {
                 e.is_one()
-                    && matches!(b.node(), Node::Add(_, ts)
-                        if ts.len() <= 4 && ts.iter().all(|(t, _)| monomial(*t)))
+                    && matches!(b.node(), Node::Add(c2, ts)
+                        if ts.len() <= 4 && ts.iter().all(|(t, _)| monomial(*t))
+                            && !one_plus(c2, &ts))
             });
             match sum_at {
                 Some(i) if n_in + 4 <= MAX_TERMS => {
@@ -767,6 +959,10 @@ impl Builder {
         if terms.is_empty() {
             return Ok(self.konst(c));
         }
+        let (c, terms) = match self.cancel_one_plus_power(c, terms)? {
+            Ok(v) => return Ok(v),
+            Err(ct) => ct,
+        };
         if c.is_zero() && terms.len() >= 2 {
             let common: Vec<(Expr, Rational)> = terms[0]
                 .1
@@ -786,6 +982,19 @@ impl Builder {
                     Some((b, Rational::int((m * k.numer().signum()) as i64)))
                 })
                 .collect();
+            // A common section constant stays in the terms when each of them holds another
+            // section constant: there it joins a product of section constants (hoisted into
+            // the section block, free per point) instead of costing one multiplication per
+            // point outside the sum, and the per-point products `E Iz v2` it forms are those
+            // the other outputs need.
+            let hoistable = |b: Expr| {
+                self.is_section(b)
+                    && terms
+                        .iter()
+                        .all(|(_, fs)| fs.iter().any(|f| f.0 != b && self.is_section(f.0)))
+            };
+            let common: Vec<(Expr, Rational)> =
+                common.into_iter().filter(|f| !hoistable(f.0)).collect();
             // A common rational coefficient (other than +-1) factors out as well.
             let k0 = terms[0].0;
             let common_coef = if terms
@@ -923,6 +1132,11 @@ impl Builder {
     }
 }
 
+/// The rank of a pair in [`expand_products`] (compared lexicographically, highest first):
+/// two section constants, occurring at least twice, two constants of any kind (numbers
+/// included), the count, no number in the pair.
+type PairScore = (bool, bool, bool, u32, bool);
+
 /// A factor of a pending product during pair extraction: a value, or an extracted pair.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 enum Atom {
@@ -937,9 +1151,12 @@ enum Atom {
 /// Expand every pending product into multiplications, sharing sub-products.
 ///
 /// Greedy pair extraction over the multisets of all products of the program: repeatedly
-/// take the pair of factors that occurs in the most products (at least two; ties: pairs of
-/// section constants first, then the smallest pair, so the result is deterministic),
-/// compute it once, and replace it in every product that contains it. Powers enter as
+/// take the best pair of factors (`PairScore`: a pair of section constants first, even
+/// if it occurs once, since [`split_section`] hoists it into the section block so that
+/// every product ends up with at most one block value; then pairs occurring in at least
+/// two products, most frequent first, a number pairing last on ties, so that `3 x y`
+/// reuses `x y`; ties then the smallest pair, so the result is deterministic), compute it
+/// once, and replace it in every product that contains it. Powers enter as
 /// repeated factors, so `1/p^2`, `1/p^3` and `v2 / p^2` end up as `r2 = r * r`,
 /// `r3 = r2 * r`, `v2 * r2` with every piece computed once. A product `-k x` that is an
 /// output multiplies by `-k` instead of negating.
@@ -1010,14 +1227,23 @@ pub fn expand_products(prog: &Program) -> Program {
                 }
             }
         }
-        let mut best: Option<((Atom, Atom), (u32, bool))> = None;
+        let mut best: Option<((Atom, Atom), PairScore)> = None;
         for (&key, &cnt) in &counts {
-            if cnt < 2 {
+            let both_const = is_const(key.0, &pair_const) && is_const(key.1, &pair_const);
+            if cnt < 2 && !both_const {
                 continue;
             }
+            // Pairs of section constants first, whatever their count: they are hoisted
+            // into the section block, so every product then holds one block value at most.
+            // Products of section constants before numbers join them (`2 E Iz`, not
+            // `(2 E) Iz`), so the block holds the section products the others share.
+            let number = |a: Atom| matches!(a, Atom::Coef(_) | Atom::Minus);
             let score = (
+                both_const && !number(key.0) && !number(key.1),
+                cnt >= 2,
+                both_const,
                 cnt,
-                is_const(key.0, &pair_const) && is_const(key.1, &pair_const),
+                !number(key.0) && !number(key.1),
             );
             if best.is_none_or(|b| score > b.1) {
                 best = Some((key, score));
@@ -1157,6 +1383,134 @@ pub fn expand_products(prog: &Program) -> Program {
     Program { ops, outputs }
 }
 
+/// Whether each value of `prog` depends on section constants and numbers only.
+pub fn constant_flags(prog: &Program) -> Vec<bool> {
+    let mut constant = vec![false; prog.ops.len()];
+    for (v, op) in prog.ops.iter().enumerate() {
+        constant[v] = match op {
+            Op::Input(Input::Section(_)) | Op::Const(_) => true,
+            Op::Input(_) => false,
+            o => operands(o).iter().all(|a| constant[*a as usize]),
+        };
+    }
+    constant
+}
+
+fn remap(op: &Op, map: &[V]) -> Op {
+    let m = |x: &V| map[*x as usize];
+    match op {
+        Op::Input(i) => Op::Input(*i),
+        Op::Const(c) => Op::Const(*c),
+        Op::Add(a, b) => {
+            let (a, b) = (m(a), m(b));
+            Op::Add(a.min(b), a.max(b))
+        }
+        Op::Sub(a, b) => Op::Sub(m(a), m(b)),
+        Op::Mul(a, b) => {
+            let (a, b) = (m(a), m(b));
+            Op::Mul(a.min(b), a.max(b))
+        }
+        Op::Div(a, b) => Op::Div(m(a), m(b)),
+        Op::Neg(a) => Op::Neg(m(a)),
+        Op::Sqrt(a) => Op::Sqrt(m(a)),
+        Op::Powf(a, k) => Op::Powf(m(a), *k),
+        Op::Call(f, xs) => Op::Call(*f, xs.iter().map(m).collect()),
+        Op::Prod(k, xs) => {
+            let mut ys: Vec<V> = xs.iter().map(m).collect();
+            ys.sort_unstable();
+            Op::Prod(*k, ys)
+        }
+    }
+}
+
+/// Hoist the section-constant part of finished programs into one shared section program.
+///
+/// A value of a program is *constant* when it depends on section constants and numbers
+/// only. The constant values that a non-constant instruction or an output reads (the
+/// *boundary*: `E A`, `E Iz`, `G - E`, ... and plain section constants read directly) become
+/// slots of a block `b`: the returned section program computes them (output `b`, slots in
+/// definition order, values shared between the programs by value numbering), and each
+/// returned point program reads `Input::Block(slot)` instead and contains no constant
+/// instruction other than numbers. Every instruction is kept as it was (same operands,
+/// same order of operations), so the point programs fed with the section program's block
+/// compute bit for bit what `progs` compute.
+pub fn split_section(progs: &[&Program]) -> (Program, Vec<Program>) {
+    let mut sec = Program::default();
+    let mut vn: HashMap<Op, V> = HashMap::new();
+    let mut maps: Vec<(Vec<bool>, Vec<V>)> = Vec::new();
+    let mut boundary: Vec<V> = Vec::new();
+    for prog in progs {
+        let constant = constant_flags(prog);
+        let mut map = vec![V::MAX; prog.ops.len()];
+        for (v, op) in prog.ops.iter().enumerate() {
+            if !constant[v] {
+                continue;
+            }
+            let new = remap(op, &map);
+            map[v] = match vn.get(&new) {
+                Some(&x) => x,
+                None => {
+                    let x = sec.ops.len() as V;
+                    sec.ops.push(new.clone());
+                    vn.insert(new, x);
+                    x
+                }
+            };
+        }
+        let mut mark = |v: V| {
+            if constant[v as usize] && !matches!(prog.ops[v as usize], Op::Const(_)) {
+                boundary.push(map[v as usize]);
+            }
+        };
+        for (v, op) in prog.ops.iter().enumerate() {
+            if !constant[v] {
+                operands(op).into_iter().for_each(&mut mark);
+            }
+        }
+        for o in &prog.outputs {
+            o.values.iter().copied().for_each(&mut mark);
+        }
+        maps.push((constant, map));
+    }
+    boundary.sort_unstable();
+    boundary.dedup();
+    let slot: HashMap<V, u16> = boundary
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| (v, i as u16))
+        .collect();
+    sec.outputs.push(OutArray {
+        name: "b",
+        values: boundary.clone(),
+    });
+    let sec = sec.dce();
+    let mut points = Vec::with_capacity(progs.len());
+    for (prog, (constant, map)) in progs.iter().zip(&maps) {
+        let ops = prog
+            .ops
+            .iter()
+            .enumerate()
+            .map(|(v, op)| match op {
+                Op::Const(c) => Op::Const(*c),
+                _ if constant[v] => match slot.get(&map[v]) {
+                    Some(&k) => Op::Input(Input::Block(k)),
+                    // Read by constant instructions only: dead once those are hoisted.
+                    None => Op::Const(Rational::ZERO),
+                },
+                o => o.clone(),
+            })
+            .collect();
+        points.push(
+            Program {
+                ops,
+                outputs: prog.outputs.clone(),
+            }
+            .dce(),
+        );
+    }
+    (sec, points)
+}
+
 /// Operation count of evaluating each expression on its own as `eval_f64` does (sharing only
 /// within one expression, powers by repeated multiplication, one division per negative
 /// power): the "before optimisation" figure.
@@ -1208,4 +1562,58 @@ pub fn naive_counts(exprs: &[Expr]) -> Counts {
         }
     }
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `p^k - 1` (`p = 1 + u1`) lowered in `u1`: at `u1 = 1e-12`, where `p = u1 + 1.0`
+    /// rounded leaves ~4 digits of `p^2 - 1`, the program keeps full precision. The reference
+    /// values are the closed forms in `u1` (`p^2 - 1 = u1 (2 + u1)`, `p^3 - 1 = u1 (3 + 3 u1 +
+    /// u1^2)`, `p^-2 - 1 = -u1 (2 + u1) / p^2`), each a few roundings from exact: the bound 8
+    /// eps relative allows those and the program's own few roundings, and is ~10^8 below the
+    /// cancelling form's error.
+    #[test]
+    fn one_plus_powers_minus_one_do_not_cancel() {
+        let p = Symbol::positive("p");
+        let a = Symbol::new("A");
+        let v = Symbol::new("v");
+        let (pe, ae, ve) = (p.expr(), a.expr(), v.expr());
+        let exprs = [
+            pe.powi(2) - 1,
+            pe.powi(3) - 1,
+            pe.powi(-2) - 1,
+            ae * pe.powi(2) - ae + ve,
+        ];
+        let mut b = Builder::new(&[
+            (p, Binding::OnePlus(Input::Q(0))),
+            (a, Binding::Input(Input::Section("a"))),
+            (v, Binding::Input(Input::Q(1))),
+        ]);
+        b.output("n", &exprs).expect("lowers");
+        let prog = b.finish();
+        let u1 = 1e-12;
+        let (av, vv) = (0.75, 3e-13);
+        let got = &prog.eval(&|i| match i {
+            Input::Q(0) => u1,
+            Input::Q(_) => vv,
+            _ => av,
+        })[0];
+        let pf = 1.0 + u1;
+        let want = [
+            u1 * (2.0 + u1),
+            u1 * (3.0 + 3.0 * u1 + u1 * u1),
+            -u1 * (2.0 + u1) / (pf * pf),
+            av * u1 * (2.0 + u1) + vv,
+        ];
+        for (g, w) in got.iter().zip(want) {
+            assert!(
+                (g - w).abs() <= 8.0 * f64::EPSILON * w.abs(),
+                "{g:e} vs {w:e}"
+            );
+        }
+        // The cancelling form is far off at this state: the test can tell them apart.
+        assert!(((pf * pf - 1.0) - want[0]).abs() > 1e-6 * want[0].abs());
+    }
 }

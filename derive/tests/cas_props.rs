@@ -179,8 +179,15 @@ fn config() -> ProptestConfig {
         .ok()
         .and_then(|v| v.parse().ok())
         .unwrap_or(96);
+    // A fixed stream (seed 0, or `PROPTEST_RNG_SEED`) so that CI runs the same cases every
+    // time; other streams are one environment variable away.
+    let seed = std::env::var("PROPTEST_RNG_SEED")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
     ProptestConfig {
         cases,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(seed),
         ..ProptestConfig::default()
     }
 }
@@ -238,6 +245,12 @@ proptest! {
         let (a, b) = (ev(fs, v), ev(f, w));
         prop_assume!(a.is_finite() && b.is_finite() && w.iter().all(|x| x.is_finite()));
         prop_assume!(a.abs() < 1e6 && b.abs() < 1e6);
+        // Discard points where f itself is ill-conditioned (e.g. cos of an argument of 1e11):
+        // there the two routes' round-off, amplified, says nothing about `subs`. A relative
+        // perturbation of 1e-13 of the values must move f by less than 1e-9 (1 + |f|).
+        let wp = w.map(|x| x * (1.0 + 1e-13));
+        let bp = ev(f, wp);
+        prop_assume!(bp.is_finite() && (bp - b).abs() <= 1e-9 * (1.0 + b.abs()));
         prop_assert!((a - b).abs() <= 1e-7 * (1.0 + a.abs() + b.abs()), "{a} vs {b}: {}", text(fs));
     }
 

@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 84 = 9 + 63 + 12 + 0 + 0 | 40 = 9 + 30 + 1 + 0 + 0 |
-//! | stress + tangent | 302 = 23 + 235 + 44 + 0 + 0 | 81 = 15 + 65 + 1 + 0 + 0 |
-//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 67 = 13 + 53 + 1 + 0 + 0 |
+//! | stress (point call `stress_block`) | 84 = 9 + 63 + 12 + 0 + 0 | 29 = 5 + 23 + 1 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 302 = 23 + 235 + 44 + 0 + 0 | 62 = 8 + 53 + 1 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 15 = 8 + 7 + 0 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 73 = 13 + 59 + 1 + 0 + 0 |
 //!
 //! Tangent: 21 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
@@ -96,75 +100,83 @@ pub fn inertia(
     let t0 = a * rho;
     let t1 = 1.0 / p;
     let t2 = u1_t * t1;
-    let t3 = v1_t * 2.0;
-    let t4 = t2 * t3;
+    let t3 = v1_t * t2;
+    let t4 = 2.0 * t3;
     let t5 = t4 - v1_tt;
-    let t6 = w1_t * 2.0;
-    let t7 = g0_t * t6;
+    let t6 = w1_t * g0_t;
+    let t7 = 2.0 * t6;
     let t8 = t5 - t7;
-    let t9 = t1 * t1;
-    let t10 = rho * t9;
-    let t11 = iz * t10;
+    let t9 = iz * rho;
+    let t10 = t1 * t1;
+    let t11 = t9 * t10;
     let t12 = t8 * t11;
-    let t13 = g0_t * t3;
-    let t14 = t2 * t6;
-    let t15 = t13 + t14;
-    let t16 = t15 - w1_tt;
-    let t17 = iy * t10;
-    let t18 = t16 * t17;
-    let t19 = iy + iz;
-    let t20 = g0_tt * t19;
-    let t21 = iy * v1_t;
-    let t22 = t9 * t21;
-    let t23 = t6 * t22;
-    let t24 = t20 + t23;
-    let t25 = t1 * t11;
-    let t26 = g0_t * 2.0;
-    let t27 = t1 * t17;
-    let t28 = t2 * 6.0;
-    let t29 = v1_t * t28;
-    let t30 = v1_tt * 2.0;
-    let t31 = t29 - t30;
-    let t32 = w1_t * 4.0;
-    let t33 = g0_t * t32;
-    let t34 = t31 - t33;
-    let t35 = v1_t * 4.0;
-    let t36 = g0_t * t35;
-    let t37 = w1_t * t28;
-    let t38 = t36 + t37;
-    let t39 = w1_tt * 2.0;
-    let t40 = t38 - t39;
-    let t41 = w1_t * t27;
-    let t42 = v1_t * -2.0;
-    let t43 = t11 * -2.0;
-    let t44 = t17 * -2.0;
-    let t45 = v1_t * -4.0;
+    let t13 = v1_t * g0_t;
+    let t14 = 2.0 * t13;
+    let t15 = w1_t * 2.0;
+    let t16 = t2 * t15;
+    let t17 = t14 + t16;
+    let t18 = t17 - w1_tt;
+    let t19 = iy * rho;
+    let t20 = t10 * t19;
+    let t21 = t18 * t20;
+    let t22 = t9 + t19;
+    let t23 = g0_tt * t22;
+    let t24 = 2.0 * t19;
+    let t25 = t10 * t24;
+    let t26 = v1_t * t25;
+    let t27 = w1_t * t26;
+    let t28 = 2.0 * t9;
+    let t29 = t1 * t10;
+    let t30 = v1_t * t29;
+    let t31 = u1_t * t29;
+    let t32 = g0_t * t10;
+    let t33 = w1_t * t28;
+    let t34 = w1_t * t29;
+    let t35 = t9 * 6.0;
+    let t36 = t3 * t35;
+    let t37 = v1_tt * t28;
+    let t38 = t36 - t37;
+    let t39 = t9 * 4.0;
+    let t40 = t6 * t39;
+    let t41 = t38 - t40;
+    let t42 = t19 * 4.0;
+    let t43 = t13 * t42;
+    let t44 = t2 * 6.0;
+    let t45 = w1_t * t19;
+    let t46 = t44 * t45;
+    let t47 = t43 + t46;
+    let t48 = w1_tt * t24;
+    let t49 = t47 - t48;
+    let t50 = t9 * -2.0;
+    let t51 = t19 * -2.0;
+    let t52 = v1_t * t51;
+    let t53 = t30 * -4.0;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
     f[3] = 0.0;
     f[4] = -t12;
-    f[5] = -t18;
-    f[6] = rho * t24;
+    f[5] = -t21;
+    f[6] = t23 + t27;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
     mass[3] = t11;
-    mass[4] = t17;
-    mass[5] = rho * t19;
-    gyro[0] = t25 * t42;
-    gyro[1] = t2 * t43;
-    gyro[2] = t11 * t26;
-    gyro[3] = t6 * t11;
-    gyro[4] = t41 * -2.0;
-    gyro[5] = g0_t * t44;
-    gyro[6] = t2 * t44;
-    gyro[7] = v1_t * t44;
-    gyro[8] = t6 * t17;
-    gyro[9] = t3 * t17;
-    stiffness[0] = t25 * t34;
-    stiffness[1] = t27 * t40;
-    stiffness[2] = t41 * t45;
+    mass[4] = t20;
+    mass[5] = t22;
+    gyro[0] = t30 * t50;
+    gyro[1] = t31 * t50;
+    gyro[2] = t28 * t32;
+    gyro[3] = t10 * t33;
+    gyro[4] = t34 * t51;
+    gyro[5] = t32 * t51;
+    gyro[6] = t31 * t51;
+    gyro[7] = t10 * t52;
+    gyro[8] = w1_t * t25;
+    gyro[9] = t26;
+    stiffness[0] = t29 * t41;
+    stiffness[1] = t29 * t49;
+    stiffness[2] = t45 * t53;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -187,15 +199,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 15u32,
-        muls: 65u32,
+        adds: 8u32,
+        muls: 53u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "bdde9d24e1faecdd",
 };
-pub use super::enhanced_3d_static::{stress, stress_tangent};
+pub use super::enhanced_3d_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

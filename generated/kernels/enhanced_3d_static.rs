@@ -7,12 +7,16 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 84 = 9 + 63 + 12 + 0 + 0 | 40 = 9 + 30 + 1 + 0 + 0 |
-//! | stress + tangent | 302 = 23 + 235 + 44 + 0 + 0 | 81 = 15 + 65 + 1 + 0 + 0 |
+//! | stress (point call `stress_block`) | 84 = 9 + 63 + 12 + 0 + 0 | 29 = 5 + 23 + 1 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 302 = 23 + 235 + 44 + 0 + 0 | 62 = 8 + 53 + 1 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 15 = 8 + 7 + 0 + 0 + 0 |
 //!
 //! Tangent: 21 of 64 entries are structural non-zeros.
 
@@ -64,68 +68,169 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 15u32,
-        muls: 65u32,
+        adds: 8u32,
+        muls: 53u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "5cb00a01c2a34fa5",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
+/// Number of slots of the section block.
+pub const N_SECTION: usize = 11;
+/// The section-constant products the point calls read (`b[i]`): computed once per section.
 #[inline]
-pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
+pub fn section_block(c: &SectionConstants) -> [f64; N_SECTION] {
+    let mut b = [0.0f64; 11];
     let e = c.e;
     let g = c.g;
     let a = c.a;
     let iy = c.iy;
     let iz = c.iz;
+    let t0 = e * iz;
+    let t1 = e * iy;
+    let t2 = g * iy;
+    let t3 = g * iz;
+    let t4 = t1 - t2;
+    let t5 = t1 - t0;
+    b[0] = t0;
+    b[1] = t1;
+    b[2] = e * a;
+    b[3] = t2 - t1;
+    b[4] = t0 + t2;
+    b[5] = t0 - t1;
+    b[6] = t2 + t3;
+    b[7] = 2.0 * t4;
+    b[8] = 2.0 * t5;
+    b[9] = -t0;
+    b[10] = -t1;
+    b
+}
+/// `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_block(q: &[f64; 8], b: &[f64; 11], n: &mut [f64; 8]) {
     let u1 = q[0];
     let p = u1 + 1.0;
     let u2 = q[1];
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = iz * v2;
+    let t0 = v2 * b[0];
     let t1 = v2 * t0;
-    let t2 = iy * w2;
+    let t2 = w2 * b[1];
     let t3 = w2 * t2;
     let t4 = t1 + t3;
     let t5 = 1.0 / p;
     let t6 = t4 * t5;
     let t7 = t5 * t5;
     let t8 = t6 * t7;
-    let t9 = a * u1;
-    let t10 = t9 - t8;
-    let t11 = g - e;
-    let t12 = g1 * t11;
-    let t13 = t2 * t12;
-    let t14 = u2 * t5;
-    let t15 = e * iz;
-    let t16 = v2 * t15;
-    let t17 = t14 * t16;
-    let t18 = t13 - t17;
-    let t19 = g * iy;
-    let t20 = t15 + t19;
-    let t21 = v2 * g1;
-    let t22 = t20 * t21;
-    let t23 = e * t2;
-    let t24 = t14 * t23;
-    let t25 = t22 - t24;
-    let t26 = e * t7;
-    let t27 = iz - iy;
-    let t28 = v2 * w2;
-    let t29 = t27 * t28;
-    let t30 = iy + iz;
-    let t31 = g * g1;
-    n[0] = e * t10;
+    let t9 = u1 * b[2];
+    let t10 = w2 * g1;
+    let t11 = b[3] * t10;
+    let t12 = u2 * t5;
+    let t13 = t0 * t12;
+    let t14 = t11 - t13;
+    let t15 = v2 * g1;
+    let t16 = b[4] * t15;
+    let t17 = t2 * t12;
+    let t18 = t16 - t17;
+    let t19 = v2 * w2;
+    let t20 = b[5] * t19;
+    n[0] = t9 - t8;
     n[1] = 0.0;
-    n[2] = t7 * t18;
-    n[3] = t7 * t16;
-    n[4] = t7 * t25;
-    n[5] = t2 * t26;
-    n[6] = t26 * t29;
-    n[7] = t30 * t31;
+    n[2] = t7 * t14;
+    n[3] = t0 * t7;
+    n[4] = t7 * t18;
+    n[5] = t2 * t7;
+    n[6] = t7 * t20;
+    n[7] = g1 * b[6];
+}
+/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_tangent_block(
+    q: &[f64; 8],
+    b: &[f64; 11],
+    n: &mut [f64; 8],
+    t: &mut [f64; 21],
+) {
+    let u1 = q[0];
+    let p = u1 + 1.0;
+    let u2 = q[1];
+    let v2 = q[3];
+    let w2 = q[5];
+    let g1 = q[7];
+    let t0 = v2 * b[0];
+    let t1 = v2 * t0;
+    let t2 = w2 * b[1];
+    let t3 = w2 * t2;
+    let t4 = t1 + t3;
+    let t5 = 1.0 / p;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = t4 * t7;
+    let t9 = u1 * b[2];
+    let t10 = w2 * g1;
+    let t11 = b[3] * t10;
+    let t12 = u2 * t5;
+    let t13 = t0 * t12;
+    let t14 = t11 - t13;
+    let t15 = v2 * b[4];
+    let t16 = g1 * t15;
+    let t17 = t2 * t12;
+    let t18 = t16 - t17;
+    let t19 = w2 * t6;
+    let t20 = v2 * b[5];
+    let t21 = t5 * 3.0;
+    let t22 = t8 * t21;
+    let t23 = t0 * t7;
+    let t24 = t2 * t7;
+    let t25 = t10 * b[7];
+    let t26 = t13 * 3.0;
+    let t27 = t25 + t26;
+    let t28 = u2 * t7;
+    let t29 = g1 * t6;
+    let t30 = t16 * 2.0;
+    let t31 = t17 * 3.0;
+    let t32 = t31 - t30;
+    let t33 = v2 * t7;
+    let t34 = w2 * t33;
+    let t35 = t23 * -2.0;
+    let t36 = t24 * -2.0;
+    let t37 = w2 * b[10];
+    n[0] = t9 - t8;
+    n[1] = 0.0;
+    n[2] = t6 * t14;
+    n[3] = t0 * t6;
+    n[4] = t6 * t18;
+    n[5] = t2 * t6;
+    n[6] = t19 * t20;
+    n[7] = g1 * b[6];
+    t[0] = b[2] + t22;
+    t[1] = t35;
+    t[2] = t36;
+    t[3] = t7 * t27;
+    t[4] = t33 * b[9];
+    t[5] = t28 * b[9];
+    t[6] = b[3] * t29;
+    t[7] = b[3] * t19;
+    t[8] = t35;
+    t[9] = b[0] * t6;
+    t[10] = t7 * t32;
+    t[11] = t7 * t37;
+    t[12] = b[4] * t29;
+    t[13] = t28 * b[10];
+    t[14] = t6 * t15;
+    t[15] = t36;
+    t[16] = b[1] * t6;
+    t[17] = t34 * b[8];
+    t[18] = b[5] * t19;
+    t[19] = t6 * t20;
+    t[20] = b[6];
+}
+/// `n[j] = N_j(q)`: the generalised stresses.
+#[inline]
+pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
+    stress_block(q, &section_block(c), n)
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -135,103 +240,7 @@ pub fn stress_tangent(
     n: &mut [f64; 8],
     t: &mut [f64; 21],
 ) {
-    let e = c.e;
-    let g = c.g;
-    let a = c.a;
-    let iy = c.iy;
-    let iz = c.iz;
-    let u1 = q[0];
-    let p = u1 + 1.0;
-    let u2 = q[1];
-    let v2 = q[3];
-    let w2 = q[5];
-    let g1 = q[7];
-    let t0 = iz * v2;
-    let t1 = v2 * t0;
-    let t2 = iy * w2;
-    let t3 = w2 * t2;
-    let t4 = t1 + t3;
-    let t5 = 1.0 / p;
-    let t6 = t5 * t5;
-    let t7 = t5 * t6;
-    let t8 = t4 * t7;
-    let t9 = a * u1;
-    let t10 = t9 - t8;
-    let t11 = g - e;
-    let t12 = g1 * t11;
-    let t13 = t2 * t12;
-    let t14 = e * u2;
-    let t15 = t5 * t14;
-    let t16 = t0 * t15;
-    let t17 = t13 - t16;
-    let t18 = e * t6;
-    let t19 = g * iy;
-    let t20 = e * iz;
-    let t21 = t19 + t20;
-    let t22 = v2 * t21;
-    let t23 = g1 * t22;
-    let t24 = t2 * t15;
-    let t25 = t23 - t24;
-    let t26 = iz - iy;
-    let t27 = t18 * t26;
-    let t28 = v2 * w2;
-    let t29 = iy + iz;
-    let t30 = g * t29;
-    let t31 = t5 * 3.0;
-    let t32 = t8 * t31;
-    let t33 = a + t32;
-    let t34 = t5 * t18;
-    let t35 = 2.0 * t34;
-    let t36 = e - g;
-    let t37 = t2 * t36;
-    let t38 = g1 * 2.0;
-    let t39 = t37 * t38;
-    let t40 = t15 * 3.0;
-    let t41 = t0 * t40;
-    let t42 = t39 + t41;
-    let t43 = iz * u2;
-    let t44 = iy * t6;
-    let t45 = t6 * t11;
-    let t46 = t22 * t38;
-    let t47 = t2 * t40;
-    let t48 = t47 - t46;
-    let t49 = g1 * t21;
-    let t50 = iy * u2;
-    let t51 = iy - iz;
-    let t52 = t35 * t51;
-    let t53 = t34 * -2.0;
-    let t54 = t0 * t53;
-    let t55 = t2 * t53;
-    let t56 = -t34;
-    n[0] = e * t10;
-    n[1] = 0.0;
-    n[2] = t6 * t17;
-    n[3] = t0 * t18;
-    n[4] = t6 * t25;
-    n[5] = t2 * t18;
-    n[6] = t27 * t28;
-    n[7] = g1 * t30;
-    t[0] = e * t33;
-    t[1] = t54;
-    t[2] = t55;
-    t[3] = t7 * t42;
-    t[4] = t0 * t56;
-    t[5] = t43 * t56;
-    t[6] = t12 * t44;
-    t[7] = t2 * t45;
-    t[8] = t54;
-    t[9] = iz * t18;
-    t[10] = t7 * t48;
-    t[11] = t2 * t56;
-    t[12] = t6 * t49;
-    t[13] = t50 * t56;
-    t[14] = t6 * t22;
-    t[15] = t55;
-    t[16] = iy * t18;
-    t[17] = t28 * t52;
-    t[18] = w2 * t27;
-    t[19] = v2 * t27;
-    t[20] = t30;
+    stress_tangent_block(q, &section_block(c), n, t)
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

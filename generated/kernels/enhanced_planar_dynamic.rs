@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 23 = 2 + 18 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
-//! | stress + tangent | 74 = 3 + 61 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
-//! | inertia | 65 = 4 + 49 + 12 + 0 + 0 | 23 = 4 + 18 + 1 + 0 + 0 |
+//! | stress (point call `stress_block`) | 23 = 2 + 18 + 3 + 0 + 0 | 11 = 3 + 7 + 1 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 74 = 3 + 61 + 10 + 0 + 0 | 21 = 3 + 17 + 1 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 4 = 1 + 3 + 0 + 0 + 0 |
+//! | inertia | 65 = 4 + 49 + 12 + 0 + 0 | 26 = 4 + 21 + 1 + 0 + 0 |
 //!
 //! Tangent: 7 of 16 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 3, 2, 1 of 16.
@@ -64,20 +68,23 @@ pub fn inertia(
     let v1_tt = qa[3];
     let t0 = a * rho;
     let t1 = 1.0 / p;
-    let t2 = u1_t * 2.0;
-    let t3 = v1_t * t1;
-    let t4 = t2 * t3;
+    let t2 = u1_t * v1_t;
+    let t3 = t1 * t2;
+    let t4 = 2.0 * t3;
     let t5 = t4 - v1_tt;
     let t6 = iz * rho;
     let t7 = t1 * t1;
     let t8 = t6 * t7;
     let t9 = t5 * t8;
-    let t10 = t1 * t8;
-    let t11 = u1_t * 6.0;
-    let t12 = t3 * t11;
-    let t13 = v1_tt * 2.0;
-    let t14 = t12 - t13;
-    let t15 = t10 * -2.0;
+    let t10 = 2.0 * t6;
+    let t11 = t1 * t7;
+    let t12 = v1_t * t11;
+    let t13 = u1_t * t11;
+    let t14 = t6 * 6.0;
+    let t15 = t3 * t14;
+    let t16 = v1_tt * t10;
+    let t17 = t15 - t16;
+    let t18 = t6 * -2.0;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = 0.0;
@@ -85,9 +92,9 @@ pub fn inertia(
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t8;
-    gyro[0] = v1_t * t15;
-    gyro[1] = u1_t * t15;
-    stiffness[0] = t10 * t14;
+    gyro[0] = t12 * t18;
+    gyro[1] = t13 * t18;
+    stiffness[0] = t11 * t17;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -110,15 +117,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 5u32,
-        muls: 19u32,
+        adds: 3u32,
+        muls: 17u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "bf992cf596c83f29",
 };
-pub use super::enhanced_planar_static::{stress, stress_tangent};
+pub use super::enhanced_planar_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

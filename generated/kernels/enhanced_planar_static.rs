@@ -7,12 +7,16 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 23 = 2 + 18 + 3 + 0 + 0 | 14 = 3 + 10 + 1 + 0 + 0 |
-//! | stress + tangent | 74 = 3 + 61 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
+//! | stress (point call `stress_block`) | 23 = 2 + 18 + 3 + 0 + 0 | 11 = 3 + 7 + 1 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 74 = 3 + 61 + 10 + 0 + 0 | 21 = 3 + 17 + 1 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 4 = 1 + 3 + 0 + 0 + 0 |
 //!
 //! Tangent: 7 of 16 entries are structural non-zeros.
 
@@ -50,39 +54,91 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 5u32,
-        muls: 19u32,
+        adds: 3u32,
+        muls: 17u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "0d843ce4bf7130e1",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
+/// Number of slots of the section block.
+pub const N_SECTION: usize = 4;
+/// The section-constant products the point calls read (`b[i]`): computed once per section.
 #[inline]
-pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
+pub fn section_block(c: &SectionConstants) -> [f64; N_SECTION] {
+    let mut b = [0.0f64; 4];
     let e = c.e;
     let a = c.a;
     let iz = c.iz;
+    let t0 = e * iz;
+    b[0] = e * a;
+    b[1] = t0;
+    b[2] = t0 * 3.0;
+    b[3] = -t0;
+    b
+}
+/// `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_block(q: &[f64; 4], b: &[f64; 4], n: &mut [f64; 4]) {
     let u1 = q[0];
     let p = u1 + 1.0;
     let u2 = q[1];
     let v2 = q[3];
-    let t0 = a * u1;
+    let t0 = u1 * b[0];
     let t1 = 1.0 / p;
     let t2 = v2 * t1;
-    let t3 = iz * v2;
-    let t4 = t1 * t1;
-    let t5 = t3 * t4;
-    let t6 = t2 * t5;
-    let t7 = t0 - t6;
-    let t8 = e * t5;
-    let t9 = u2 * t1;
-    let t10 = t8 * t9;
-    n[0] = e * t7;
+    let t3 = t1 * b[1];
+    let t4 = t2 * t3;
+    let t5 = t1 * t4;
+    let t6 = v2 * t5;
+    let t7 = u2 * t5;
+    n[0] = t0 - t6;
     n[1] = 0.0;
-    n[2] = -t10;
-    n[3] = t8;
+    n[2] = -t7;
+    n[3] = t4;
+}
+/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_tangent_block(
+    q: &[f64; 4],
+    b: &[f64; 4],
+    n: &mut [f64; 4],
+    t: &mut [f64; 7],
+) {
+    let u1 = q[0];
+    let p = u1 + 1.0;
+    let u2 = q[1];
+    let v2 = q[3];
+    let t0 = u1 * b[0];
+    let t1 = 1.0 / p;
+    let t2 = t1 * t1;
+    let t3 = t1 * t2;
+    let t4 = v2 * t3;
+    let t5 = b[1] * t4;
+    let t6 = v2 * t5;
+    let t7 = b[1] * t2;
+    let t8 = t1 * b[2];
+    let t9 = t4 * t8;
+    let t10 = v2 * t9;
+    let t11 = u2 * b[3];
+    let t12 = t5 * -2.0;
+    n[0] = t0 - t6;
+    n[1] = 0.0;
+    n[2] = t4 * t11;
+    n[3] = v2 * t7;
+    t[0] = b[0] + t10;
+    t[1] = t12;
+    t[2] = u2 * t9;
+    t[3] = t4 * b[3];
+    t[4] = t3 * t11;
+    t[5] = t12;
+    t[6] = t7;
+}
+/// `n[j] = N_j(q)`: the generalised stresses.
+#[inline]
+pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
+    stress_block(q, &section_block(c), n)
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -92,42 +148,7 @@ pub fn stress_tangent(
     n: &mut [f64; 4],
     t: &mut [f64; 7],
 ) {
-    let e = c.e;
-    let a = c.a;
-    let iz = c.iz;
-    let u1 = q[0];
-    let p = u1 + 1.0;
-    let u2 = q[1];
-    let v2 = q[3];
-    let t0 = a * u1;
-    let t1 = 1.0 / p;
-    let t2 = v2 * t1;
-    let t3 = iz * t1;
-    let t4 = t1 * t3;
-    let t5 = v2 * t4;
-    let t6 = t2 * t5;
-    let t7 = t0 - t6;
-    let t8 = e * t4;
-    let t9 = t2 * t8;
-    let t10 = t1 * 3.0;
-    let t11 = t6 * t10;
-    let t12 = a + t11;
-    let t13 = t9 * 3.0;
-    let t14 = u2 * t1;
-    let t15 = -t9;
-    let t16 = t8 * t14;
-    let t17 = t9 * -2.0;
-    n[0] = e * t7;
-    n[1] = 0.0;
-    n[2] = u2 * t15;
-    n[3] = v2 * t8;
-    t[0] = e * t12;
-    t[1] = t17;
-    t[2] = t13 * t14;
-    t[3] = t15;
-    t[4] = -t16;
-    t[5] = t17;
-    t[6] = t8;
+    stress_tangent_block(q, &section_block(c), n, t)
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 372 = 45 + 249 + 39 + 39 + 0 | 93 = 27 + 64 + 1 + 1 + 0 |
-//! | stress + tangent | 2952 = 318 + 2061 + 288 + 285 + 0 | 330 = 100 + 227 + 2 + 1 + 0 |
-//! | inertia | 2952 = 318 + 2060 + 288 + 286 + 0 | 242 = 83 + 156 + 2 + 1 + 0 |
+//! | stress (point call `stress_block`) | 372 = 45 + 249 + 39 + 39 + 0 | 88 = 27 + 59 + 1 + 1 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 2952 = 318 + 2061 + 288 + 285 + 0 | 321 = 104 + 214 + 2 + 1 + 0 |
+//! | section block (`section_block`, once per section) | - | 10 = 0 + 10 + 0 + 0 + 0 |
+//! | inertia | 2952 = 318 + 2060 + 288 + 286 + 0 | 240 = 83 + 154 + 2 + 1 + 0 |
 //!
 //! Tangent: 16 of 16 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 4, 4 of 16.
@@ -150,8 +154,8 @@ pub fn inertia(
     let t74 = t7 * t40;
     let t75 = t7 * t9;
     let t76 = t74 - t75;
-    let t77 = t33 * t76;
-    let t78 = t63 * t77;
+    let t77 = t63 * t76;
+    let t78 = t33 * t77;
     let t79 = t40 * t40;
     let t80 = t71 + t79;
     let t81 = t15 + t15;
@@ -186,120 +190,118 @@ pub fn inertia(
     let t110 = t108 - t109;
     let t111 = u1_tt * t44;
     let t112 = v1_tt * t47;
-    let t113 = t5 * 15.0;
-    let t114 = t5 * t11;
-    let t115 = t113 * t114;
-    let t116 = t2 * t115;
-    let t117 = t116 - t12;
-    let t118 = t1 * t117;
-    let t119 = t46 + t118;
-    let t120 = u1_t * t119;
-    let t121 = t11 * 9.0;
-    let t122 = t116 - t121;
-    let t123 = v1_t * t33;
-    let t124 = t122 * t123;
-    let t125 = t120 + t124;
-    let t126 = v1_t * t125;
-    let t127 = t112 + t126;
-    let t128 = t1 * t115;
-    let t129 = t128 - t121;
-    let t130 = u1_t * t33;
-    let t131 = t129 * t130;
-    let t132 = v1_t * t119;
-    let t133 = t131 + t132;
-    let t134 = u1_t * t133;
-    let t135 = t127 + t134;
-    let t136 = t111 + t135;
-    let t137 = t7 * t136;
-    let t138 = p * t12;
-    let t139 = t60 * t138;
-    let t140 = t137 - t139;
-    let t141 = p * t140;
-    let t142 = t7 * t60;
-    let t143 = t141 + t142;
-    let t144 = v1 * t143;
-    let t145 = v1_tt * t15;
-    let t146 = u1_tt * t20;
-    let t147 = t12 - t116;
-    let t148 = t1 * t147;
-    let t149 = t26 + t148;
-    let t150 = v1_t * t149;
-    let t151 = t121 - t128;
-    let t152 = t130 * t151;
-    let t153 = t150 + t152;
-    let t154 = v1_t * t153;
-    let t155 = t146 + t154;
-    let t156 = t123 * t151;
-    let t157 = t11 * 18.0;
-    let t158 = t157 - t128;
-    let t159 = t1 * t158;
-    let t160 = t7 * 3.0;
-    let t161 = t159 - t160;
+    let t113 = t6 * 15.0;
+    let t114 = t53 * t113;
+    let t115 = t114 - t12;
+    let t116 = t1 * t115;
+    let t117 = t46 + t116;
+    let t118 = u1_t * t117;
+    let t119 = t11 * 9.0;
+    let t120 = t114 - t119;
+    let t121 = v1_t * t33;
+    let t122 = t120 * t121;
+    let t123 = t118 + t122;
+    let t124 = v1_t * t123;
+    let t125 = t112 + t124;
+    let t126 = t17 * t113;
+    let t127 = t126 - t119;
+    let t128 = u1_t * t33;
+    let t129 = t127 * t128;
+    let t130 = v1_t * t117;
+    let t131 = t129 + t130;
+    let t132 = u1_t * t131;
+    let t133 = t125 + t132;
+    let t134 = t111 + t133;
+    let t135 = t7 * t134;
+    let t136 = p * t12;
+    let t137 = t60 * t136;
+    let t138 = t135 - t137;
+    let t139 = p * t138;
+    let t140 = t7 * t60;
+    let t141 = t139 + t140;
+    let t142 = v1 * t141;
+    let t143 = v1_tt * t15;
+    let t144 = u1_tt * t20;
+    let t145 = t12 - t114;
+    let t146 = t1 * t145;
+    let t147 = t26 + t146;
+    let t148 = v1_t * t147;
+    let t149 = t119 - t126;
+    let t150 = t128 * t149;
+    let t151 = t148 + t150;
+    let t152 = v1_t * t151;
+    let t153 = t144 + t152;
+    let t154 = t121 * t149;
+    let t155 = t11 * 18.0;
+    let t156 = t155 - t126;
+    let t157 = t1 * t156;
+    let t158 = t7 * 3.0;
+    let t159 = t157 - t158;
+    let t160 = u1_t * t159;
+    let t161 = t154 + t160;
     let t162 = u1_t * t161;
-    let t163 = t156 + t162;
-    let t164 = u1_t * t163;
-    let t165 = t155 + t164;
-    let t166 = t145 + t165;
-    let t167 = t9 * t166;
-    let t168 = t20 * t36;
-    let t169 = t167 + t168;
-    let t170 = t144 + t169;
-    let t171 = u1_tt * t47;
-    let t172 = v1_tt * t56;
-    let t173 = u1_t * t125;
-    let t174 = t172 + t173;
-    let t175 = t122 * t130;
-    let t176 = t116 - t157;
-    let t177 = t2 * t176;
-    let t178 = t160 + t177;
+    let t163 = t153 + t162;
+    let t164 = t143 + t163;
+    let t165 = t9 * t164;
+    let t166 = t20 * t36;
+    let t167 = t165 + t166;
+    let t168 = t142 + t167;
+    let t169 = u1_tt * t47;
+    let t170 = v1_tt * t56;
+    let t171 = u1_t * t123;
+    let t172 = t170 + t171;
+    let t173 = t120 * t128;
+    let t174 = t114 - t155;
+    let t175 = t2 * t174;
+    let t176 = t158 + t175;
+    let t177 = v1_t * t176;
+    let t178 = t173 + t177;
     let t179 = v1_t * t178;
-    let t180 = t175 + t179;
-    let t181 = v1_t * t180;
-    let t182 = t174 + t181;
-    let t183 = t171 + t182;
-    let t184 = t7 * t183;
-    let t185 = v1 * t12;
-    let t186 = t60 * t185;
-    let t187 = t184 - t186;
-    let t188 = v1 * t187;
-    let t189 = t142 + t188;
-    let t190 = p * t189;
-    let t191 = v1_tt * t27;
-    let t192 = u1_tt * t15;
-    let t193 = u1_t * t153;
-    let t194 = t192 + t193;
-    let t195 = t121 - t116;
-    let t196 = t123 * t195;
-    let t197 = u1_t * t149;
-    let t198 = t196 + t197;
-    let t199 = v1_t * t198;
-    let t200 = t194 + t199;
-    let t201 = t191 + t200;
-    let t202 = t9 * t201;
-    let t203 = t15 * t36;
-    let t204 = t202 + t203;
-    let t205 = t190 + t204;
-    let t206 = t36 * t138;
-    let t207 = t7 * t166;
-    let t208 = t206 - t207;
-    let t209 = p * t208;
-    let t210 = t7 * t36;
-    let t211 = t209 - t210;
-    let t212 = v1 * t211;
-    let t213 = t40 * t136;
-    let t214 = t47 * t60;
-    let t215 = t213 + t214;
-    let t216 = t212 + t215;
-    let t217 = t36 * t185;
-    let t218 = t7 * t201;
-    let t219 = t217 - t218;
-    let t220 = v1 * t219;
-    let t221 = t220 - t210;
-    let t222 = p * t221;
-    let t223 = t40 * t183;
-    let t224 = t56 * t60;
-    let t225 = t223 + t224;
-    let t226 = t222 + t225;
+    let t180 = t172 + t179;
+    let t181 = t169 + t180;
+    let t182 = t7 * t181;
+    let t183 = v1 * t12;
+    let t184 = t60 * t183;
+    let t185 = t182 - t184;
+    let t186 = v1 * t185;
+    let t187 = t140 + t186;
+    let t188 = p * t187;
+    let t189 = v1_tt * t27;
+    let t190 = u1_tt * t15;
+    let t191 = u1_t * t151;
+    let t192 = t190 + t191;
+    let t193 = t119 - t114;
+    let t194 = t121 * t193;
+    let t195 = u1_t * t147;
+    let t196 = t194 + t195;
+    let t197 = v1_t * t196;
+    let t198 = t192 + t197;
+    let t199 = t189 + t198;
+    let t200 = t9 * t199;
+    let t201 = t15 * t36;
+    let t202 = t200 + t201;
+    let t203 = t188 + t202;
+    let t204 = t36 * t136;
+    let t205 = t7 * t164;
+    let t206 = t204 - t205;
+    let t207 = p * t206;
+    let t208 = t7 * t36;
+    let t209 = t207 - t208;
+    let t210 = v1 * t209;
+    let t211 = t40 * t134;
+    let t212 = t47 * t60;
+    let t213 = t211 + t212;
+    let t214 = t210 + t213;
+    let t215 = t36 * t183;
+    let t216 = t7 * t199;
+    let t217 = t215 - t216;
+    let t218 = v1 * t217;
+    let t219 = t218 - t208;
+    let t220 = p * t219;
+    let t221 = t40 * t181;
+    let t222 = t56 * t60;
+    let t223 = t221 + t222;
+    let t224 = t220 + t223;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = t62 * t63;
@@ -314,10 +316,10 @@ pub fn inertia(
     gyro[1] = t63 * t104;
     gyro[2] = t63 * t107;
     gyro[3] = t63 * t110;
-    stiffness[0] = t63 * t170;
-    stiffness[1] = t63 * t205;
-    stiffness[2] = t63 * t216;
-    stiffness[3] = t63 * t226;
+    stiffness[0] = t63 * t168;
+    stiffness[1] = t63 * t203;
+    stiffness[2] = t63 * t214;
+    stiffness[3] = t63 * t224;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -340,15 +342,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 100u32,
-        muls: 227u32,
+        adds: 104u32,
+        muls: 214u32,
         divs: 2u32,
         sqrts: 1u32,
         transcendental: 0u32,
     },
     source_hash: "c2e3124fbb4b3d94",
 };
-pub use super::exact_planar_static::{stress, stress_tangent};
+pub use super::exact_planar_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

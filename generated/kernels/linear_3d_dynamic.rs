@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 12 = 2 + 10 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
-//! | stress + tangent | 18 = 3 + 15 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
-//! | inertia | 21 = 2 + 19 + 0 + 0 + 0 | 11 = 1 + 10 + 0 + 0 + 0 |
+//! | stress (point call `stress_block`) | 12 = 2 + 10 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 18 = 3 + 15 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 6 = 1 + 5 + 0 + 0 + 0 |
+//! | inertia | 21 = 2 + 19 + 0 + 0 + 0 | 10 = 1 + 9 + 0 + 0 + 0 |
 //!
 //! Tangent: 4 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 0, 0 of 49.
@@ -57,21 +61,20 @@ pub fn inertia(
     let t0 = a * rho;
     let t1 = iz * rho;
     let t2 = iy * rho;
-    let t3 = iy + iz;
-    let t4 = rho * t3;
+    let t3 = t1 + t2;
     f[0] = u_tt * t0;
     f[1] = v_tt * t0;
     f[2] = w_tt * t0;
     f[3] = 0.0;
     f[4] = v1_tt * t1;
     f[5] = w1_tt * t2;
-    f[6] = g0_tt * t4;
+    f[6] = g0_tt * t3;
     mass[0] = t0;
     mass[1] = t0;
     mass[2] = t0;
     mass[3] = t1;
     mass[4] = t2;
-    mass[5] = t4;
+    mass[5] = t3;
 }
 /// The variant's static description.
 pub static INFO: KernelInfo = KernelInfo {
@@ -94,15 +97,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 1u32,
-        muls: 8u32,
+        adds: 0u32,
+        muls: 4u32,
         divs: 0u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "d22a27498301d818",
 };
-pub use super::linear_3d_static::{stress, stress_tangent};
+pub use super::linear_3d_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

@@ -7,12 +7,16 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 12 = 2 + 10 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
-//! | stress + tangent | 18 = 3 + 15 + 0 + 0 + 0 | 9 = 1 + 8 + 0 + 0 + 0 |
+//! | stress (point call `stress_block`) | 12 = 2 + 10 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 18 = 3 + 15 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 6 = 1 + 5 + 0 + 0 + 0 |
 //!
 //! Tangent: 4 of 64 entries are structural non-zeros.
 
@@ -42,39 +46,78 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 1u32,
-        muls: 8u32,
+        adds: 0u32,
+        muls: 4u32,
         divs: 0u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "aec44f8fbcd2abcc",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
+/// Number of slots of the section block.
+pub const N_SECTION: usize = 4;
+/// The section-constant products the point calls read (`b[i]`): computed once per section.
 #[inline]
-pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
+pub fn section_block(c: &SectionConstants) -> [f64; N_SECTION] {
+    let mut b = [0.0f64; 4];
     let e = c.e;
     let g = c.g;
     let a = c.a;
     let iy = c.iy;
     let iz = c.iz;
+    let t0 = g * iy;
+    let t1 = g * iz;
+    b[0] = e * a;
+    b[1] = e * iz;
+    b[2] = e * iy;
+    b[3] = t0 + t1;
+    b
+}
+/// `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_block(q: &[f64; 8], b: &[f64; 4], n: &mut [f64; 8]) {
     let u1 = q[0];
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = e * a;
-    let t1 = e * iz;
-    let t2 = e * iy;
-    let t3 = iy + iz;
-    let t4 = g * g1;
-    n[0] = u1 * t0;
+    n[0] = u1 * b[0];
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t1;
+    n[3] = v2 * b[1];
     n[4] = 0.0;
-    n[5] = w2 * t2;
+    n[5] = w2 * b[2];
     n[6] = 0.0;
-    n[7] = t3 * t4;
+    n[7] = g1 * b[3];
+}
+/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_tangent_block(
+    q: &[f64; 8],
+    b: &[f64; 4],
+    n: &mut [f64; 8],
+    t: &mut [f64; 4],
+) {
+    let u1 = q[0];
+    let v2 = q[3];
+    let w2 = q[5];
+    let g1 = q[7];
+    n[0] = u1 * b[0];
+    n[1] = 0.0;
+    n[2] = 0.0;
+    n[3] = v2 * b[1];
+    n[4] = 0.0;
+    n[5] = w2 * b[2];
+    n[6] = 0.0;
+    n[7] = g1 * b[3];
+    t[0] = b[0];
+    t[1] = b[1];
+    t[2] = b[2];
+    t[3] = b[3];
+}
+/// `n[j] = N_j(q)`: the generalised stresses.
+#[inline]
+pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
+    stress_block(q, &section_block(c), n)
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -84,32 +127,7 @@ pub fn stress_tangent(
     n: &mut [f64; 8],
     t: &mut [f64; 4],
 ) {
-    let e = c.e;
-    let g = c.g;
-    let a = c.a;
-    let iy = c.iy;
-    let iz = c.iz;
-    let u1 = q[0];
-    let v2 = q[3];
-    let w2 = q[5];
-    let g1 = q[7];
-    let t0 = e * a;
-    let t1 = e * iz;
-    let t2 = e * iy;
-    let t3 = iy + iz;
-    let t4 = g * t3;
-    n[0] = u1 * t0;
-    n[1] = 0.0;
-    n[2] = 0.0;
-    n[3] = v2 * t1;
-    n[4] = 0.0;
-    n[5] = w2 * t2;
-    n[6] = 0.0;
-    n[7] = g1 * t4;
-    t[0] = t0;
-    t[1] = t1;
-    t[2] = t2;
-    t[3] = t4;
+    stress_tangent_block(q, &section_block(c), n, t)
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -7,12 +7,16 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
-//! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | stress (point call `stress_block`) | 5 = 1 + 4 + 0 + 0 + 0 | 2 = 0 + 2 + 0 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 7 = 1 + 6 + 0 + 0 + 0 | 2 = 0 + 2 + 0 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 2 = 0 + 2 + 0 + 0 + 0 |
 //! | inertia | 9 = 0 + 9 + 0 + 0 + 0 | 5 = 0 + 5 + 0 + 0 + 0 |
 //!
 //! Tangent: 2 of 16 entries are structural non-zeros.
@@ -82,14 +86,16 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     ops_after: OpCounts {
         adds: 0u32,
-        muls: 4u32,
+        muls: 2u32,
         divs: 0u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "e7b1c860f0b62181",
 };
-pub use super::linear_planar_static::{stress, stress_tangent};
+pub use super::linear_planar_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

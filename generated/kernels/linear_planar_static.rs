@@ -7,12 +7,16 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 5 = 1 + 4 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
-//! | stress + tangent | 7 = 1 + 6 + 0 + 0 + 0 | 4 = 0 + 4 + 0 + 0 + 0 |
+//! | stress (point call `stress_block`) | 5 = 1 + 4 + 0 + 0 + 0 | 2 = 0 + 2 + 0 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 7 = 1 + 6 + 0 + 0 + 0 | 2 = 0 + 2 + 0 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 2 = 0 + 2 + 0 + 0 + 0 |
 //!
 //! Tangent: 2 of 16 entries are structural non-zeros.
 
@@ -43,27 +47,57 @@ pub static INFO: KernelInfo = KernelInfo {
     },
     ops_after: OpCounts {
         adds: 0u32,
-        muls: 4u32,
+        muls: 2u32,
         divs: 0u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "eab84ab63fbe8b26",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
+/// Number of slots of the section block.
+pub const N_SECTION: usize = 2;
+/// The section-constant products the point calls read (`b[i]`): computed once per section.
 #[inline]
-pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
+pub fn section_block(c: &SectionConstants) -> [f64; N_SECTION] {
+    let mut b = [0.0f64; 2];
     let e = c.e;
     let a = c.a;
     let iz = c.iz;
+    b[0] = e * a;
+    b[1] = e * iz;
+    b
+}
+/// `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_block(q: &[f64; 4], b: &[f64; 2], n: &mut [f64; 4]) {
     let u1 = q[0];
     let v2 = q[3];
-    let t0 = e * a;
-    let t1 = e * iz;
-    n[0] = u1 * t0;
+    n[0] = u1 * b[0];
     n[1] = 0.0;
     n[2] = 0.0;
-    n[3] = v2 * t1;
+    n[3] = v2 * b[1];
+}
+/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_tangent_block(
+    q: &[f64; 4],
+    b: &[f64; 2],
+    n: &mut [f64; 4],
+    t: &mut [f64; 2],
+) {
+    let u1 = q[0];
+    let v2 = q[3];
+    n[0] = u1 * b[0];
+    n[1] = 0.0;
+    n[2] = 0.0;
+    n[3] = v2 * b[1];
+    t[0] = b[0];
+    t[1] = b[1];
+}
+/// `n[j] = N_j(q)`: the generalised stresses.
+#[inline]
+pub fn stress(q: &[f64; 4], c: &SectionConstants, n: &mut [f64; 4]) {
+    stress_block(q, &section_block(c), n)
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -73,19 +107,7 @@ pub fn stress_tangent(
     n: &mut [f64; 4],
     t: &mut [f64; 2],
 ) {
-    let e = c.e;
-    let a = c.a;
-    let iz = c.iz;
-    let u1 = q[0];
-    let v2 = q[3];
-    let t0 = e * a;
-    let t1 = e * iz;
-    n[0] = u1 * t0;
-    n[1] = 0.0;
-    n[2] = 0.0;
-    n[3] = v2 * t1;
-    t[0] = t0;
-    t[1] = t1;
+    stress_tangent_block(q, &section_block(c), n, t)
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 31 = 7 + 23 + 1 + 0 + 0 |
-//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 62 = 12 + 49 + 1 + 0 + 0 |
-//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 67 = 13 + 53 + 1 + 0 + 0 |
+//! | stress (point call `stress_block`) | 73 = 7 + 56 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 253 = 17 + 200 + 36 + 0 + 0 | 52 = 6 + 45 + 1 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 11 = 5 + 6 + 0 + 0 + 0 |
+//! | inertia | 215 = 17 + 160 + 38 + 0 + 0 | 73 = 13 + 59 + 1 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 10, 3 of 49.
@@ -67,15 +71,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 12u32,
-        muls: 49u32,
+        adds: 6u32,
+        muls: 45u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "c111b083165d0097",
 };
-pub use super::naive_3d_static::{stress, stress_tangent};
+pub use super::naive_3d_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

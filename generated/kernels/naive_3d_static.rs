@@ -7,12 +7,16 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 73 = 7 + 56 + 10 + 0 + 0 | 31 = 7 + 23 + 1 + 0 + 0 |
-//! | stress + tangent | 253 = 17 + 200 + 36 + 0 + 0 | 62 = 12 + 49 + 1 + 0 + 0 |
+//! | stress (point call `stress_block`) | 73 = 7 + 56 + 10 + 0 + 0 | 25 = 5 + 19 + 1 + 0 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 253 = 17 + 200 + 36 + 0 + 0 | 52 = 6 + 45 + 1 + 0 + 0 |
+//! | section block (`section_block`, once per section) | - | 11 = 5 + 6 + 0 + 0 + 0 |
 //!
 //! Tangent: 19 of 64 entries are structural non-zeros.
 
@@ -62,61 +66,155 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 12u32,
-        muls: 49u32,
+        adds: 6u32,
+        muls: 45u32,
         divs: 1u32,
         sqrts: 0u32,
         transcendental: 0u32,
     },
     source_hash: "0566674b766c26e7",
 };
-/// `n[j] = N_j(q)`: the generalised stresses.
+/// Number of slots of the section block.
+pub const N_SECTION: usize = 8;
+/// The section-constant products the point calls read (`b[i]`): computed once per section.
 #[inline]
-pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
+pub fn section_block(c: &SectionConstants) -> [f64; N_SECTION] {
+    let mut b = [0.0f64; 8];
     let e = c.e;
     let g = c.g;
     let a = c.a;
     let iy = c.iy;
     let iz = c.iz;
+    let t0 = e * iz;
+    let t1 = e * iy;
+    let t2 = g * iy;
+    let t3 = g * iz;
+    let t4 = t1 - t0;
+    b[0] = t0;
+    b[1] = t1;
+    b[2] = e * a;
+    b[3] = t2 + t3;
+    b[4] = t0 - t1;
+    b[5] = 2.0 * t4;
+    b[6] = -t0;
+    b[7] = -t1;
+    b
+}
+/// `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_block(q: &[f64; 8], b: &[f64; 8], n: &mut [f64; 8]) {
     let u1 = q[0];
     let p = u1 + 1.0;
     let u2 = q[1];
     let v2 = q[3];
     let w2 = q[5];
     let g1 = q[7];
-    let t0 = iz * v2;
+    let t0 = v2 * b[0];
     let t1 = v2 * t0;
-    let t2 = iy * w2;
+    let t2 = w2 * b[1];
     let t3 = w2 * t2;
     let t4 = t1 + t3;
     let t5 = 1.0 / p;
     let t6 = t4 * t5;
     let t7 = t5 * t5;
     let t8 = t6 * t7;
-    let t9 = a * u1;
-    let t10 = t9 - t8;
-    let t11 = u2 * t5;
-    let t12 = e * t7;
-    let t13 = t0 * t12;
-    let t14 = t11 * t13;
-    let t15 = iy + iz;
-    let t16 = g * t15;
-    let t17 = g1 * t16;
-    let t18 = v2 * t17;
-    let t19 = e * t2;
-    let t20 = t11 * t19;
-    let t21 = t18 - t20;
-    let t22 = iz - iy;
-    let t23 = v2 * w2;
-    let t24 = t22 * t23;
-    n[0] = e * t10;
+    let t9 = u1 * b[2];
+    let t10 = u2 * t5;
+    let t11 = t0 * t7;
+    let t12 = t10 * t11;
+    let t13 = g1 * b[3];
+    let t14 = v2 * t13;
+    let t15 = t2 * t10;
+    let t16 = t14 - t15;
+    let t17 = v2 * w2;
+    let t18 = b[4] * t17;
+    n[0] = t9 - t8;
     n[1] = 0.0;
-    n[2] = -t14;
-    n[3] = t13;
-    n[4] = t7 * t21;
-    n[5] = t2 * t12;
-    n[6] = t12 * t24;
-    n[7] = t17;
+    n[2] = -t12;
+    n[3] = t11;
+    n[4] = t7 * t16;
+    n[5] = t2 * t7;
+    n[6] = t7 * t18;
+    n[7] = t13;
+}
+/// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the section block `b = section_block(c)`.
+#[inline]
+pub fn stress_tangent_block(
+    q: &[f64; 8],
+    b: &[f64; 8],
+    n: &mut [f64; 8],
+    t: &mut [f64; 19],
+) {
+    let u1 = q[0];
+    let p = u1 + 1.0;
+    let u2 = q[1];
+    let v2 = q[3];
+    let w2 = q[5];
+    let g1 = q[7];
+    let t0 = v2 * v2;
+    let t1 = t0 * b[0];
+    let t2 = w2 * b[1];
+    let t3 = w2 * t2;
+    let t4 = t1 + t3;
+    let t5 = 1.0 / p;
+    let t6 = t5 * t5;
+    let t7 = t5 * t6;
+    let t8 = t4 * t7;
+    let t9 = u1 * b[2];
+    let t10 = v2 * t7;
+    let t11 = b[0] * t10;
+    let t12 = v2 * t6;
+    let t13 = g1 * b[3];
+    let t14 = v2 * t13;
+    let t15 = u2 * t5;
+    let t16 = t2 * t15;
+    let t17 = t14 - t16;
+    let t18 = w2 * b[4];
+    let t19 = t5 * 3.0;
+    let t20 = t8 * t19;
+    let t21 = t2 * t7;
+    let t22 = t11 * 3.0;
+    let t23 = u2 * t7;
+    let t24 = t14 * 2.0;
+    let t25 = t16 * 3.0;
+    let t26 = t25 - t24;
+    let t27 = w2 * t10;
+    let t28 = t10 * b[6];
+    let t29 = t11 * -2.0;
+    let t30 = t21 * -2.0;
+    let t31 = w2 * b[7];
+    n[0] = t9 - t8;
+    n[1] = 0.0;
+    n[2] = u2 * t28;
+    n[3] = b[0] * t12;
+    n[4] = t6 * t17;
+    n[5] = t2 * t6;
+    n[6] = t12 * t18;
+    n[7] = t13;
+    t[0] = b[2] + t20;
+    t[1] = t29;
+    t[2] = t30;
+    t[3] = t15 * t22;
+    t[4] = t28;
+    t[5] = t23 * b[6];
+    t[6] = t29;
+    t[7] = b[0] * t6;
+    t[8] = t7 * t26;
+    t[9] = t7 * t31;
+    t[10] = t6 * t13;
+    t[11] = t23 * b[7];
+    t[12] = t12 * b[3];
+    t[13] = t30;
+    t[14] = b[1] * t6;
+    t[15] = t27 * b[5];
+    t[16] = t6 * t18;
+    t[17] = t12 * b[4];
+    t[18] = b[3];
+}
+/// `n[j] = N_j(q)`: the generalised stresses.
+#[inline]
+pub fn stress(q: &[f64; 8], c: &SectionConstants, n: &mut [f64; 8]) {
+    stress_block(q, &section_block(c), n)
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`.
 #[inline]
@@ -126,86 +224,7 @@ pub fn stress_tangent(
     n: &mut [f64; 8],
     t: &mut [f64; 19],
 ) {
-    let e = c.e;
-    let g = c.g;
-    let a = c.a;
-    let iy = c.iy;
-    let iz = c.iz;
-    let u1 = q[0];
-    let p = u1 + 1.0;
-    let u2 = q[1];
-    let v2 = q[3];
-    let w2 = q[5];
-    let g1 = q[7];
-    let t0 = iz * v2;
-    let t1 = v2 * t0;
-    let t2 = iy * w2;
-    let t3 = w2 * t2;
-    let t4 = t1 + t3;
-    let t5 = 1.0 / p;
-    let t6 = t5 * t5;
-    let t7 = t5 * t6;
-    let t8 = t4 * t7;
-    let t9 = a * u1;
-    let t10 = t9 - t8;
-    let t11 = e * t6;
-    let t12 = t5 * t11;
-    let t13 = u2 * t12;
-    let t14 = t0 * t13;
-    let t15 = iy + iz;
-    let t16 = g * t15;
-    let t17 = g1 * t16;
-    let t18 = v2 * t17;
-    let t19 = e * u2;
-    let t20 = t2 * t19;
-    let t21 = t5 * t20;
-    let t22 = t18 - t21;
-    let t23 = iz - iy;
-    let t24 = t11 * t23;
-    let t25 = v2 * t24;
-    let t26 = t5 * 3.0;
-    let t27 = t8 * t26;
-    let t28 = a + t27;
-    let t29 = t0 * t12;
-    let t30 = t2 * t12;
-    let t31 = v2 * 2.0;
-    let t32 = t17 * t31;
-    let t33 = t20 * t26;
-    let t34 = t33 - t32;
-    let t35 = v2 * t6;
-    let t36 = iy - iz;
-    let t37 = w2 * t36;
-    let t38 = t12 * t37;
-    let t39 = -t13;
-    let t40 = t29 * -2.0;
-    let t41 = t30 * -2.0;
-    n[0] = e * t10;
-    n[1] = 0.0;
-    n[2] = t0 * t39;
-    n[3] = t0 * t11;
-    n[4] = t6 * t22;
-    n[5] = t2 * t11;
-    n[6] = w2 * t25;
-    n[7] = t17;
-    t[0] = e * t28;
-    t[1] = t40;
-    t[2] = t41;
-    t[3] = t14 * t26;
-    t[4] = -t29;
-    t[5] = iz * t39;
-    t[6] = t40;
-    t[7] = iz * t11;
-    t[8] = t7 * t34;
-    t[9] = -t30;
-    t[10] = t6 * t17;
-    t[11] = iy * t39;
-    t[12] = t16 * t35;
-    t[13] = t41;
-    t[14] = iy * t11;
-    t[15] = t31 * t38;
-    t[16] = w2 * t24;
-    t[17] = t25;
-    t[18] = t16;
+    stress_tangent_block(q, &section_block(c), n, t)
 }
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;

@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 8248 = 1066 + 4785 + 1131 + 1250 + 16 | 852 = 327 + 517 + 4 + 2 + 2 |
-//! | stress + tangent | 115921 = 14618 + 70168 + 14765 + 16226 + 144 | 3804 = 1627 + 2169 + 4 + 2 + 2 |
-//! | inertia | 103074 = 13540 + 64456 + 11722 + 13252 + 104 | 2330 = 941 + 1382 + 3 + 2 + 2 |
+//! | stress (point call `stress_block`) | 8248 = 1066 + 4785 + 1131 + 1250 + 16 | 855 = 327 + 520 + 4 + 2 + 2 |
+//! | stress + tangent (point call `stress_tangent_block`) | 115921 = 14618 + 70168 + 14765 + 16226 + 144 | 3803 = 1629 + 2166 + 4 + 2 + 2 |
+//! | section block (`section_block`, once per section) | - | 5 = 0 + 5 + 0 + 0 + 0 |
+//! | inertia | 103074 = 13540 + 64456 + 11722 + 13252 + 104 | 2285 = 941 + 1337 + 3 + 2 + 2 |
 //!
 //! Tangent: 64 of 64 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 19, 16, 16 of 49.
@@ -112,15 +116,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 144u32,
     },
     ops_after: OpCounts {
-        adds: 1627u32,
-        muls: 2169u32,
+        adds: 1629u32,
+        muls: 2166u32,
         divs: 4u32,
         sqrts: 2u32,
         transcendental: 2u32,
     },
     source_hash: "c9b22a6a8c1b1bef",
 };
-pub use super::rod_3d_static::{stress, stress_tangent};
+pub use super::rod_3d_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

@@ -7,13 +7,17 @@
 //!
 //! Operation counts (adds, muls, divs, sqrt, transcendental). "Before" evaluates every
 //! output expression on its own as a tree (sharing only inside one expression, powers by
-//! repeated multiplication); "after" is the straight-line code below.
+//! repeated multiplication); "after" is the straight-line code below. The point calls
+//! (`stress_block`, `stress_tangent_block`, what `INFO.ops_after` reports) read the
+//! section-constant products from the block `b = section_block(c)`, which the runtime
+//! computes once per section (its own row); `stress` / `stress_tangent` call both.
 //!
 //! | function | before | after |
 //! |---|---|---|
-//! | stress | 456 = 58 + 276 + 64 + 58 + 0 | 101 = 31 + 66 + 3 + 1 + 0 |
-//! | stress + tangent | 4040 = 470 + 2560 + 540 + 470 + 0 | 364 = 129 + 231 + 3 + 1 + 0 |
-//! | inertia | 2952 = 318 + 2060 + 288 + 286 + 0 | 242 = 83 + 156 + 2 + 1 + 0 |
+//! | stress (point call `stress_block`) | 456 = 58 + 276 + 64 + 58 + 0 | 97 = 31 + 62 + 3 + 1 + 0 |
+//! | stress + tangent (point call `stress_tangent_block`) | 4040 = 470 + 2560 + 540 + 470 + 0 | 348 = 133 + 211 + 3 + 1 + 0 |
+//! | section block (`section_block`, once per section) | - | 4 = 1 + 3 + 0 + 0 + 0 |
+//! | inertia | 2952 = 318 + 2060 + 288 + 286 + 0 | 240 = 83 + 154 + 2 + 1 + 0 |
 //!
 //! Tangent: 16 of 16 entries are structural non-zeros.
 //! Mass, gyroscopic, inertia stiffness: 6, 4, 4 of 16.
@@ -64,15 +68,17 @@ pub static INFO: KernelInfo = KernelInfo {
         transcendental: 0u32,
     },
     ops_after: OpCounts {
-        adds: 129u32,
-        muls: 231u32,
+        adds: 133u32,
+        muls: 211u32,
         divs: 3u32,
         sqrts: 1u32,
         transcendental: 0u32,
     },
     source_hash: "1f6abf729af11c96",
 };
-pub use super::rod_planar_static::{stress, stress_tangent};
+pub use super::rod_planar_static::{
+    section_block, stress, stress_block, stress_tangent, stress_tangent_block, N_SECTION,
+};
 /// The kernel as a [`PointKernel`].
 pub struct Kernel;
 impl PointKernel for Kernel {

@@ -128,6 +128,34 @@ pub fn newton(
         let mut natural = false;
         let mut accepted_scale = None;
         let mut why = String::from("the residual did not decrease along the Newton direction");
+        // Quadratic convergence predicts the next residual `rel^3 / rel_prev^2`: when that is
+        // well below the tolerance, the full step is first checked with the residual alone
+        // (no tangent is needed at a converged state).
+        let k = rep.residuals.len();
+        let predicted = k >= 2 && {
+            let (r1, r0) = (rep.residuals[k - 1], rep.residuals[k - 2]);
+            r1 < r0 && r1 * (r1 / r0) * (r1 / r0) <= 0.1 * set.tol
+        };
+        if predicted {
+            for i in 0..n {
+                xt[i] = x[i] + dx[i];
+            }
+            let ta = Instant::now();
+            let res = prob.eval(&xt, &mut rt, None);
+            t.0 += ta.elapsed().as_secs_f64();
+            rep.residual_only_checks += 1;
+            if let Ok(s) = res {
+                let relt = norm(&rt) / s.max(scale0);
+                if relt <= set.tol {
+                    std::mem::swap(x, &mut xt);
+                    rep.iterations += 1;
+                    rep.increments.push(dxnorm / xnorm.max(norm(x)).max(1e-300));
+                    rep.residuals.push(relt);
+                    rep.converged = true;
+                    return rep;
+                }
+            }
+        }
         for _ls in 0..12 {
             for i in 0..n {
                 xt[i] = x[i] + alpha * dx[i];
@@ -233,6 +261,81 @@ pub fn newton(
     rep
 }
 
+/// The linear theory's solve: `x = -K^-1 R(0)` at the problem's load factor (one assembly of
+/// the tangent, one factorisation), then iterative refinement with the same factors, `x -=
+/// K^-1 R(x)` (residual-only assemblies), until the relative residual meets the tolerance,
+/// or the round-off floor with the increment below 1e-8 (as in [`newton`]); at most 4
+/// refinements. LU's backward error leaves `eps cond(K)` in the first residual (5e-10 at 64
+/// elements), which a refinement removes without a new tangent.
+fn linear_solve(
+    sys: &mut SparseSystem,
+    prob: &mut dyn NewtonProblem,
+    x: &mut [f64],
+    set: NewtonSettings,
+    t: &mut (f64, f64),
+) -> StepReport {
+    let n = x.len();
+    let mut rep = StepReport::default();
+    let mut r = vec![0.0; n];
+    x.iter_mut().for_each(|v| *v = 0.0);
+    let ta = Instant::now();
+    sys.clear();
+    let scale = match prob.eval(x, &mut r, Some(&mut sys.vals)) {
+        Ok(s) => s.max(1e-300),
+        Err(e) => {
+            rep.failure = Some(format!("initial state: {e}"));
+            return rep;
+        }
+    };
+    t.0 += ta.elapsed().as_secs_f64();
+    let floor = set.floor.max(prob.abs_floor() / scale);
+    rep.residuals.push(norm(&r) / scale);
+    let mut first = true;
+    for _ in 0..5 {
+        let tl = Instant::now();
+        let mut dx: Vec<f64> = r.iter().map(|v| -v).collect();
+        let solved = if first {
+            sys.solve(&mut dx)
+        } else {
+            sys.solve_again(&mut dx)
+        };
+        first = false;
+        t.1 += tl.elapsed().as_secs_f64();
+        if let Err(e) = solved {
+            rep.failure = Some(e.to_string());
+            return rep;
+        }
+        for (a, d) in x.iter_mut().zip(&dx) {
+            *a += d;
+        }
+        let ta = Instant::now();
+        let res = prob.eval(x, &mut r, None);
+        t.0 += ta.elapsed().as_secs_f64();
+        let s = match res {
+            Ok(s) => s.max(scale),
+            Err(e) => {
+                rep.failure = Some(e.to_string());
+                return rep;
+            }
+        };
+        let rel = norm(&r) / s;
+        let inc = norm(&dx) / norm(x).max(1e-300);
+        rep.iterations += 1;
+        rep.increments.push(inc);
+        rep.residuals.push(rel);
+        if !rel.is_finite() {
+            rep.failure = Some("non-finite residual".into());
+            return rep;
+        }
+        if rel <= set.tol || (rel <= set.tol.max(floor) && inc <= 1e-8) {
+            rep.converged = true;
+            return rep;
+        }
+    }
+    rep.failure = Some("the linear solve did not reach the tolerance in 4 refinements".into());
+    rep
+}
+
 /// The static residual `R_int(q) - lambda F_ext - Q(q, lambda M)` on the free dofs at load
 /// factor `lambda`, with its tangent (including the dead moments' load stiffness).
 pub(crate) struct Statics<'a> {
@@ -322,10 +425,41 @@ pub fn statics(
         q: vec![0.0; d.ndof],
         rg: vec![0.0; d.ndof],
     };
+    if floor >= 1.0 {
+        // The residual is round-off through and through: no step could be judged converged.
+        sol.converged = false;
+        sol.load_factor = 0.0;
+        d.expand(&x, 0.0, &mut sol.q);
+        sol.message = Some(format!(
+            "no convergence: the mesh is too fine for double precision: the residual's round-off floor 200 eps (L/h_min)^3 = {floor:.3e} exceeds 1 (h_min = {:.3e}); use fewer elements (Hermite: up to about 2e4 for a floor below 1e-2) or a coarser grading; the unloaded state is reported",
+            d.space.nodes.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min)
+        ));
+        return Ok(());
+    }
+    let mut times = (0.0, 0.0);
+    if d.kernel.info().theory == "linear" {
+        // The linear theory's residual is affine in the state and in the load factor: one
+        // factorisation at the full load solves it, refined with residual-only assemblies
+        // (no load steps, no second tangent). Newton with load steps if that fails.
+        st.lambda = 1.0;
+        let rep = linear_solve(&mut sys, &mut st, &mut x, set, &mut times);
+        if rep.converged {
+            let mut rep = rep;
+            rep.at = 1.0;
+            sol.steps.push(rep);
+            d.expand(&x, 1.0, &mut sol.q);
+            sol.load_factor = 1.0;
+            sol.converged = true;
+            sol.timings.assembly = times.0;
+            sol.timings.linear = times.1;
+            return Ok(());
+        }
+        x.iter_mut().for_each(|v| *v = 0.0);
+        times = (0.0, 0.0);
+    }
     let mut lam = 0.0;
     let mut dlam = 1.0 / steps as f64;
     let min_dlam = 1e-4 / steps as f64;
-    let mut times = (0.0, 0.0);
     let pb = super::bar(1000, progress, "load");
     let mut last_err: Option<String> = None;
     let mut prev: Option<(f64, Vec<f64>)> = None;

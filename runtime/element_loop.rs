@@ -1,0 +1,389 @@
+//! The element loop of the static assembly, specialised per kernel variant.
+//!
+//! [`crate::assembly::Discretization::assemble`] is the generic loop: it evaluates the basis
+//! at every quadrature point, holds jets and stresses in `Vec`s and calls the kernel through
+//! `&dyn PointKernel`. That costs 250-700 ns a quadrature point around a 2-11 ns kernel. This
+//! module is the same sum with everything the variant fixes known at compile time:
+//! - the kernel's free functions (`generated/kernels/*::stress_tangent`) called directly,
+//!   one monomorphised loop per variant (no `dyn` per point, the kernel can be inlined);
+//! - jets, stresses and tangent values in arrays of the variant's sizes (`NJ` jets, `NT`
+//!   tangent non-zeros), the element in `NF` fields x `NL` local functions;
+//! - the basis values and quadrature weights tabulated once per distinct element
+//!   ([`BasisTables`]: one table for a uniform Hermite mesh, a few for uniform B-splines);
+//! - the element matrix in field blocks `[fj][fk][a][b]`, so each tangent entry updates one
+//!   contiguous `NL x NL` block, and a scatter that walks the element's contiguous band.
+//!
+//! The sum is term by term the generic loop's, so the results agree to round-off
+//! (tests/element_loop.rs compares both paths on every variant).
+
+use crate::assembly::{admissible, Discretization};
+use crate::basis::{BasisKind, LocalBasis, Space};
+use crate::error::{Error, Result};
+use crate::generated::kernels as k;
+use crate::kernel::SectionConstants;
+
+/// Basis values and weights at the quadrature points of the distinct elements of a mesh.
+///
+/// A table holds, per quadrature point, the weight `h / 2 w_q` and the values, first and
+/// second physical derivatives of the `nl` local functions: `1 + 3 nl` numbers. Consecutive
+/// elements whose tables agree to the round-off of the node coordinates (Hermite, `max(1e-12,
+/// 16 eps s / h)` of each row's largest entry; B-splines 1e-14) share one: a uniform Hermite
+/// mesh has a single table, the uniform element's, no less exact than per-element ones.
+#[derive(Clone, Debug, Default)]
+pub struct BasisTables {
+    nl: usize,
+    nq: usize,
+    data: Vec<f64>,
+    of_element: Vec<u32>,
+}
+
+impl BasisTables {
+    /// Tabulates the basis of `space` at the Gauss points `quad` of every element.
+    pub fn new(space: &Space, quad: &(Vec<f64>, Vec<f64>)) -> BasisTables {
+        let nl = space.local();
+        let nq = quad.0.len();
+        let stride = nq * (1 + 3 * nl);
+        let mut t = BasisTables {
+            nl,
+            nq,
+            data: Vec::new(),
+            of_element: Vec::with_capacity(space.n_elements()),
+        };
+        let mut lb = LocalBasis::default();
+        let mut cur = vec![0.0; stride];
+        for e in 0..space.n_elements() {
+            let (a, b) = (space.nodes[e], space.nodes[e + 1]);
+            let h = b - a;
+            for (i, (x, w)) in quad.0.iter().zip(&quad.1).enumerate() {
+                space.eval_reference(e, 0.5 * (x + 1.0), &mut lb);
+                let row = &mut cur[i * (1 + 3 * nl)..(i + 1) * (1 + 3 * nl)];
+                row[0] = 0.5 * h * w;
+                for d in 0..3 {
+                    row[1 + d * nl..1 + (d + 1) * nl].copy_from_slice(lb.d(d));
+                }
+            }
+            let n_tables = t.data.len() / stride;
+            // Hermite: the nodes carry round-off of `eps s`, so an element length is known to
+            // `eps s / h` of itself, and each element's functions are its own: tables that
+            // differ by less are the same element. B-splines: a function spans p + 1
+            // elements, whose tables must stay consistent with each other and with the end
+            // elements' (computed from the actual knots), so only tables equal to 1e-14 are
+            // shared (the interior of a uniform mesh up to a few hundred elements).
+            let tol = match space.kind {
+                BasisKind::Hermite => (16.0 * f64::EPSILON * b.abs().max(a.abs()) / h).max(1e-12),
+                BasisKind::BSpline { .. } => 1e-14,
+            };
+            let same = n_tables > 0 && close(&t.data[(n_tables - 1) * stride..], &cur, nl, tol);
+            if !same {
+                t.data.extend_from_slice(&cur);
+            }
+            t.of_element.push((t.data.len() / stride - 1) as u32);
+        }
+        t
+    }
+
+    /// Number of distinct tables.
+    pub fn distinct(&self) -> usize {
+        let stride = self.nq * (1 + 3 * self.nl);
+        self.data.len() / stride.max(1)
+    }
+
+    /// Copies the basis at quadrature point `iq` of element `e` into `lb`; returns the
+    /// weight `h / 2 w_q`.
+    pub fn basis_into(&self, e: usize, iq: usize, lb: &mut LocalBasis) -> f64 {
+        let nl = self.nl;
+        let row = &self.of(e)[iq * (1 + 3 * nl)..(iq + 1) * (1 + 3 * nl)];
+        for (d, v) in [&mut lb.d0, &mut lb.d1, &mut lb.d2].into_iter().enumerate() {
+            v.clear();
+            v.extend_from_slice(&row[1 + d * nl..1 + (d + 1) * nl]);
+        }
+        row[0]
+    }
+
+    /// The table of element `e`: `nq` rows of `[w, phi (nl), phi' (nl), phi'' (nl)]`.
+    #[inline]
+    fn of(&self, e: usize) -> &[f64] {
+        let stride = self.nq * (1 + 3 * self.nl);
+        let i = self.of_element[e] as usize;
+        &self.data[i * stride..(i + 1) * stride]
+    }
+}
+
+/// Whether two element tables agree row by row to `tol` of the row's largest entry.
+fn close(a: &[f64], b: &[f64], nl: usize, tol: f64) -> bool {
+    a.chunks(1 + 3 * nl)
+        .zip(b.chunks(1 + 3 * nl))
+        .all(|(ra, rb)| {
+            let near = |x: &[f64], y: &[f64]| {
+                let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                x.iter().zip(y).all(|(p, q)| (p - q).abs() <= tol * scale)
+            };
+            near(&ra[..1], &rb[..1])
+                && (0..3).all(|d| {
+                    near(
+                        &ra[1 + d * nl..1 + (d + 1) * nl],
+                        &rb[1 + d * nl..1 + (d + 1) * nl],
+                    )
+                })
+        })
+}
+
+/// A kernel variant's point functions at fixed sizes: `NJ` jets, `NT` tangent non-zeros.
+pub trait FixedKernel<const NJ: usize, const NT: usize> {
+    /// `(field, derivative order)` of each jet (the calling convention of `runtime/kernel.rs`).
+    const JETS: [(usize, usize); NJ];
+    /// The tangent's structural non-zeros `(j, k)`.
+    const PATTERN: [(u8, u8); NT];
+    /// `n = N(q)`.
+    fn stress(q: &[f64; NJ], c: &SectionConstants, n: &mut [f64; NJ]);
+    /// `n = N(q)`, `t` = the tangent's non-zeros.
+    fn stress_tangent(q: &[f64; NJ], c: &SectionConstants, n: &mut [f64; NJ], t: &mut [f64; NT]);
+}
+
+/// The specialised assembly: same contract as [`Discretization::assemble`].
+pub type FixedAssembly =
+    fn(&Discretization, &[f64], &mut [f64], Option<&mut [f64]>, f64) -> Result<()>;
+
+/// The specialised loop of the discretisation's kernel and basis, if there is one (Hermite
+/// or any basis with 4 local functions, i.e. cubic B-splines, for every emitted variant).
+pub fn fixed_assembly(d: &Discretization) -> Option<FixedAssembly> {
+    if d.space.local() != 4 {
+        return None;
+    }
+    let info = d.kernel.info();
+    // Dynamic variants re-export their static sibling's stress functions.
+    let base = format!("{}_{}", info.theory, info.fields);
+    macro_rules! pick {
+        ($($name:literal => $m:ident, $nf:literal;)*) => {
+            match base.as_str() {
+                $($name => {
+                    struct K;
+                    impl FixedKernel<{ k::$m::N_JETS }, { k::$m::TANGENT_PATTERN.len() }> for K {
+                        const JETS: [(usize, usize); k::$m::N_JETS] = jets_of::<{ k::$m::N_JETS }>();
+                        const PATTERN: [(u8, u8); k::$m::TANGENT_PATTERN.len()] = k::$m::TANGENT_PATTERN;
+                        #[inline(always)]
+                        fn stress(
+                            q: &[f64; k::$m::N_JETS],
+                            c: &SectionConstants,
+                            n: &mut [f64; k::$m::N_JETS],
+                        ) {
+                            k::$m::stress(q, c, n)
+                        }
+                        #[inline(always)]
+                        fn stress_tangent(
+                            q: &[f64; k::$m::N_JETS],
+                            c: &SectionConstants,
+                            n: &mut [f64; k::$m::N_JETS],
+                            t: &mut [f64; k::$m::TANGENT_PATTERN.len()],
+                        ) {
+                            k::$m::stress_tangent(q, c, n, t)
+                        }
+                    }
+                    // The kernel's pattern must be the one the runtime reads from its info.
+                    if k::$m::TANGENT_PATTERN[..] != info.tangent_pattern[..]
+                        || K::JETS[..] != d.jet_fields()[..]
+                    {
+                        return None;
+                    }
+                    Some(assemble::<
+                        { k::$m::N_JETS },
+                        { k::$m::TANGENT_PATTERN.len() },
+                        4,
+                        $nf,
+                        { $nf * $nf },
+                        K,
+                    > as FixedAssembly)
+                })*
+                _ => None,
+            }
+        };
+    }
+    pick! {
+        "enhanced_3d" => enhanced_3d_static, 4;
+        "naive_3d" => naive_3d_static, 4;
+        "linear_3d" => linear_3d_static, 4;
+        "exact_3d" => exact_3d_static, 4;
+        "rod_3d" => rod_3d_static, 4;
+        "enhanced_planar" => enhanced_planar_static, 2;
+        "naive_planar" => enhanced_planar_static, 2;
+        "linear_planar" => linear_planar_static, 2;
+        "exact_planar" => exact_planar_static, 2;
+        "rod_planar" => rod_planar_static, 2;
+    }
+}
+
+/// The stress jets of the calling convention: 3d `u1, u2, v1, v2, w1, w2, g0, g1`, planar
+/// `u1, u2, v1, v2` (checked against the kernel's info before use).
+const fn jets_of<const NJ: usize>() -> [(usize, usize); NJ] {
+    const ALL: [(usize, usize); 8] = [
+        (0, 1),
+        (0, 2),
+        (1, 1),
+        (1, 2),
+        (2, 1),
+        (2, 2),
+        (3, 0),
+        (3, 1),
+    ];
+    let mut out = [(0, 0); NJ];
+    let mut i = 0;
+    while i < NJ {
+        out[i] = ALL[i];
+        i += 1;
+    }
+    out
+}
+
+/// The monomorphised element loop (see the module doc). `NB = NF * NF` field blocks.
+fn assemble<
+    const NJ: usize,
+    const NT: usize,
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    K: FixedKernel<NJ, NT>,
+>(
+    d: &Discretization,
+    q: &[f64],
+    r: &mut [f64],
+    vals: Option<&mut [f64]>,
+    kscale: f64,
+) -> Result<()> {
+    debug_assert_eq!(NB, NF * NF);
+    r.iter_mut().for_each(|x| *x = 0.0);
+    let tables = d.tables();
+    let c = &d.consts;
+    let row_len = 1 + 3 * NL;
+    let pos = |want: (usize, usize)| K::JETS.iter().position(|&j| j == want);
+    let (u1_jet, v1_jet, w1_jet) = (pos((0, 1)), pos((1, 1)), pos((2, 1)));
+    let rod_chart = d.rod_chart();
+    let want_k = vals.is_some();
+    let mut vals = vals;
+    let mut cf = [[0.0; NL]; NF];
+    let mut kb = [[[0.0; NL]; NL]; NB];
+    let mut bas = [[0.0; NL]; 3];
+    let mut qj = [0.0; NJ];
+    let mut n = [0.0; NJ];
+    let mut t = [0.0; NT];
+    for e in 0..d.space.n_elements() {
+        let first = d.space.first(e) * NF;
+        for a in 0..NL {
+            for f in 0..NF {
+                cf[f][a] = q[first + a * NF + f];
+            }
+        }
+        let mut re = [[0.0; NL]; NF];
+        if want_k {
+            kb = [[[0.0; NL]; NL]; NB];
+        }
+        let table = tables.of(e);
+        for (iq, row) in table.chunks_exact(row_len).enumerate() {
+            let wt = row[0];
+            for (dd, b) in bas.iter_mut().enumerate() {
+                b.copy_from_slice(&row[1 + dd * NL..1 + (dd + 1) * NL]);
+            }
+            for (x, &(f, dd)) in qj.iter_mut().zip(&K::JETS) {
+                let mut s = 0.0;
+                for a in 0..NL {
+                    s += cf[f][a] * bas[dd][a];
+                }
+                *x = s;
+            }
+            if let Some(i) = u1_jet {
+                let at = |j: Option<usize>| j.map_or(0.0, |j| qj[j]);
+                let p = 1.0 + qj[i];
+                if p.is_nan() || p <= 0.0 || rod_chart {
+                    admissible(rod_chart, d.point_s(e, iq), p, at(v1_jet), at(w1_jet))?;
+                }
+            }
+            if want_k {
+                K::stress_tangent(&qj, c, &mut n, &mut t);
+            } else {
+                K::stress(&qj, c, &mut n);
+            }
+            // Any NaN or infinity among the outputs makes this sum NaN.
+            let mut probe = n.iter().fold(0.0, |acc, x| acc + x * 0.0);
+            if want_k {
+                probe += t.iter().fold(0.0, |acc, x| acc + x * 0.0);
+            }
+            if probe.is_nan() {
+                return Err(Error::Inadmissible {
+                    s: d.point_s(e, iq),
+                    what: "non-finite stress".into(),
+                });
+            }
+            for (j, &(f, dd)) in K::JETS.iter().enumerate() {
+                let nj = wt * n[j];
+                for a in 0..NL {
+                    re[f][a] += nj * bas[dd][a];
+                }
+            }
+            if want_k {
+                let wk = wt * kscale;
+                for (i, &(j, k)) in K::PATTERN.iter().enumerate() {
+                    let (fj, dj) = K::JETS[j as usize];
+                    let (fk, dk) = K::JETS[k as usize];
+                    let tv = wk * t[i];
+                    let (bj, bk) = (&bas[dj], &bas[dk]);
+                    let blk = &mut kb[fj * NF + fk];
+                    for a in 0..NL {
+                        let ta = tv * bj[a];
+                        for b in 0..NL {
+                            blk[a][b] += ta * bk[b];
+                        }
+                    }
+                }
+            }
+        }
+        for a in 0..NL {
+            for f in 0..NF {
+                r[first + a * NF + f] += re[f][a];
+            }
+        }
+        if let Some(v) = vals.as_deref_mut() {
+            scatter::<NL, NF, NB>(d, first, &kb, v);
+        }
+    }
+    Ok(())
+}
+
+/// Adds the element matrix `kb` (field blocks `[fj * NF + fk][a][b]`) at the element's first
+/// global dof `first` into the free pattern's values. An element without fixed dofs (all but
+/// the ends) has contiguous free rows, written without lookups.
+#[inline]
+fn scatter<const NL: usize, const NF: usize, const NB: usize>(
+    d: &Discretization,
+    first: usize,
+    kb: &[[[f64; NL]; NL]; NB],
+    vals: &mut [f64],
+) {
+    let nd = NL * NF;
+    let fr0 = d.free_of[first];
+    let contiguous = fr0 != usize::MAX && (1..nd).all(|i| d.free_of[first + i] == fr0 + i);
+    for b in 0..NL {
+        for fk in 0..NF {
+            let col = d.free_of[first + b * NF + fk];
+            if col == usize::MAX {
+                continue;
+            }
+            let base = d.column_base(col);
+            if contiguous {
+                let out = &mut vals[base + fr0..base + fr0 + nd];
+                for a in 0..NL {
+                    for fj in 0..NF {
+                        out[a * NF + fj] += kb[fj * NF + fk][a][b];
+                    }
+                }
+            } else {
+                for a in 0..NL {
+                    for fj in 0..NF {
+                        let row = d.free_of[first + a * NF + fj];
+                        if row != usize::MAX {
+                            vals[base + row] += kb[fj * NF + fk][a][b];
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

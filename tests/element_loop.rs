@@ -1,0 +1,188 @@
+//! The specialised element loop (runtime/element_loop.rs) against the generic loop of
+//! `Discretization::assemble` (`force_generic_loop`): residual and tangent of every emitted
+//! variant, Hermite and cubic B-splines, uniform and graded meshes, at a state that excites
+//! every jet; the tabulated basis; the error paths.
+
+use enbeam::assembly::{force_generic_loop, Discretization};
+use enbeam::basis::BasisKind;
+use enbeam::element_loop::BasisTables;
+use enbeam::generated::KERNELS;
+use enbeam::problem::find_kernel;
+use enbeam::{End, Error, FieldsChoice, Problem, Section, Theory};
+
+fn problem(theory: Theory, three_d: bool, basis: BasisKind, grading: f64) -> Problem {
+    let sec = Section::rectangle(2.1e11, 8.1e10, 7850.0, 0.02, 0.01);
+    Problem::new(1.3, sec)
+        .elements(7)
+        .basis(basis)
+        .grading(grading)
+        .theory(theory)
+        .fields(if three_d {
+            FieldsChoice::ThreeD
+        } else {
+            FieldsChoice::Planar
+        })
+        .clamp(End::Start)
+}
+
+/// Both loops on the same problem: (fixed, generic).
+fn both(p: &Problem, name: &str) -> (Discretization, Discretization) {
+    let kernel = find_kernel(name).expect("kernel");
+    let fixed = Discretization::new(p, kernel).expect("discretise");
+    let old = force_generic_loop(true);
+    let generic = Discretization::new(p, kernel);
+    force_generic_loop(old);
+    (fixed, generic.expect("discretise"))
+}
+
+fn state(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| 2e-2 * (0.61 * i as f64 + 0.3).sin() * if i % 3 == 0 { 0.3 } else { 1.0 })
+        .collect()
+}
+
+fn max_abs(a: &[f64]) -> f64 {
+    a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+#[test]
+fn specialised_loop_equals_the_generic_loop_for_every_variant() {
+    let mut checked = 0;
+    for k in KERNELS {
+        let info = k.info();
+        let theory = Theory::ALL
+            .into_iter()
+            .find(|t| t.name() == info.theory)
+            .expect("theory of the kernel");
+        let three_d = info.fields == "3d";
+        for (basis, grading) in [
+            (BasisKind::Hermite, 1.0),
+            (BasisKind::Hermite, 3.0),
+            (BasisKind::BSpline { degree: 3 }, 1.0),
+            (BasisKind::BSpline { degree: 3 }, 0.4),
+        ] {
+            let p = problem(theory, three_d, basis, grading);
+            let (fixed, generic) = both(&p, info.name);
+            assert!(
+                fixed.uses_fixed_loop(),
+                "{}: no specialised loop",
+                info.name
+            );
+            assert!(!generic.uses_fixed_loop());
+            let q = state(fixed.ndof);
+            for kscale in [1.0, 0.25] {
+                let mut r1 = vec![0.0; fixed.ndof];
+                let mut r2 = vec![0.0; fixed.ndof];
+                let mut k1 = vec![0.0; fixed.nnz()];
+                let mut k2 = vec![0.0; fixed.nnz()];
+                fixed.assemble(&q, &mut r1, Some(&mut k1), kscale).unwrap();
+                generic
+                    .assemble(&q, &mut r2, Some(&mut k2), kscale)
+                    .unwrap();
+                let mut r3 = vec![0.0; fixed.ndof];
+                fixed.assemble(&q, &mut r3, None, kscale).unwrap();
+                // Same terms summed in the same order, except that the specialised loop
+                // shares the basis table of elements whose lengths agree to 1e-12 and adds
+                // the zeros the generic loop skips: agreement to a few hundred ulps of the
+                // largest entry (1e-13 leaves a wide margin for the graded meshes, where no
+                // table is shared and the sums are identical up to fused operations).
+                let dr = r1
+                    .iter()
+                    .zip(&r2)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                let dk = k1
+                    .iter()
+                    .zip(&k2)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    dr <= 1e-13 * max_abs(&r2),
+                    "{} {basis:?} grading {grading}: residual differs by {dr:e} of {:e}",
+                    info.name,
+                    max_abs(&r2)
+                );
+                assert!(
+                    dk <= 1e-13 * max_abs(&k2),
+                    "{} {basis:?} grading {grading}: tangent differs by {dk:e} of {:e}",
+                    info.name,
+                    max_abs(&k2)
+                );
+                // The residual alone: the kernel's `stress` and `stress_tangent` compute N
+                // by different straight-line programs (their own CSE), equal to a few ulps.
+                let d3 = r1
+                    .iter()
+                    .zip(&r3)
+                    .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                assert!(
+                    d3 <= 1e-14 * max_abs(&r1),
+                    "{}: residual-only call differs by {d3:e}",
+                    info.name
+                );
+                assert!(max_abs(&r2) > 0.0 && max_abs(&k2) > 0.0);
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 4 * KERNELS.len());
+}
+
+#[test]
+fn tables_are_shared_on_uniform_meshes() {
+    use enbeam::basis::{gauss_legendre, Space};
+    use enbeam::mesh::Mesh;
+    let quad = gauss_legendre(4);
+    // A uniform Hermite mesh has one element table (the lengths differ only in their last bits).
+    let mesh = Mesh::graded(0.7, 1000, 1.0).unwrap();
+    let t = BasisTables::new(&Space::new(BasisKind::Hermite, &mesh), &quad);
+    assert_eq!(t.distinct(), 1);
+    // Uniform cubic B-splines on an open knot vector: the functions of the first and last
+    // p - 1 = 2 elements see the repeated end knots, the interior ones are translates, but
+    // only tables equal to 1e-14 are shared (the knots' round-off grows along the beam): 5
+    // on a short mesh, more on a long one.
+    let short = Mesh::graded(0.7, 12, 1.0).unwrap();
+    let t = BasisTables::new(&Space::new(BasisKind::BSpline { degree: 3 }, &short), &quad);
+    assert_eq!(t.distinct(), 5);
+    let t = BasisTables::new(&Space::new(BasisKind::BSpline { degree: 3 }, &mesh), &quad);
+    assert!((5..=1000).contains(&t.distinct()), "{}", t.distinct());
+    // A graded mesh: every element differs.
+    let mesh = Mesh::graded(0.7, 50, 4.0).unwrap();
+    let t = BasisTables::new(&Space::new(BasisKind::Hermite, &mesh), &quad);
+    assert_eq!(t.distinct(), 50);
+}
+
+#[test]
+fn error_paths_match_the_generic_loop() {
+    for (theory, name) in [
+        (Theory::Enhanced, "enhanced_3d_static"),
+        (Theory::Rod, "rod_3d_static"),
+    ] {
+        let p = problem(theory, true, BasisKind::Hermite, 1.0);
+        let (fixed, generic) = both(&p, name);
+        // u' = -2 on the element of s in (0.5, 0.7): 1 + u' < 0 (zero-orientation theories)
+        // or the tangent (-1, 0, 0) (the rod's chart is regular there: only the enhanced
+        // theory refuses it); and a NaN state.
+        let mut q = vec![0.0; fixed.ndof];
+        for (b, x) in fixed.space.nodes.iter().enumerate() {
+            q[2 * b * 4] = -2.0 * x;
+            q[(2 * b + 1) * 4] = -2.0;
+        }
+        let mut r = vec![0.0; fixed.ndof];
+        let e1 = fixed.assemble(&q, &mut r, None, 1.0);
+        let e2 = generic.assemble(&q, &mut r, None, 1.0);
+        match (&e1, &e2) {
+            (
+                Err(Error::Inadmissible { s: s1, what: w1 }),
+                Err(Error::Inadmissible { s: s2, what: w2 }),
+            ) => {
+                assert_eq!(s1, s2);
+                assert_eq!(w1, w2);
+            }
+            (Ok(()), Ok(())) => assert_eq!(theory, Theory::Rod),
+            other => panic!("{name}: {other:?}"),
+        }
+        let mut q = vec![0.0; fixed.ndof];
+        q[9] = f64::NAN;
+        let e1 = fixed.assemble(&q, &mut r, None, 1.0).unwrap_err();
+        let e2 = generic.assemble(&q, &mut r, None, 1.0).unwrap_err();
+        assert_eq!(e1.to_string(), e2.to_string(), "{name}");
+    }
+}

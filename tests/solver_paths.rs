@@ -1,0 +1,91 @@
+//! The solver's shortcuts against the long way: the linear theory without load steps or
+//! Newton (against the Hermite-exact cantilever and the naive theory's small-load limit),
+//! the residual-only check of a predicted-converged step (same answer as the full Newton
+//! step), and the refusal of a mesh whose residual is round-off through and through.
+
+use enbeam::{Analysis, End, Problem, Section, Theory};
+
+fn sec() -> Section {
+    Section::rectangle(2.1e11, 8.1e10, 7850.0, 0.02, 0.01)
+}
+
+#[test]
+fn linear_theory_is_one_factorisation_and_exact() {
+    // Tip force and torque on a cantilever: Hermite cubics hold the exact cubic and the
+    // linear twist, so the tip is P L^3 / (3 E I) and T L / (G (Iy + Iz)) to round-off
+    // (1e-12 relative: cond ~ (L/h)^4 = 1e5 at 16 elements times eps, with margin).
+    let (l, p, t) = (1.7, -35.0, 4.0);
+    let s = sec();
+    let sol = Problem::new(l, s)
+        .elements(16)
+        .theory(Theory::Linear)
+        .clamp(End::Start)
+        .tip_force([0.0, p, 2.0 * p])
+        .tip_moment([t, 0.0, 0.0])
+        .analysis(Analysis::Static {
+            steps: 10,
+            tolerance: 1e-12,
+            max_iterations: 30,
+        })
+        .solve()
+        .unwrap();
+    assert!(sol.converged);
+    // One step (the 10 load steps are not taken), one or two solves with one tangent.
+    assert_eq!(sol.steps.len(), 1);
+    assert!(sol.steps[0].iterations <= 2, "{:?}", sol.steps[0]);
+    let tip = sol.tip();
+    let v = p * l.powi(3) / (3.0 * s.e * s.iz);
+    let w = 2.0 * p * l.powi(3) / (3.0 * s.e * s.iy);
+    let g = t * l / (s.g * (s.iy + s.iz));
+    for (got, want) in [(tip[1], v), (tip[2], w), (tip[3], g)] {
+        assert!((got / want - 1.0).abs() < 1e-12, "{got} vs {want}");
+    }
+}
+
+#[test]
+fn residual_only_check_gives_the_newton_answer() {
+    // The default scene's enhanced solve takes its last step with a residual-only check; the
+    // answer must be the one of a tolerance so tight that every step is a full Newton step
+    // with the tangent (1e-14 is below the prediction threshold of any step here). Both meet
+    // their tolerance, so the tips agree to the looser one's residual, 1e-10 relative, times
+    // the tangent's condition in the tip's direction (measured agreement 1e-13).
+    let scene =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/default.toml"))
+            .unwrap();
+    let p = enbeam::scene::Scene::parse(&scene).unwrap().problem;
+    let sol = p.solve().unwrap();
+    assert!(sol.converged);
+    let checks: usize = sol.steps.iter().map(|s| s.residual_only_checks).sum();
+    assert!(checks >= 1, "no residual-only check: {:?}", sol.steps);
+    let tight = Problem {
+        analysis: Analysis::Static {
+            steps: 2,
+            tolerance: 1e-14,
+            max_iterations: 40,
+        },
+        ..p.clone()
+    };
+    let ref_sol = tight.solve().unwrap();
+    let (a, b) = (sol.tip(), ref_sol.tip());
+    let m = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for k in 0..4 {
+        assert!((a[k] - b[k]).abs() <= 1e-9 * m, "{a:?} vs {b:?}");
+    }
+}
+
+#[test]
+fn a_mesh_at_the_round_off_floor_is_refused_at_once() {
+    // 2e5 Hermite elements: 200 eps (L/h)^3 = 360 > 1, no residual could be judged.
+    let sol = Problem::new(1.0, Section::circle(2.1e11, 8.1e10, 7850.0, 0.01))
+        .elements(200_000)
+        .theory(Theory::Enhanced)
+        .clamp(End::Start)
+        .tip_force([0.0, -10.0, 0.0])
+        .solve()
+        .unwrap();
+    assert!(!sol.converged);
+    assert_eq!(sol.load_factor, 0.0);
+    let m = sol.message.unwrap();
+    assert!(m.contains("too fine for double precision"), "{m}");
+    assert!(sol.steps.is_empty());
+}
