@@ -4,8 +4,9 @@
 //! at every quadrature point, holds jets and stresses in `Vec`s and calls the kernel through
 //! `&dyn PointKernel`. That costs 250-700 ns a quadrature point around a 2-11 ns kernel. This
 //! module is the same sum with everything the variant fixes known at compile time:
-//! - the kernel's free functions (`generated/kernels/*::stress_tangent`) called directly,
-//!   one monomorphised loop per variant (no `dyn` per point, the kernel can be inlined);
+//! - the kernel's free functions (`generated/kernels/*::stress_tangent_block`) called
+//!   directly, one monomorphised loop per variant (no `dyn` per point, the kernel can be
+//!   inlined), with the section-constant block (`section_block`) computed once per assembly;
 //! - jets, stresses and tangent values in arrays of the variant's sizes (`NJ` jets, `NT`
 //!   tangent non-zeros), the element in `NF` fields x `NL` local functions;
 //! - the basis values and quadrature weights tabulated once per distinct element
@@ -134,10 +135,15 @@ pub trait FixedKernel<const NJ: usize, const NT: usize> {
     const JETS: [(usize, usize); NJ];
     /// The tangent's structural non-zeros `(j, k)`.
     const PATTERN: [(u8, u8); NT];
+    /// The section-constant products the point code reads (`section_block` of the module),
+    /// computed once per assembly.
+    type Block;
+    /// The block of a section.
+    fn block(c: &SectionConstants) -> Self::Block;
     /// `n = N(q)`.
-    fn stress(q: &[f64; NJ], c: &SectionConstants, n: &mut [f64; NJ]);
+    fn stress(q: &[f64; NJ], b: &Self::Block, n: &mut [f64; NJ]);
     /// `n = N(q)`, `t` = the tangent's non-zeros.
-    fn stress_tangent(q: &[f64; NJ], c: &SectionConstants, n: &mut [f64; NJ], t: &mut [f64; NT]);
+    fn stress_tangent(q: &[f64; NJ], b: &Self::Block, n: &mut [f64; NJ], t: &mut [f64; NT]);
 }
 
 /// The specialised assembly: same contract as [`Discretization::assemble`].
@@ -161,22 +167,27 @@ pub fn fixed_assembly(d: &Discretization) -> Option<FixedAssembly> {
                     impl FixedKernel<{ k::$m::N_JETS }, { k::$m::TANGENT_PATTERN.len() }> for K {
                         const JETS: [(usize, usize); k::$m::N_JETS] = jets_of::<{ k::$m::N_JETS }>();
                         const PATTERN: [(u8, u8); k::$m::TANGENT_PATTERN.len()] = k::$m::TANGENT_PATTERN;
+                        type Block = [f64; k::$m::N_SECTION];
+                        #[inline(always)]
+                        fn block(c: &SectionConstants) -> Self::Block {
+                            k::$m::section_block(c)
+                        }
                         #[inline(always)]
                         fn stress(
                             q: &[f64; k::$m::N_JETS],
-                            c: &SectionConstants,
+                            b: &Self::Block,
                             n: &mut [f64; k::$m::N_JETS],
                         ) {
-                            k::$m::stress(q, c, n)
+                            k::$m::stress_block(q, b, n)
                         }
                         #[inline(always)]
                         fn stress_tangent(
                             q: &[f64; k::$m::N_JETS],
-                            c: &SectionConstants,
+                            b: &Self::Block,
                             n: &mut [f64; k::$m::N_JETS],
                             t: &mut [f64; k::$m::TANGENT_PATTERN.len()],
                         ) {
-                            k::$m::stress_tangent(q, c, n, t)
+                            k::$m::stress_tangent_block(q, b, n, t)
                         }
                     }
                     // The kernel's pattern must be the one the runtime reads from its info.
@@ -252,7 +263,7 @@ fn assemble<
     debug_assert_eq!(NB, NF * NF);
     r.iter_mut().for_each(|x| *x = 0.0);
     let tables = d.tables();
-    let c = &d.consts;
+    let c = K::block(&d.consts);
     let row_len = 1 + 3 * NL;
     let pos = |want: (usize, usize)| K::JETS.iter().position(|&j| j == want);
     let (u1_jet, v1_jet, w1_jet) = (pos((0, 1)), pos((1, 1)), pos((2, 1)));
@@ -297,9 +308,9 @@ fn assemble<
                 }
             }
             if want_k {
-                K::stress_tangent(&qj, c, &mut n, &mut t);
+                K::stress_tangent(&qj, &c, &mut n, &mut t);
             } else {
-                K::stress(&qj, c, &mut n);
+                K::stress(&qj, &c, &mut n);
             }
             // Any NaN or infinity among the outputs makes this sum NaN.
             let mut probe = n.iter().fold(0.0, |acc, x| acc + x * 0.0);

@@ -10,8 +10,8 @@
 //!   kernel at given states.
 //! - `enbeam equations [--theory T] [--planar] [--format latex|json|text]`.
 //!
-//! Exit codes: 0 success, 1 no convergence (outputs of the last converged state are
-//! written), 2 bad input.
+//! Exit codes: 0 success, 1 no convergence or a dynamic run interrupted by Ctrl-C (outputs of
+//! the last converged state are written), 2 bad input.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -362,6 +362,12 @@ fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
         .or_else(|| sc.output_dir.as_ref().map(PathBuf::from))
         .unwrap_or_else(|| PathBuf::from("out"));
     ensure_writable(&dir)?;
+    if matches!(
+        sc.problem.analysis,
+        enbeam::Analysis::Dynamic { .. } | enbeam::Analysis::Static { .. }
+    ) {
+        catch_sigint();
+    }
     let sol = match enbeam::solve::solve_with(
         &sc.problem,
         enbeam::solve::SolveOptions { progress: true },
@@ -390,6 +396,36 @@ fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
     }
     Ok(())
 }
+
+/// Ctrl-C during a time integration: the first SIGINT only asks the time loop to stop
+/// ([`enbeam::solve::dynamics::request_interrupt`]), so the last converged state is written
+/// like any non-converged run (`converged: false`, message "interrupted by SIGINT/Ctrl-C ...",
+/// exit code 1). The handler is one-shot (`SA_RESETHAND`): a second Ctrl-C terminates at once.
+/// The static load-step loop polls the flag too; modal and stability analyses keep the
+/// default action.
+#[cfg(unix)]
+fn catch_sigint() {
+    extern "C" fn on_sigint(_: libc::c_int) {
+        // an atomic store only: async-signal-safe
+        enbeam::solve::dynamics::request_interrupt();
+    }
+    let handler: extern "C" fn(libc::c_int) = on_sigint;
+    // SAFETY: `sa` is fully initialised (zeroed, then the handler, flags and an empty mask)
+    // before `sigaction` reads it; the handler does nothing but an atomic store.
+    unsafe {
+        let mut sa: libc::sigaction = std::mem::zeroed();
+        sa.sa_sigaction = handler as libc::sighandler_t;
+        sa.sa_flags = libc::SA_RESETHAND | libc::SA_RESTART;
+        libc::sigemptyset(&mut sa.sa_mask);
+        if libc::sigaction(libc::SIGINT, &sa, std::ptr::null_mut()) != 0 {
+            eprintln!("warning: no SIGINT handler (Ctrl-C will end the run without output)");
+        }
+    }
+}
+
+/// No signal handling outside unix: Ctrl-C keeps its default action.
+#[cfg(not(unix))]
+fn catch_sigint() {}
 
 /// The build script's report of its last regeneration (timings; see codegen/README.md).
 const BUILD_REPORT: &str = include_str!(concat!(env!("OUT_DIR"), "/build_report.json"));
@@ -506,7 +542,7 @@ fn eval(theory: &str, planar: bool, input: &Path, want_tangent: bool) -> anyhow:
     let sec = sec
         .as_object()
         .ok_or_else(|| anyhow!("`section` must be an object"))?;
-    only_keys(sec, "section.", &["E", "G", "A", "Iy", "Iz", "rho"])?;
+    only_keys(sec, "section.", &["E", "G", "A", "Iy", "Iz", "J", "rho"])?;
     let positive = |v: Option<&Value>, key: &str| -> anyhow::Result<f64> {
         let x = num(v, key)?;
         if x <= 0.0 {
@@ -524,6 +560,29 @@ fn eval(theory: &str, planar: bool, input: &Path, want_tangent: bool) -> anyhow:
             Some(x) => num(Some(x), "section.rho")?,
             None => 0.0,
         },
+    };
+    // `J` (optional, as in a scene): the kernels see `G J / (Iy + Iz)` (`Section::constants`).
+    let c = match sec.get("J") {
+        Some(j) => {
+            let j = positive(Some(j), "section.J")?;
+            if j > (c.iy + c.iz) * (1.0 + 1e-12) {
+                bail!(
+                    "`section.J` = {j:e} exceeds `section.Iy` + `section.Iz` = {:e}: the St-Venant torsion constant is at most the polar moment",
+                    c.iy + c.iz
+                );
+            }
+            enbeam::Section {
+                e: c.e,
+                g: c.g,
+                rho: c.rho,
+                a: c.a,
+                iy: c.iy,
+                iz: c.iz,
+                j: Some(j),
+            }
+            .constants()
+        }
+        None => c,
     };
     let states = obj
         .get("states")

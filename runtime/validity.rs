@@ -123,8 +123,36 @@ pub fn assess(sol: &Solution, p: &Problem) -> Validity {
     if let Some(first) = v.warnings.first_mut() {
         first.push_str(ADVICE);
     }
+    if p.theory == Theory::Rod && matches!(p.basis, crate::basis::BasisKind::Hermite) {
+        // Membrane locking of the cubic rod element: the axial strain `u' + w'^2 / 2` cannot
+        // vanish on a coarse mesh of a slender rod, which stiffens it. Fitted on cantilevers
+        // under tip force and torque (docs/RELIABILITY.md, "Solver extremes" (a')): relative
+        // tip error ~ 1.2e-5 (L / r)^2 / N^6, `r` the radius of a circle of the same
+        // `I_min / A` (2 sqrt(I_min / A)), N = L / h_max.
+        let a = p.section.a;
+        let r = 2.0 * (imin / a).sqrt();
+        let h_max = nodes.windows(2).map(|w| w[1] - w[0]).fold(0.0f64, f64::max);
+        let n_eff = l / h_max;
+        let est = LOCKING_FIT * (l / r).powi(2) / n_eff.powi(6);
+        if est > LOCKING_BOUND {
+            let need = (LOCKING_FIT * (l / r).powi(2) / LOCKING_BOUND)
+                .powf(1.0 / 6.0)
+                .ceil();
+            v.warnings.push(format!(
+                "membrane locking: this slender rod (L / r = {:.3e}) on {:.0} elements is too stiff by about {est:.1e} of its tip displacement (fit 1.2e-5 (L/r)^2 / N^6; bound {LOCKING_BOUND:e}); use at least {need:.0} elements or `elements = \"auto\"`",
+                l / r,
+                n_eff
+            ));
+        }
+    }
     v
 }
+
+/// The rod's membrane-locking fit: relative tip error `LOCKING_FIT (L / r)^2 / N^6`.
+pub const LOCKING_FIT: f64 = 1.2e-5;
+
+/// The rod warns of membrane locking above this estimated relative tip error.
+pub const LOCKING_BOUND: f64 = 1e-6;
 
 /// Appended to the first warning of an answer.
 const ADVICE: &str =

@@ -89,3 +89,66 @@ fn a_mesh_at_the_round_off_floor_is_refused_at_once() {
     assert!(m.contains("too fine for double precision"), "{m}");
     assert!(sol.steps.is_empty());
 }
+
+#[test]
+fn long_linear_run_ends_exactly_at_t_end_and_factorises_once() {
+    // 2e4 steps of a non-dyadic dt (1/3 ms): time counted in steps, not summed, so the run
+    // ends at t_end without a sliver step; the linear theory's iteration matrix is factorised
+    // once for the whole run (every step: residual-only assemblies and triangular solves).
+    use enbeam::Initial;
+    let dt = 1e-3 / 3.0;
+    let n = 20_000;
+    let sol = Problem::new(1.0, Section::circle(2.1e11, 8.1e10, 7850.0, 0.01))
+        .elements(4)
+        .theory(Theory::Linear)
+        .clamp(End::Start)
+        .tip_force([0.0, -10.0, 0.0])
+        .analysis(Analysis::Dynamic {
+            dt,
+            t_end: n as f64 * dt,
+            rho_inf: 0.8,
+            initial: Initial::Static,
+            tolerance: 1e-10,
+        })
+        .solve()
+        .unwrap();
+    assert!(sol.converged, "{:?}", sol.message);
+    assert_eq!(sol.history.len(), n + 1);
+    let last = sol.history.last().unwrap().t;
+    // t = 20000 * dt computed as one product: within an ulp of t_end.
+    assert!(
+        (last - n as f64 * dt).abs() <= 4.0 * f64::EPSILON * last,
+        "{last}"
+    );
+    // One or two solves a step (the first residual check, a refinement now and then).
+    let iters: usize = sol.steps.iter().map(|s| s.iterations).sum();
+    assert!(iters <= 2 * n, "{iters}");
+}
+
+#[test]
+fn a_coarse_slender_rod_warns_of_membrane_locking() {
+    // L / r = 1e4 (r = 1e-4 for L = 1): the fit 1.2e-5 (L/r)^2 / N^6 gives 1.9e-5 at 20
+    // elements (measured tip error 1.8e-5, docs/RELIABILITY.md) and 7e-11 at 160.
+    let run = |n: usize| {
+        Problem::new(1.0, Section::circle(2.1e11, 8.1e10, 7850.0, 1e-4))
+            .elements(n)
+            .theory(Theory::Rod)
+            .clamp(End::Start)
+            .tip_force([0.0, 0.0, -1e-9])
+            .solve()
+            .unwrap()
+    };
+    let coarse = run(20);
+    assert!(coarse.converged);
+    let w = coarse.validity.warnings.join(" | ");
+    assert!(
+        w.contains("membrane locking") && w.contains("at least 33 elements"),
+        "{w}"
+    );
+    let fine = run(160);
+    assert!(
+        !fine.validity.warnings.iter().any(|w| w.contains("locking")),
+        "{:?}",
+        fine.validity.warnings
+    );
+}

@@ -1,6 +1,7 @@
 //! The generated equations: JSON schema, symbols, determinism (byte-identical, also from a
-//! fresh store in another thread), SymPy parses it (if python3 with sympy is installed),
-//! and the LaTeX document compiles with pdflatex (if installed).
+//! fresh store in another thread), and the LaTeX document compiles with pdflatex (if
+//! installed). SymPy's reading of the JSON is checked by checks/test_equations_sympy.py (run by
+//! CI with `checks/run.sh --require`, where sympy is always present).
 
 #![allow(clippy::needless_range_loop)] // index loops over 3x3 matrices and parallel arrays read like the math
 
@@ -67,62 +68,6 @@ fn json_schema_symbols_and_determinism() {
             }
         }
     }
-}
-
-#[test]
-fn sympy_parses_the_json_and_agrees_on_the_enhanced_stresses() {
-    let ok = Command::new("python3")
-        .args(["-c", "import sympy"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    if !ok {
-        eprintln!("python3 with sympy not available: skipped");
-        return;
-    }
-    let dir = std::env::temp_dir().join(format!("enbeam_json_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("equations.json");
-    std::fs::write(&path, equations_json()).unwrap();
-    let script = r#"
-import json, sys, sympy as sp
-d = json.load(open(sys.argv[1]))
-names = "u1 u2 u3 u4 v1 v2 v3 v4 w1 w2 w3 w4 g0 g1 g2 E G A Iy Iz rho g".split()
-loc = {n: sp.Symbol(n) for n in names}
-loc["D"] = sp.Function("D")
-for o in d:
-    assert set(o) == {"theory", "fields", "stress", "inertia", "gravity", "strong", "strong_formal"}, o.keys()
-    assert (o["strong"] == {}) == (o["theory"] in ("exact", "rod") and o["fields"] == "3d")
-    for sec in ("stress", "inertia", "gravity", "strong", "strong_formal"):
-        for k, v in o[sec].items():
-            if o["theory"] in ("exact", "rod") and o["fields"] == "3d" and len(v) > 20000:
-                continue  # parsed below by sampling; sympify of 50k chars is slow
-            sp.sympify(v, locals=loc)
-en = [o for o in d if o["theory"] == "enhanced" and o["fields"] == "3d"][0]
-S = lambda k: sp.sympify(en["stress"][k], locals=loc)
-E, G, Iy, Iz, u1, u2, v2, w2, g1 = [loc[n] for n in "E G Iy Iz u1 u2 v2 w2 g1".split()]
-p = 1 + u1
-want_v1 = -E*Iz*u2*v2/p**3 - (E - G)*Iy*g1*w2/p**2
-want_w1 = -E*Iy*u2*w2/p**3 + G*(Iy + Iz)*g1*v2/p**2 + (E - G)*Iz*g1*v2/p**2
-assert sp.simplify(S("v1") - want_v1) == 0, S("v1")
-assert sp.simplify(S("w1") - want_w1) == 0, S("w1")
-ex = [o for o in d if o["theory"] == "exact" and o["fields"] == "3d"][0]
-sp.sympify(ex["stress"]["u1"], locals=loc)
-print("ok")
-"#;
-    let out = Command::new("python3")
-        .arg("-c")
-        .arg(script)
-        .arg(&path)
-        .output()
-        .unwrap();
-    let _ = std::fs::remove_dir_all(&dir);
-    assert!(
-        out.status.success(),
-        "sympy failed:\n{}\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
 }
 
 #[test]

@@ -26,14 +26,26 @@ pub fn write_atomic(path: &Path, text: &str) -> Result<()> {
 }
 
 /// [`write_atomic`] for bytes (`plot.png`).
+///
+/// The temporary file is `.<name>.<pid>.tmp` (two processes writing the same directory do not
+/// share one) and is removed again when the write or the rename fails, so no error leaves it
+/// behind. (A SIGINT does not stop a write: the CLI's handler only sets a flag, see
+/// [`crate::solve::dynamics::request_interrupt`]; a second Ctrl-C or SIGKILL during a write
+/// can leave the hidden temporary file, never a truncated file under the final name.)
 pub fn write_atomic_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp"));
-    std::fs::write(&tmp, bytes).map_err(io(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io(path))
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let done = std::fs::write(&tmp, bytes)
+        .map_err(io(&tmp))
+        .and_then(|()| std::fs::rename(&tmp, path).map_err(io(path)));
+    if done.is_err() {
+        // best effort: the error being returned is the one that matters
+        let _ = std::fs::remove_file(&tmp);
+    }
+    done
 }
 
 /// Sample points of `fields.csv` and `beam.vtk`: every node and the element midpoints

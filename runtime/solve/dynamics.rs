@@ -11,13 +11,37 @@
 //! Newton starts from the previous state (a constant-acceleration predictor overshoots badly
 //! for stiff torsion and axial waves under step loads); a step that fails is retried with
 //! half the time step, down to `dt / 64`, and the step grows back after each success.
+//!
+//! Interruption: [`request_interrupt`] (the CLI's SIGINT handler calls it) makes the time loop
+//! stop before its next step; the solution then holds the last converged state with
+//! `converged = false` and the message [`INTERRUPTED`].
 
-use super::newton::{newton, roundoff_floor, static_state, NewtonProblem, NewtonSettings};
+use super::newton::{
+    linear_solve, newton, roundoff_floor, static_state, NewtonProblem, NewtonSettings,
+};
 use super::norm;
 use crate::assembly::{Discretization, InertiaCoeffs, SparseSystem};
 use crate::error::Result;
 use crate::problem::{Initial, Problem};
 use crate::solution::{HistoryPoint, Solution};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by [`request_interrupt`], consumed by the time loop.
+static INTERRUPT: AtomicBool = AtomicBool::new(false);
+
+/// The start of the message of a run stopped by [`request_interrupt`].
+pub const INTERRUPTED: &str = "interrupted by SIGINT/Ctrl-C";
+
+/// Asks a running (or the next) time integration to stop before its next step and report
+/// the last converged state. Only an atomic store: safe to call from a signal handler.
+pub fn request_interrupt() {
+    INTERRUPT.store(true, Ordering::SeqCst);
+}
+
+/// Whether an interruption was requested and not yet consumed by a time loop.
+pub fn interrupt_requested() -> bool {
+    INTERRUPT.load(Ordering::SeqCst)
+}
 
 struct Step<'a> {
     d: &'a Discretization,
@@ -189,18 +213,52 @@ pub fn run(
     let pb = super::bar(nsteps as u64, progress, "time");
     let mut x = vec![0.0; d.nfree()];
     sol.converged = true;
+    let linear = d.kernel.info().theory == "linear";
+    // The step size whose iteration matrix `sys` holds factorised (linear theory).
+    let mut factored_h: Option<f64> = None;
     // Time loop with step cutting: a step that fails is retried with half the time step (down
     // to dt / 64), and the step grows back to dt after each success.
+    // Time is counted in full steps plus the progress `sub` inside a cut one, never summed
+    // step by step: a running sum of 10^4 steps leaves a sliver step of ~1e-11 s at the end
+    // that Newton cannot resolve.
     let t_final = nsteps as f64 * dt;
+    let mut done = 0usize;
+    let mut sub = 0.0;
     let mut t = 0.0;
     let mut h = dt;
     let mut k = 0usize;
-    while t < t_final - 1e-9 * dt {
-        h = h.min(t_final - t);
+    while done < nsteps {
+        if INTERRUPT.swap(false, Ordering::SeqCst) {
+            sol.converged = false;
+            sol.message = Some(format!(
+                "{INTERRUPTED} at t = {t:.6e} of t_end = {t_final:.6e}; the last converged state (t = {t:.6e}) is reported"
+            ));
+            break;
+        }
+        h = h.min(dt - sub);
         st.dt = h;
         // Predictor: the previous state (the Newmark relations supply velocity and acceleration).
         d.restrict(&st.qn, &mut x);
-        let mut rep = newton(&mut sys, &mut st, &mut x, set, &mut times);
+        let mut rep = if linear {
+            // The linear theory's step is affine with a matrix that depends on the step size
+            // only: factorised once per step size, each step is residual-only assemblies and
+            // triangular solves (Newton below only if that fails).
+            let valid = factored_h == Some(h);
+            let before = sys.factorizations;
+            let rep = linear_solve(&mut sys, &mut st, &mut x, set, &mut times, valid);
+            if sys.factorizations > before || valid {
+                factored_h = Some(h);
+            }
+            if rep.converged {
+                rep
+            } else {
+                factored_h = None;
+                d.restrict(&st.qn, &mut x);
+                newton(&mut sys, &mut st, &mut x, set, &mut times)
+            }
+        } else {
+            newton(&mut sys, &mut st, &mut x, set, &mut times)
+        };
         rep.at = t + h;
         let ok = rep.converged;
         sol.steps.push(rep);
@@ -229,7 +287,13 @@ pub fn run(
         st.qn = q1;
         st.vn = v1;
         st.an = a1;
-        t += h;
+        sub += h;
+        // A cut step is complete when its pieces reach dt to round-off.
+        if sub >= dt * (1.0 - 1e-9) {
+            done += 1;
+            sub = 0.0;
+        }
+        t = done as f64 * dt + sub;
         sol.history.push(HistoryPoint {
             t,
             tip: tip(&st.qn),

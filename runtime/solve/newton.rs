@@ -261,26 +261,34 @@ pub fn newton(
     rep
 }
 
-/// The linear theory's solve: `x = -K^-1 R(0)` at the problem's load factor (one assembly of
-/// the tangent, one factorisation), then iterative refinement with the same factors, `x -=
+/// The linear theory's solve from `x` (zero in statics, the previous state in dynamics):
+/// `x -= K^-1 R(x)` (one assembly of the tangent and one factorisation, none with
+/// `factors_valid`), then iterative refinement with the same factors, `x -=
 /// K^-1 R(x)` (residual-only assemblies), until the relative residual meets the tolerance,
 /// or the round-off floor with the increment below 1e-8 (as in [`newton`]); at most 4
 /// refinements. LU's backward error leaves `eps cond(K)` in the first residual (5e-10 at 64
 /// elements), which a refinement removes without a new tangent.
-fn linear_solve(
+pub(crate) fn linear_solve(
     sys: &mut SparseSystem,
     prob: &mut dyn NewtonProblem,
     x: &mut [f64],
     set: NewtonSettings,
     t: &mut (f64, f64),
+    factors_valid: bool,
 ) -> StepReport {
     let n = x.len();
     let mut rep = StepReport::default();
     let mut r = vec![0.0; n];
-    x.iter_mut().for_each(|v| *v = 0.0);
     let ta = Instant::now();
-    sys.clear();
-    let scale = match prob.eval(x, &mut r, Some(&mut sys.vals)) {
+    // With valid factors (an unchanged affine problem, e.g. the next time step of the linear
+    // theory at the same dt) the start needs the residual only.
+    let res = if factors_valid {
+        prob.eval(x, &mut r, None)
+    } else {
+        sys.clear();
+        prob.eval(x, &mut r, Some(&mut sys.vals))
+    };
+    let scale = match res {
         Ok(s) => s.max(1e-300),
         Err(e) => {
             rep.failure = Some(format!("initial state: {e}"));
@@ -289,8 +297,13 @@ fn linear_solve(
     };
     t.0 += ta.elapsed().as_secs_f64();
     let floor = set.floor.max(prob.abs_floor() / scale);
-    rep.residuals.push(norm(&r) / scale);
-    let mut first = true;
+    let rel0 = norm(&r) / scale;
+    rep.residuals.push(rel0);
+    if rel0 <= set.tol {
+        rep.converged = true;
+        return rep;
+    }
+    let mut first = !factors_valid;
     for _ in 0..5 {
         let tl = Instant::now();
         let mut dx: Vec<f64> = r.iter().map(|v| -v).collect();
@@ -442,7 +455,7 @@ pub fn statics(
         // factorisation at the full load solves it, refined with residual-only assemblies
         // (no load steps, no second tangent). Newton with load steps if that fails.
         st.lambda = 1.0;
-        let rep = linear_solve(&mut sys, &mut st, &mut x, set, &mut times);
+        let rep = linear_solve(&mut sys, &mut st, &mut x, set, &mut times, false);
         if rep.converged {
             let mut rep = rep;
             rep.at = 1.0;
@@ -463,7 +476,13 @@ pub fn statics(
     let pb = super::bar(1000, progress, "load");
     let mut last_err: Option<String> = None;
     let mut prev: Option<(f64, Vec<f64>)> = None;
+    let mut interrupted = false;
     while lam < 1.0 {
+        // Ctrl-C (the CLI's SIGINT handler): stop before the next step, report what converged.
+        if super::dynamics::interrupt_requested() {
+            interrupted = true;
+            break;
+        }
         let target = (lam + dlam).min(1.0);
         st.lambda = target;
         let mut xt = secant_predictor(&x, lam, prev.as_ref(), target);
@@ -503,7 +522,12 @@ pub fn statics(
     sol.converged = lam >= 1.0;
     sol.timings.assembly = times.0;
     sol.timings.linear = times.1;
-    if !sol.converged {
+    if interrupted {
+        sol.message = Some(format!(
+            "{} at load factor {lam:.6}; the last converged state (load factor {lam:.6}) is reported",
+            super::dynamics::INTERRUPTED
+        ));
+    } else if !sol.converged {
         sol.message = Some(format!(
             "no convergence: {}; load step cut below {min_dlam:e}; the last converged state (load factor {lam:.6}) is reported",
             last_err.unwrap_or_default()
