@@ -10,7 +10,9 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
-use crate::element_loop::{fixed_assembly, BasisTables, FixedAssembly};
+use crate::element_loop::{
+    fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
+};
 use crate::error::{invalid, Error, Result};
 use crate::kernel::{PointKernel, SectionConstants};
 use crate::mesh::Mesh;
@@ -75,6 +77,8 @@ pub struct Discretization {
     /// The element loop specialised for the kernel and basis ([`crate::element_loop`]), used
     /// by [`Discretization::assemble`] unless [`force_generic_loop`] is set.
     fixed_loop: Option<FixedAssembly>,
+    /// The specialised inertia loop ([`crate::element_loop::fixed_inertia`]).
+    fixed_inertia_loop: Option<FixedInertiaAssembly>,
     /// Basis values at the quadrature points of the distinct elements (for `fixed`).
     tables: BasisTables,
 }
@@ -291,12 +295,14 @@ impl Discretization {
             dead_moments: vec![],
             rod_chart: info.theory == "rod",
             fixed_loop: None,
+            fixed_inertia_loop: None,
             tables: BasisTables::default(),
         };
         if !FORCE_GENERIC_LOOP.with(|f| f.get()) {
             d.fixed_loop = fixed_assembly(&d);
             if d.fixed_loop.is_some() {
                 d.tables = BasisTables::new(&d.space, &d.quad);
+                d.fixed_inertia_loop = fixed_inertia(&d);
             }
         }
         if !p.theory.zero_orientation() {
@@ -317,9 +323,24 @@ impl Discretization {
         self.fixed_loop.is_some()
     }
 
+    /// Whether [`Discretization::assemble_inertia`] runs the specialised inertia loop.
+    pub fn uses_fixed_inertia_loop(&self) -> bool {
+        self.fixed_inertia_loop.is_some()
+    }
+
     /// The tabulated basis of the specialised loop.
     pub(crate) fn tables(&self) -> &BasisTables {
         &self.tables
+    }
+
+    /// `(field, derivative order)` of each inertia jet, in the kernel's order.
+    pub(crate) fn inertia_jet_fields(&self) -> &[(usize, usize)] {
+        &self.ijets
+    }
+
+    /// Whether rotary inertia is on.
+    pub(crate) fn rotary(&self) -> bool {
+        self.rotary
     }
 
     /// `(field, derivative order)` of each stress jet, in the kernel's order.
@@ -551,6 +572,9 @@ impl Discretization {
         let info = self.kernel.info();
         if !info.dynamic {
             return Err(invalid(format!("kernel {} has no inertia", info.name)));
+        }
+        if let Some(f) = self.fixed_inertia_loop {
+            return f(self, qd, qv, qa, r, vals, co);
         }
         let nf = self.nf;
         let nl = self.space.local();

@@ -17,7 +17,7 @@
 //! The sum is term by term the generic loop's, so the results agree to round-off
 //! (tests/element_loop.rs compares both paths on every variant).
 
-use crate::assembly::{admissible, Discretization};
+use crate::assembly::{admissible, Discretization, InertiaCoeffs};
 use crate::basis::{BasisKind, LocalBasis, Space};
 use crate::error::{Error, Result};
 use crate::generated::kernels as k;
@@ -397,4 +397,326 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize>(
             }
         }
     }
+}
+
+/// A dynamic variant's inertia function at fixed sizes: `NI` inertia jets and the mass,
+/// gyroscopic and inertia-stiffness patterns' `NM`, `NG`, `NS` non-zeros.
+pub trait FixedInertia<const NI: usize, const NM: usize, const NG: usize, const NS: usize> {
+    /// `(field, derivative order)` of each inertia jet (`runtime/kernel.rs`).
+    const IJETS: [(usize, usize); NI];
+    /// `dF_j / d qa_k` non-zeros.
+    const MASS: [(u8, u8); NM];
+    /// `dF_j / d qv_k` non-zeros.
+    const GYRO: [(u8, u8); NG];
+    /// `dF_j / d qd_k` non-zeros.
+    const STIFF: [(u8, u8); NS];
+    /// The inertia forces and their derivatives on the three patterns.
+    #[allow(clippy::too_many_arguments)]
+    fn inertia(
+        qd: &[f64; NI],
+        qv: &[f64; NI],
+        qa: &[f64; NI],
+        c: &SectionConstants,
+        f: &mut [f64; NI],
+        m: &mut [f64; NM],
+        g: &mut [f64; NG],
+        s: &mut [f64; NS],
+    );
+}
+
+/// The specialised inertia assembly: same contract as
+/// [`Discretization::assemble_inertia`] (adds into `r` and `vals`).
+pub type FixedInertiaAssembly = fn(
+    &Discretization,
+    &[f64],
+    &[f64],
+    &[f64],
+    &mut [f64],
+    Option<&mut [f64]>,
+    InertiaCoeffs,
+) -> Result<()>;
+
+/// The inertia jets of the calling convention: 3d `u, v, w, u1, v1, w1, g0`, planar `u, v,
+/// u1, v1` (checked against the kernel's info before use).
+const fn ijets_of<const NI: usize>() -> [(usize, usize); NI] {
+    const ALL3: [(usize, usize); 7] = [(0, 0), (1, 0), (2, 0), (0, 1), (1, 1), (2, 1), (3, 0)];
+    const ALL2: [(usize, usize); 4] = [(0, 0), (1, 0), (0, 1), (1, 1)];
+    let mut out = [(0, 0); NI];
+    let mut i = 0;
+    while i < NI {
+        out[i] = if NI == 7 { ALL3[i] } else { ALL2[i] };
+        i += 1;
+    }
+    out
+}
+
+/// The specialised inertia loop of the discretisation's dynamic kernel, if there is one (4
+/// local functions, every emitted dynamic variant).
+pub fn fixed_inertia(d: &Discretization) -> Option<FixedInertiaAssembly> {
+    if d.space.local() != 4 {
+        return None;
+    }
+    let info = d.kernel.info();
+    if !info.dynamic {
+        return None;
+    }
+    macro_rules! pick {
+        ($($m:ident, $nf:literal;)*) => {
+            match info.name {
+                $(stringify!($m) => {
+                    struct K;
+                    impl FixedInertia<
+                        { k::$m::N_INERTIA_JETS },
+                        { k::$m::MASS_PATTERN.len() },
+                        { k::$m::GYRO_PATTERN.len() },
+                        { k::$m::STIFFNESS_PATTERN.len() },
+                    > for K {
+                        const IJETS: [(usize, usize); k::$m::N_INERTIA_JETS] =
+                            ijets_of::<{ k::$m::N_INERTIA_JETS }>();
+                        const MASS: [(u8, u8); k::$m::MASS_PATTERN.len()] = k::$m::MASS_PATTERN;
+                        const GYRO: [(u8, u8); k::$m::GYRO_PATTERN.len()] = k::$m::GYRO_PATTERN;
+                        const STIFF: [(u8, u8); k::$m::STIFFNESS_PATTERN.len()] =
+                            k::$m::STIFFNESS_PATTERN;
+                        #[inline(always)]
+                        fn inertia(
+                            qd: &[f64; k::$m::N_INERTIA_JETS],
+                            qv: &[f64; k::$m::N_INERTIA_JETS],
+                            qa: &[f64; k::$m::N_INERTIA_JETS],
+                            c: &SectionConstants,
+                            f: &mut [f64; k::$m::N_INERTIA_JETS],
+                            m: &mut [f64; k::$m::MASS_PATTERN.len()],
+                            g: &mut [f64; k::$m::GYRO_PATTERN.len()],
+                            s: &mut [f64; k::$m::STIFFNESS_PATTERN.len()],
+                        ) {
+                            k::$m::inertia(qd, qv, qa, c, f, m, g, s)
+                        }
+                    }
+                    if K::IJETS[..] != d.inertia_jet_fields()[..]
+                        || K::MASS[..] != info.mass_pattern[..]
+                        || K::GYRO[..] != info.gyro_pattern[..]
+                        || K::STIFF[..] != info.inertia_stiffness_pattern[..]
+                    {
+                        return None;
+                    }
+                    Some(assemble_inertia::<
+                        { k::$m::N_INERTIA_JETS },
+                        { k::$m::MASS_PATTERN.len() },
+                        { k::$m::GYRO_PATTERN.len() },
+                        { k::$m::STIFFNESS_PATTERN.len() },
+                        4,
+                        $nf,
+                        { $nf * $nf },
+                        K,
+                    > as FixedInertiaAssembly)
+                })*
+                _ => None,
+            }
+        };
+    }
+    pick! {
+        enhanced_3d_dynamic, 4;
+        naive_3d_dynamic, 4;
+        linear_3d_dynamic, 4;
+        exact_3d_dynamic, 4;
+        rod_3d_dynamic, 4;
+        enhanced_planar_dynamic, 2;
+        linear_planar_dynamic, 2;
+        exact_planar_dynamic, 2;
+        rod_planar_dynamic, 2;
+    }
+}
+
+/// Adds `coef * wt * v_i * (b_dj (x) b_dk)` for the non-zeros `pat` into the blocks `kb`.
+#[inline(always)]
+fn add_pattern<
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    const NI: usize,
+    const NP: usize,
+>(
+    kb: &mut [[[f64; NL]; NL]; NB],
+    bas: &[[f64; NL]; 3],
+    ijets: &[(usize, usize); NI],
+    pat: &[(u8, u8); NP],
+    v: &[f64; NP],
+    w: f64,
+) {
+    for (i, &(j, k)) in pat.iter().enumerate() {
+        let (fj, dj) = ijets[j as usize];
+        let (fk, dk) = ijets[k as usize];
+        let tv = w * v[i];
+        let (bj, bk) = (&bas[dj], &bas[dk]);
+        let blk = &mut kb[fj * NF + fk];
+        for a in 0..NL {
+            let ta = tv * bj[a];
+            for b in 0..NL {
+                blk[a][b] += ta * bk[b];
+            }
+        }
+    }
+}
+
+/// The monomorphised inertia loop: the generic one of
+/// [`Discretization::assemble_inertia`] with fixed sizes and the tabulated basis.
+#[allow(clippy::too_many_arguments)]
+fn assemble_inertia<
+    const NI: usize,
+    const NM: usize,
+    const NG: usize,
+    const NS: usize,
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    K: FixedInertia<NI, NM, NG, NS>,
+>(
+    d: &Discretization,
+    qd: &[f64],
+    qv: &[f64],
+    qa: &[f64],
+    r: &mut [f64],
+    vals: Option<&mut [f64]>,
+    co: InertiaCoeffs,
+) -> Result<()> {
+    let tables = d.tables();
+    let row_len = 1 + 3 * NL;
+    let mut consts = d.consts;
+    let polar = d.consts.rho * (d.consts.iy + d.consts.iz);
+    let rotary = d.rotary();
+    if !rotary {
+        consts.iy = 0.0;
+        consts.iz = 0.0;
+    }
+    let torsion_extra = !rotary && NF == 4;
+    let pos = |want: (usize, usize)| K::IJETS.iter().position(|&j| j == want);
+    let (u1_jet, v1_jet, w1_jet) = (pos((0, 1)), pos((1, 1)), pos((2, 1)));
+    let rod_chart = d.rod_chart();
+    let want_k = vals.is_some();
+    let mut vals = vals;
+    let (mut cd, mut cv, mut ca) = ([[0.0; NL]; NF], [[0.0; NL]; NF], [[0.0; NL]; NF]);
+    let mut kb = [[[0.0; NL]; NL]; NB];
+    let mut bas = [[0.0; NL]; 3];
+    let (mut xd, mut xv, mut xa) = ([0.0; NI], [0.0; NI], [0.0; NI]);
+    for e in 0..d.space.n_elements() {
+        let first = d.space.first(e) * NF;
+        for a in 0..NL {
+            for f in 0..NF {
+                cd[f][a] = qd[first + a * NF + f];
+                cv[f][a] = qv[first + a * NF + f];
+                ca[f][a] = qa[first + a * NF + f];
+            }
+        }
+        let mut re = [[0.0; NL]; NF];
+        if want_k {
+            kb = [[[0.0; NL]; NL]; NB];
+        }
+        for (iq, row) in tables.of(e).chunks_exact(row_len).enumerate() {
+            let wt = row[0];
+            for (dd, b) in bas.iter_mut().enumerate() {
+                b.copy_from_slice(&row[1 + dd * NL..1 + (dd + 1) * NL]);
+            }
+            for (j, &(f, dd)) in K::IJETS.iter().enumerate() {
+                let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);
+                for a in 0..NL {
+                    x += cd[f][a] * bas[dd][a];
+                    y += cv[f][a] * bas[dd][a];
+                    z += ca[f][a] * bas[dd][a];
+                }
+                xd[j] = x;
+                xv[j] = y;
+                xa[j] = z;
+            }
+            if let Some(i) = u1_jet {
+                let at = |j: Option<usize>| j.map_or(0.0, |j| xd[j]);
+                admissible(
+                    rod_chart,
+                    d.point_s(e, iq),
+                    1.0 + xd[i],
+                    at(v1_jet),
+                    at(w1_jet),
+                )?;
+            }
+            // The kernels leave entries outside their patterns untouched: start from zero.
+            let mut fi = [0.0; NI];
+            let (mut m, mut g, mut st) = ([0.0; NM], [0.0; NG], [0.0; NS]);
+            K::inertia(&xd, &xv, &xa, &consts, &mut fi, &mut m, &mut g, &mut st);
+            let probe = fi
+                .iter()
+                .chain(&m)
+                .chain(&g)
+                .chain(&st)
+                .fold(0.0, |acc, x| acc + x * 0.0);
+            if probe.is_nan() {
+                return Err(Error::Inadmissible {
+                    s: d.point_s(e, iq),
+                    what: "non-finite inertia".into(),
+                });
+            }
+            for (j, &(f, dd)) in K::IJETS.iter().enumerate() {
+                let fj = wt * fi[j];
+                for a in 0..NL {
+                    re[f][a] += fj * bas[dd][a];
+                }
+            }
+            if torsion_extra {
+                let mut ga = 0.0;
+                for a in 0..NL {
+                    ga += ca[3][a] * bas[0][a];
+                }
+                for a in 0..NL {
+                    re[3][a] += wt * polar * ga * bas[0][a];
+                }
+            }
+            if want_k {
+                if co.cm != 0.0 {
+                    add_pattern::<NL, NF, NB, NI, NM>(
+                        &mut kb,
+                        &bas,
+                        &K::IJETS,
+                        &K::MASS,
+                        &m,
+                        wt * co.cm,
+                    );
+                }
+                if co.cg != 0.0 {
+                    add_pattern::<NL, NF, NB, NI, NG>(
+                        &mut kb,
+                        &bas,
+                        &K::IJETS,
+                        &K::GYRO,
+                        &g,
+                        wt * co.cg,
+                    );
+                }
+                if co.ck != 0.0 {
+                    add_pattern::<NL, NF, NB, NI, NS>(
+                        &mut kb,
+                        &bas,
+                        &K::IJETS,
+                        &K::STIFF,
+                        &st,
+                        wt * co.ck,
+                    );
+                }
+                if torsion_extra && co.cm != 0.0 {
+                    let blk = &mut kb[3 * NF + 3];
+                    let w = wt * polar * co.cm;
+                    for a in 0..NL {
+                        for c in 0..NL {
+                            blk[a][c] += w * bas[0][a] * bas[0][c];
+                        }
+                    }
+                }
+            }
+        }
+        for a in 0..NL {
+            for f in 0..NF {
+                r[first + a * NF + f] += re[f][a];
+            }
+        }
+        if let Some(v) = vals.as_deref_mut() {
+            scatter::<NL, NF, NB>(d, first, &kb, v);
+        }
+    }
+    Ok(())
 }

@@ -186,3 +186,73 @@ fn error_paths_match_the_generic_loop() {
         assert_eq!(e1.to_string(), e2.to_string(), "{name}");
     }
 }
+
+#[test]
+fn specialised_inertia_loop_equals_the_generic_loop() {
+    use enbeam::assembly::InertiaCoeffs;
+    use enbeam::{Analysis, Initial};
+    let mut checked = 0;
+    for k in KERNELS.iter().filter(|k| k.info().dynamic) {
+        let info = k.info();
+        let theory = Theory::ALL
+            .into_iter()
+            .find(|t| t.name() == info.theory)
+            .expect("theory of the kernel");
+        for (basis, rotary) in [
+            (BasisKind::Hermite, true),
+            (BasisKind::Hermite, false),
+            (BasisKind::BSpline { degree: 3 }, true),
+        ] {
+            let p = problem(theory, info.fields == "3d", basis, 1.0)
+                .rotary_inertia(rotary)
+                .analysis(Analysis::Dynamic {
+                    dt: 1e-3,
+                    t_end: 1e-2,
+                    rho_inf: 0.9,
+                    initial: Initial::Rest,
+                    tolerance: 1e-10,
+                });
+            let (fixed, generic) = both(&p, info.name);
+            assert!(fixed.uses_fixed_inertia_loop(), "{}", info.name);
+            assert!(!generic.uses_fixed_inertia_loop());
+            let n = fixed.ndof;
+            let (qd, qv, qa) = (
+                state(n),
+                state(n + 3)[3..].to_vec(),
+                state(n + 7)[7..].to_vec(),
+            );
+            let co = InertiaCoeffs {
+                cm: 3.0,
+                cg: 0.7,
+                ck: 0.3,
+            };
+            // Both add into their outputs: start from the same non-zero values.
+            let mut r1 = vec![1.0; n];
+            let mut r2 = vec![1.0; n];
+            let mut k1 = vec![1.0; fixed.nnz()];
+            let mut k2 = vec![1.0; fixed.nnz()];
+            fixed
+                .assemble_inertia(&qd, &qv, &qa, &mut r1, Some(&mut k1), co)
+                .unwrap();
+            generic
+                .assemble_inertia(&qd, &qv, &qa, &mut r2, Some(&mut k2), co)
+                .unwrap();
+            // Same sums, fused and ordered alike up to the skipped zeros: round-off of the
+            // largest entry (1e-13 with a wide margin, as for the stresses).
+            for (a, b, what) in [(&r1, &r2, "residual"), (&k1, &k2, "matrix")] {
+                let d = a
+                    .iter()
+                    .zip(b)
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                assert!(
+                    d <= 1e-13 * max_abs(b),
+                    "{} {basis:?} rotary {rotary}: {what} differs by {d:e} of {:e}",
+                    info.name,
+                    max_abs(b)
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 3 * 9);
+}
