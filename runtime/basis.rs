@@ -369,6 +369,30 @@ impl Space {
     }
 }
 
+/// The Hermite cubics of an element of length `h` at the reference coordinate `x` in [0, 1]:
+/// values, first and second physical derivatives (`out`'s rows already hold 4 entries).
+fn hermite(h: f64, x: f64, out: &mut LocalBasis) {
+    let (x2, x3) = (x * x, x * x * x);
+    out.d0.copy_from_slice(&[
+        1.0 - 3.0 * x2 + 2.0 * x3,
+        h * (x - 2.0 * x2 + x3),
+        3.0 * x2 - 2.0 * x3,
+        h * (x3 - x2),
+    ]);
+    out.d1.copy_from_slice(&[
+        (-6.0 * x + 6.0 * x2) / h,
+        1.0 - 4.0 * x + 3.0 * x2,
+        (6.0 * x - 6.0 * x2) / h,
+        3.0 * x2 - 2.0 * x,
+    ]);
+    out.d2.copy_from_slice(&[
+        (-6.0 + 12.0 * x) / (h * h),
+        (-4.0 + 6.0 * x) / h,
+        (6.0 - 12.0 * x) / (h * h),
+        (6.0 * x - 2.0) / h,
+    ]);
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -425,28 +449,4 @@ mod tests {
             }
         }
     }
-}
-
-/// The Hermite cubics of an element of length `h` at the reference coordinate `x` in [0, 1]:
-/// values, first and second physical derivatives (`out`'s rows already hold 4 entries).
-fn hermite(h: f64, x: f64, out: &mut LocalBasis) {
-    let (x2, x3) = (x * x, x * x * x);
-    out.d0.copy_from_slice(&[
-        1.0 - 3.0 * x2 + 2.0 * x3,
-        h * (x - 2.0 * x2 + x3),
-        3.0 * x2 - 2.0 * x3,
-        h * (x3 - x2),
-    ]);
-    out.d1.copy_from_slice(&[
-        (-6.0 * x + 6.0 * x2) / h,
-        1.0 - 4.0 * x + 3.0 * x2,
-        (6.0 * x - 6.0 * x2) / h,
-        3.0 * x2 - 2.0 * x,
-    ]);
-    out.d2.copy_from_slice(&[
-        (-6.0 + 12.0 * x) / (h * h),
-        (-4.0 + 6.0 * x) / h,
-        (6.0 - 12.0 * x) / (h * h),
-        (6.0 * x - 2.0) / h,
-    ]);
 }
