@@ -343,6 +343,19 @@ impl Discretization {
         self.rotary
     }
 
+    /// The constants the inertia kernel is called with and the polar inertia `rho (Iy +
+    /// Iz)` the runtime adds itself: with rotary inertia off the kernel sees `Iy = Iz = 0`
+    /// (every bending rotary term vanishes) and torsion keeps its polar inertia.
+    pub(crate) fn inertia_constants(&self) -> (SectionConstants, f64) {
+        let mut consts = self.consts;
+        let polar = self.consts.rho * (self.consts.iy + self.consts.iz);
+        if !self.rotary {
+            consts.iy = 0.0;
+            consts.iz = 0.0;
+        }
+        (consts, polar)
+    }
+
     /// `(field, derivative order)` of each stress jet, in the kernel's order.
     pub(crate) fn jet_fields(&self) -> &[(usize, usize)] {
         &self.jets
@@ -582,12 +595,7 @@ impl Discretization {
         let nij = self.ijets.len();
         let want_k = vals.is_some();
         let mut vals = vals;
-        let mut consts = self.consts;
-        let polar = self.consts.rho * (self.consts.iy + self.consts.iz);
-        if !self.rotary {
-            consts.iy = 0.0;
-            consts.iz = 0.0;
-        }
+        let (consts, polar) = self.inertia_constants();
         let mut w = Work {
             c: vec![0.0; nd],
             cv: vec![0.0; nd],

@@ -580,14 +580,8 @@ fn assemble_inertia<
 ) -> Result<()> {
     let tables = d.tables();
     let row_len = 1 + 3 * NL;
-    let mut consts = d.consts;
-    let polar = d.consts.rho * (d.consts.iy + d.consts.iz);
-    let rotary = d.rotary();
-    if !rotary {
-        consts.iy = 0.0;
-        consts.iz = 0.0;
-    }
-    let torsion_extra = !rotary && NF == 4;
+    let (consts, polar) = d.inertia_constants();
+    let torsion_extra = !d.rotary() && NF == 4;
     let pos = |want: (usize, usize)| K::IJETS.iter().position(|&j| j == want);
     let (u1_jet, v1_jet, w1_jet) = (pos((0, 1)), pos((1, 1)), pos((2, 1)));
     let rod_chart = d.rod_chart();
