@@ -623,16 +623,8 @@ impl Discretization {
             if want_k {
                 w.k.iter_mut().for_each(|x| *x = 0.0);
             }
-            for (iq, (s, wt)) in self.quad_points(e).enumerate() {
-                // The tabulated basis of the specialised loop where there is one (same values
-                // as the stress assembly's), else evaluated here.
-                let wt = match self.fixed_loop {
-                    Some(_) => self.tables.basis_into(e, iq, &mut w.lb),
-                    None => {
-                        self.space.eval(e, s, &mut w.lb);
-                        wt
-                    }
-                };
+            for (s, wt) in self.quad_points(e) {
+                self.space.eval(e, s, &mut w.lb);
                 for (j, &(f, d)) in self.ijets.iter().enumerate() {
                     let b = w.lb.d(d);
                     let (mut x, mut y, mut z) = (0.0, 0.0, 0.0);

@@ -89,18 +89,6 @@ impl BasisTables {
         self.data.len() / stride.max(1)
     }
 
-    /// Copies the basis at quadrature point `iq` of element `e` into `lb`; returns the
-    /// weight `h / 2 w_q`.
-    pub fn basis_into(&self, e: usize, iq: usize, lb: &mut LocalBasis) -> f64 {
-        let nl = self.nl;
-        let row = &self.of(e)[iq * (1 + 3 * nl)..(iq + 1) * (1 + 3 * nl)];
-        for (d, v) in [&mut lb.d0, &mut lb.d1, &mut lb.d2].into_iter().enumerate() {
-            v.clear();
-            v.extend_from_slice(&row[1 + d * nl..1 + (d + 1) * nl]);
-        }
-        row[0]
-    }
-
     /// The table of element `e`: `nq` rows of `[w, phi (nl), phi' (nl), phi'' (nl)]`.
     #[inline]
     fn of(&self, e: usize) -> &[f64] {

@@ -47,16 +47,19 @@ pub struct NewtonSettings {
     pub max_iter: usize,
 }
 
-/// Round-off floor of the relative residual for a mesh.
-pub fn roundoff_floor(d: &Discretization) -> f64 {
-    let l = *d.space.nodes.last().expect("nodes");
-    let hmin = d
-        .space
+/// The shortest element of a mesh.
+fn h_min(d: &Discretization) -> f64 {
+    d.space
         .nodes
         .windows(2)
         .map(|w| w[1] - w[0])
-        .fold(f64::INFINITY, f64::min);
-    200.0 * f64::EPSILON * (l / hmin).powi(3)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Round-off floor of the relative residual for a mesh.
+pub fn roundoff_floor(d: &Discretization) -> f64 {
+    let l = *d.space.nodes.last().expect("nodes");
+    200.0 * f64::EPSILON * (l / h_min(d)).powi(3)
 }
 
 /// Runs Newton from `x`; on success `x` holds the solution. Time spent is added to `t`.
@@ -445,7 +448,7 @@ pub fn statics(
         d.expand(&x, 0.0, &mut sol.q);
         sol.message = Some(format!(
             "no convergence: the mesh is too fine for double precision: the residual's round-off floor 200 eps (L/h_min)^3 = {floor:.3e} exceeds 1 (h_min = {:.3e}); use fewer elements (Hermite: up to about 2e4 for a floor below 1e-2) or a coarser grading; the unloaded state is reported",
-            d.space.nodes.windows(2).map(|w| w[1] - w[0]).fold(f64::INFINITY, f64::min)
+            h_min(d)
         ));
         return Ok(());
     }
