@@ -8,11 +8,14 @@
 //! "kernel" is `stress_tangent` (or `stress`) called through the variant's free function on
 //! the jets of the same points, in cache (the first 64 points, cycled), so the ratio
 //! assembly / kernel is the overhead of the loop: basis contraction, tangent contraction,
-//! scatter. Median of `repeats` batches of about 50 ms.
+//! scatter. "baseline copy" is the same specialised loop forced to its SSE2 copy
+//! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 copy runs. Median of
+//! `repeats` batches of about 50 ms.
 
 use std::time::Instant;
 
 use enbeam::assembly::{force_generic_loop, Discretization};
+use enbeam::element_loop::force_baseline_simd;
 use enbeam::problem::find_kernel;
 use enbeam::{End, FieldsChoice, Problem, Section, Theory};
 
@@ -54,8 +57,8 @@ fn main() -> enbeam::Result<()> {
         std::thread::available_parallelism().map_or(0, |x| x.get())
     );
     println!();
-    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | bits equal | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. |");
+    println!("|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for three_d in [true, false] {
         for theory in Theory::ALL {
             let mut p = Problem::new(1.0, sec)
@@ -109,6 +112,17 @@ fn main() -> enbeam::Result<()> {
                 vals.iter_mut().for_each(|x| *x = 0.0);
                 fixed.assemble(&q, &mut r, Some(&mut vals), 1.0).ok();
             }) / points;
+            // The baseline (SSE2) copy of the specialised loop, for the AVX2 one's speed-up;
+            // both must give the same bits (no FMA, no reassociation).
+            let (mut r3, mut vals3) = (vec![0.0; fixed.ndof], vec![0.0; fixed.nnz()]);
+            let old_simd = force_baseline_simd(true);
+            fixed.assemble(&q, &mut r3, Some(&mut vals3), 1.0)?;
+            let t_base = time(repeats, || {
+                vals3.iter_mut().for_each(|x| *x = 0.0);
+                fixed.assemble(&q, &mut r3, Some(&mut vals3), 1.0).ok();
+            }) / points;
+            force_baseline_simd(old_simd);
+            let same_bits = r3 == r && vals3 == vals;
             let t_generic = time(repeats, || {
                 vals2.iter_mut().for_each(|x| *x = 0.0);
                 generic.assemble(&q, &mut r2, Some(&mut vals2), 1.0).ok();
@@ -162,10 +176,13 @@ fn main() -> enbeam::Result<()> {
                 );
             }
             println!(
-                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {diff:.1e} |",
+                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {diff:.1e} |",
                 t_kernel * 1e9,
                 t_fixed * 1e9,
                 t_fixed / t_kernel,
+                t_base * 1e9,
+                t_base / t_kernel,
+                if same_bits { "yes" } else { "NO" },
                 t_generic * 1e9,
                 t_generic / t_kernel,
                 t_generic / t_fixed,

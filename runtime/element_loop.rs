@@ -233,8 +233,86 @@ const fn jets_of<const NJ: usize>() -> [(usize, usize); NJ] {
     out
 }
 
-/// The monomorphised element loop (see the module doc). `NB = NF * NF` field blocks.
+/// Whether the AVX2 copies of the element loops run: the CPU has AVX2 and
+/// [`force_baseline_simd`] is off on this thread.
+#[cfg(target_arch = "x86_64")]
+fn use_avx2() -> bool {
+    !FORCE_BASELINE.with(|f| f.get()) && std::arch::is_x86_feature_detected!("avx2")
+}
+
+thread_local! {
+    static FORCE_BASELINE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Makes the element loops on the calling thread run their baseline (SSE2) copy even on a CPU
+/// with AVX2 (`true`); returns the previous setting. For tests and benchmarks that compare the
+/// two copies.
+pub fn force_baseline_simd(on: bool) -> bool {
+    FORCE_BASELINE.with(|f| f.replace(on))
+}
+
+/// The monomorphised element loop (see the module doc), in its AVX2 copy when the CPU has
+/// AVX2 ([`assemble_avx2`]).
 fn assemble<
+    const NJ: usize,
+    const NT: usize,
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    K: FixedKernel<NJ, NT>,
+>(
+    d: &Discretization,
+    q: &[f64],
+    r: &mut [f64],
+    vals: Option<&mut [f64]>,
+    kscale: f64,
+) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    if use_avx2() {
+        // SAFETY: `use_avx2` checked that the CPU supports AVX2.
+        return unsafe { assemble_avx2::<NJ, NT, NL, NF, NB, K>(d, q, r, vals, kscale) };
+    }
+    assemble_body::<NJ, NT, NL, NF, NB, K>(d, q, r, vals, kscale)
+}
+
+/// [`assemble_body`] compiled with AVX2 enabled.
+///
+/// # Safety
+///
+/// The CPU must support AVX2 ([`use_avx2`]).
+///
+/// # Why
+///
+/// The contraction of the tangent into the element matrix is rank-1 updates of `4 x 4`
+/// blocks (`NL = 4`): one 256-bit register a row with AVX2 against two 128-bit ones with the
+/// x86-64 baseline (SSE2) the crate is compiled for. The body is inlined here and compiled
+/// for AVX2; the rest of the program stays baseline, so the binary runs on any x86-64 CPU.
+/// `fma` is deliberately not enabled: without it every vector lane does the same IEEE
+/// multiply and add as the scalar code (Rust never contracts `a * b + c` and does not
+/// reassociate the sums), so both copies give bit-identical results (tests/element_loop.rs
+/// checks it).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn assemble_avx2<
+    const NJ: usize,
+    const NT: usize,
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    K: FixedKernel<NJ, NT>,
+>(
+    d: &Discretization,
+    q: &[f64],
+    r: &mut [f64],
+    vals: Option<&mut [f64]>,
+    kscale: f64,
+) -> Result<()> {
+    assemble_body::<NJ, NT, NL, NF, NB, K>(d, q, r, vals, kscale)
+}
+
+/// The element loop's body. `NB = NF * NF` field blocks.
+#[inline(always)]
+fn assemble_body<
     const NJ: usize,
     const NT: usize,
     const NL: usize,
@@ -264,6 +342,13 @@ fn assemble<
     let mut qj = [0.0; NJ];
     let mut n = [0.0; NJ];
     let mut t = [0.0; NT];
+    // Deferred contraction (see `contract_element`): the weighted tangent values of the
+    // element's points and the basis products of its table, recomputed when the table changes.
+    let nq = tables.of(0).len() / row_len;
+    let deferred = nq <= NQ_MAX;
+    let mut tq = [[0.0; NT]; NQ_MAX];
+    let mut products = [[[[0.0; NL]; NL]; NQ_MAX]; 9];
+    let mut products_of: Option<*const f64> = None;
     for e in 0..d.space.n_elements() {
         let first = d.space.first(e) * NF;
         for a in 0..NL {
@@ -276,6 +361,10 @@ fn assemble<
             kb = [[[0.0; NL]; NL]; NB];
         }
         let table = tables.of(e);
+        if want_k && deferred && products_of != Some(table.as_ptr()) {
+            basis_products::<NL>(table, &mut products);
+            products_of = Some(table.as_ptr());
+        }
         for (iq, row) in table.chunks_exact(row_len).enumerate() {
             let wt = row[0];
             for (dd, b) in bas.iter_mut().enumerate() {
@@ -318,21 +407,32 @@ fn assemble<
                 }
             }
             if want_k {
-                let wk = wt * kscale;
-                for (i, &(j, k)) in K::PATTERN.iter().enumerate() {
-                    let (fj, dj) = K::JETS[j as usize];
-                    let (fk, dk) = K::JETS[k as usize];
-                    let tv = wk * t[i];
-                    let (bj, bk) = (&bas[dj], &bas[dk]);
-                    let blk = &mut kb[fj * NF + fk];
-                    for a in 0..NL {
-                        let ta = tv * bj[a];
-                        for b in 0..NL {
-                            blk[a][b] += ta * bk[b];
-                        }
+                if deferred {
+                    let wk = wt * kscale;
+                    for (x, &v) in tq[iq].iter_mut().zip(&t) {
+                        *x = wk * v;
                     }
+                } else {
+                    add_pattern::<NL, NF, NB, NJ, NT>(
+                        &mut kb,
+                        &bas,
+                        &K::JETS,
+                        &K::PATTERN,
+                        &t,
+                        wt * kscale,
+                    );
                 }
             }
+        }
+        if want_k && deferred {
+            contract_element::<NL, NF, NB, NJ, NT>(
+                &mut kb,
+                &products,
+                nq,
+                &K::JETS,
+                &K::PATTERN,
+                &tq,
+            );
         }
         for a in 0..NL {
             for f in 0..NF {
@@ -349,7 +449,7 @@ fn assemble<
 /// Adds the element matrix `kb` (field blocks `[fj * NF + fk][a][b]`) at the element's first
 /// global dof `first` into the free pattern's values. An element without fixed dofs (all but
 /// the ends) has contiguous free rows, written without lookups.
-#[inline]
+#[inline(always)]
 fn scatter<const NL: usize, const NF: usize, const NB: usize>(
     d: &Discretization,
     first: usize,
@@ -514,7 +614,103 @@ pub fn fixed_inertia(d: &Discretization) -> Option<FixedInertiaAssembly> {
     }
 }
 
-/// Adds `coef * wt * v_i * (b_dj (x) b_dk)` for the non-zeros `pat` into the blocks `kb`.
+/// Expands `$nz!(i)` for `i = 0, 1, ..., 63` (the largest pattern: 8 x 8 jets).
+macro_rules! unroll_64 {
+    ($nz:ident) => {
+        unroll_64!(@ $nz 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26
+            27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55
+            56 57 58 59 60 61 62 63)
+    };
+    (@ $nz:ident $($i:literal)*) => {
+        $($nz!($i);)*
+    };
+}
+
+/// Quadrature points per element up to which the static loop defers the tangent's
+/// contraction to the end of the element ([`contract_element`]); more points (a `quadrature`
+/// key above it) contract point by point ([`add_pattern`]).
+const NQ_MAX: usize = 8;
+
+/// `products[3 dj + dk][q][a][b] = b_dj,a(x_q) b_dk,b(x_q)`: the basis products of a table
+/// (rows `[w, values, first, second derivatives]` of `NL` functions each) at each point.
+#[inline(always)]
+fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; NL]; NQ_MAX]; 9]) {
+    for (iq, row) in table.chunks_exact(1 + 3 * NL).take(NQ_MAX).enumerate() {
+        for dj in 0..3 {
+            for dk in 0..3 {
+                let p = &mut products[3 * dj + dk][iq];
+                for a in 0..NL {
+                    for b in 0..NL {
+                        p[a][b] = row[1 + dj * NL + a] * row[1 + dk * NL + b];
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Adds `sum_q tq[q][i] (b_dj (x) b_dk)(x_q)` for each non-zero `(j, k)` of `pat` into the
+/// blocks `kb` (jet `j` = `(fj, dj)` of `jets`, block `fj * NF + fk`): the element's tangent
+/// contraction after its point loop, with `tq` the weighted tangent values of its `nq`
+/// points and `products` its table's basis products ([`basis_products`]).
+///
+/// Point by point ([`add_pattern`]) each non-zero forms its `NL x NL` outer product at every
+/// point and adds it to its block. Here the outer products are the table's, shared by every
+/// element of a uniform mesh, and each non-zero's block is updated once per element: per
+/// point and non-zero 16 multiply-adds against a loaded table, no outer products, a quarter
+/// of the block loads and stores. The sum is the same, in another order (round-off).
+#[inline(always)]
+fn contract_element<
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    const NJ: usize,
+    const NP: usize,
+>(
+    kb: &mut [[[f64; NL]; NL]; NB],
+    products: &[[[[f64; NL]; NL]; NQ_MAX]; 9],
+    nq: usize,
+    jets: &[(usize, usize); NJ],
+    pat: &[(u8, u8); NP],
+    tq: &[[f64; NP]; NQ_MAX],
+) {
+    const { assert!(NP <= 64, "contract_element unrolls at most 64 non-zeros") };
+    macro_rules! nz {
+        ($i:literal) => {
+            if $i < NP {
+                let (j, k) = pat[$i];
+                let (fj, dj) = jets[j as usize];
+                let (fk, dk) = jets[k as usize];
+                let pp = &products[3 * dj + dk];
+                let mut acc = [[0.0; NL]; NL];
+                for (p, tqq) in pp.iter().zip(tq).take(nq) {
+                    let tv = tqq[$i];
+                    for a in 0..NL {
+                        for b in 0..NL {
+                            acc[a][b] += tv * p[a][b];
+                        }
+                    }
+                }
+                let blk = &mut kb[fj * NF + fk];
+                for a in 0..NL {
+                    for b in 0..NL {
+                        blk[a][b] += acc[a][b];
+                    }
+                }
+            }
+        };
+    }
+    unroll_64!(nz);
+}
+
+/// Adds `w v_i (b_dj (x) b_dk)` for the non-zeros `(j, k)` of `pat` into the blocks `kb`
+/// (jet `j` is `(field fj, derivative dj)` of `jets`, block `fj * NF + fk`).
+///
+/// The loop over the non-zeros is unrolled by [`unroll_64`]: `pat` and `jets` are the
+/// variant's constants, so after monomorphisation every block address and basis row is a
+/// constant and only the rank-1 updates remain. As a loop, the index arithmetic of each
+/// non-zero (two jet lookups, the block offset) cost as many instructions as its 16
+/// multiply-adds (callgrind, enhanced 3D).
 #[inline(always)]
 fn add_pattern<
     const NL: usize,
@@ -530,25 +726,93 @@ fn add_pattern<
     v: &[f64; NP],
     w: f64,
 ) {
-    for (i, &(j, k)) in pat.iter().enumerate() {
-        let (fj, dj) = ijets[j as usize];
-        let (fk, dk) = ijets[k as usize];
-        let tv = w * v[i];
-        let (bj, bk) = (&bas[dj], &bas[dk]);
-        let blk = &mut kb[fj * NF + fk];
-        for a in 0..NL {
-            let ta = tv * bj[a];
-            for b in 0..NL {
-                blk[a][b] += ta * bk[b];
+    const { assert!(NP <= 64, "add_pattern unrolls at most 64 non-zeros") };
+    macro_rules! nz {
+        ($i:literal) => {
+            if $i < NP {
+                let (j, k) = pat[$i];
+                let (fj, dj) = ijets[j as usize];
+                let (fk, dk) = ijets[k as usize];
+                let tv = w * v[$i];
+                let (bj, bk) = (&bas[dj], &bas[dk]);
+                let blk = &mut kb[fj * NF + fk];
+                for a in 0..NL {
+                    let ta = tv * bj[a];
+                    for b in 0..NL {
+                        blk[a][b] += ta * bk[b];
+                    }
+                }
             }
-        }
+        };
     }
+    unroll_64!(nz);
 }
 
-/// The monomorphised inertia loop: the generic one of
-/// [`Discretization::assemble_inertia`] with fixed sizes and the tabulated basis.
+/// The monomorphised inertia loop, in its AVX2 copy when the CPU has AVX2 (as
+/// [`assemble_avx2`]).
 #[allow(clippy::too_many_arguments)]
 fn assemble_inertia<
+    const NI: usize,
+    const NM: usize,
+    const NG: usize,
+    const NS: usize,
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    K: FixedInertia<NI, NM, NG, NS>,
+>(
+    d: &Discretization,
+    qd: &[f64],
+    qv: &[f64],
+    qa: &[f64],
+    r: &mut [f64],
+    vals: Option<&mut [f64]>,
+    co: InertiaCoeffs,
+) -> Result<()> {
+    #[cfg(target_arch = "x86_64")]
+    if use_avx2() {
+        // SAFETY: `use_avx2` checked that the CPU supports AVX2.
+        return unsafe {
+            assemble_inertia_avx2::<NI, NM, NG, NS, NL, NF, NB, K>(d, qd, qv, qa, r, vals, co)
+        };
+    }
+    assemble_inertia_body::<NI, NM, NG, NS, NL, NF, NB, K>(d, qd, qv, qa, r, vals, co)
+}
+
+/// [`assemble_inertia_body`] compiled with AVX2 enabled (why: [`assemble_avx2`]).
+///
+/// # Safety
+///
+/// The CPU must support AVX2 ([`use_avx2`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn assemble_inertia_avx2<
+    const NI: usize,
+    const NM: usize,
+    const NG: usize,
+    const NS: usize,
+    const NL: usize,
+    const NF: usize,
+    const NB: usize,
+    K: FixedInertia<NI, NM, NG, NS>,
+>(
+    d: &Discretization,
+    qd: &[f64],
+    qv: &[f64],
+    qa: &[f64],
+    r: &mut [f64],
+    vals: Option<&mut [f64]>,
+    co: InertiaCoeffs,
+) -> Result<()> {
+    assemble_inertia_body::<NI, NM, NG, NS, NL, NF, NB, K>(d, qd, qv, qa, r, vals, co)
+}
+
+/// The inertia loop's body: the generic one of [`Discretization::assemble_inertia`] with
+/// fixed sizes and the tabulated basis.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn assemble_inertia_body<
     const NI: usize,
     const NM: usize,
     const NG: usize,

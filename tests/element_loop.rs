@@ -5,7 +5,7 @@
 
 use enbeam::assembly::{force_generic_loop, Discretization};
 use enbeam::basis::BasisKind;
-use enbeam::element_loop::BasisTables;
+use enbeam::element_loop::{force_baseline_simd, BasisTables};
 use enbeam::generated::KERNELS;
 use enbeam::problem::find_kernel;
 use enbeam::{End, Error, FieldsChoice, Problem, Section, Theory};
@@ -81,11 +81,12 @@ fn specialised_loop_equals_the_generic_loop_for_every_variant() {
                     .unwrap();
                 let mut r3 = vec![0.0; fixed.ndof];
                 fixed.assemble(&q, &mut r3, None, kscale).unwrap();
-                // Same terms summed in the same order, except that the specialised loop
-                // shares the basis table of elements whose lengths agree to 1e-12 and adds
-                // the zeros the generic loop skips: agreement to a few hundred ulps of the
-                // largest entry (1e-13 leaves a wide margin for the graded meshes, where no
-                // table is shared and the sums are identical up to fused operations).
+                // Same terms, except that the specialised loop shares the basis table of
+                // elements whose lengths agree to 1e-12, adds the zeros the generic loop
+                // skips and sums each tangent entry over the element's points before adding
+                // it to the element matrix (the generic loop adds point by point): agreement
+                // to a few hundred ulps of the largest entry (1e-13 leaves a wide margin; the
+                // sums have 4 x 7 terms of one sign-mixed magnitude).
                 let dr = r1
                     .iter()
                     .zip(&r2)
@@ -255,4 +256,63 @@ fn specialised_inertia_loop_equals_the_generic_loop() {
         }
     }
     assert_eq!(checked, 3 * 9);
+}
+
+/// The AVX2 copy of the element loops (used when the CPU has AVX2) and the baseline copy give
+/// the same bits: no FMA is enabled and no sum is reassociated (runtime/element_loop.rs,
+/// `assemble_avx2`). On a CPU without AVX2 both runs take the baseline copy and the test
+/// holds trivially.
+#[test]
+fn avx2_and_baseline_copies_agree_bit_for_bit() {
+    let mut checked = 0;
+    for k in KERNELS {
+        let info = k.info();
+        let theory = Theory::ALL
+            .into_iter()
+            .find(|t| t.name() == info.theory)
+            .expect("theory of the kernel");
+        let p = problem(theory, info.fields == "3d", BasisKind::Hermite, 3.0);
+        let d = Discretization::new(&p, *k).expect("discretise");
+        let q = state(d.ndof);
+        let run = |baseline: bool| {
+            let old = force_baseline_simd(baseline);
+            let mut r = vec![0.0; d.ndof];
+            let mut vals = vec![0.0; d.nnz()];
+            let out = if info.dynamic {
+                let qv: Vec<f64> = q.iter().map(|x| 0.7 * x).collect();
+                let qa: Vec<f64> = q.iter().map(|x| -1.3 * x).collect();
+                d.assemble_inertia(
+                    &q,
+                    &qv,
+                    &qa,
+                    &mut r,
+                    Some(&mut vals),
+                    enbeam::assembly::InertiaCoeffs {
+                        cm: 2.0,
+                        cg: 0.5,
+                        ck: 1.0,
+                    },
+                )
+            } else {
+                d.assemble(&q, &mut r, Some(&mut vals), 1.0)
+            };
+            force_baseline_simd(old);
+            out.expect("assemble");
+            (r, vals)
+        };
+        let (a, b) = (run(false), run(true));
+        assert!(
+            a.0.iter()
+                .zip(&b.0)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+                && a.1
+                    .iter()
+                    .zip(&b.1)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{}: the AVX2 and baseline copies differ",
+            info.name
+        );
+        checked += 1;
+    }
+    assert_eq!(checked, KERNELS.len());
 }

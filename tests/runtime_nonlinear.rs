@@ -245,7 +245,22 @@ fn enhanced_and_naive_differ_out_of_plane_and_agree_in_plane() {
             .unwrap()
     };
     let (a, b) = (pl3(Theory::Enhanced), pl3(Theory::Naive));
-    assert_eq!(a.tip(), b.tip());
+    // Different kernels (the enhanced one has more tangent non-zeros, zero in the plane), so
+    // the element loop adds the same non-zero terms in another order: agreement to round-off
+    // (a few ulps of each component; 1e-13 of the largest tip component leaves a wide margin,
+    // the solve itself converges to 1e-10 in both from the same start).
+    let (ta, tb) = (a.tip(), b.tip());
+    let scale = ta.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for i in 0..4 {
+        assert!(
+            (ta[i] - tb[i]).abs() <= 1e-13 * scale,
+            "component {i}: {} vs {}",
+            ta[i],
+            tb[i]
+        );
+    }
+    assert_eq!(ta[2], 0.0);
+    assert_eq!(ta[3], 0.0);
 }
 
 #[test]
