@@ -4,17 +4,20 @@
 //! `cargo run --release --example warm_default -- [repeats] [scene.toml]`
 use enbeam::scene::Scene;
 
-/// Minor page faults of this process so far (`getrusage`; 0 where unavailable).
+/// Minor page faults of this process so far (field 10 of `/proc/self/stat`; 0 where there
+/// is no procfs).
 fn minor_faults() -> i64 {
-    #[cfg(unix)]
-    {
-        // SAFETY: getrusage writes into the zeroed struct we own.
-        let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-        if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } == 0 {
-            return u.ru_minflt;
-        }
-    }
-    0
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return 0;
+    };
+    // The command name (field 2) is in parentheses and may hold spaces: count after it.
+    let Some(rest) = stat.rfind(')').map(|i| &stat[i + 1..]) else {
+        return 0;
+    };
+    rest.split_whitespace()
+        .nth(7)
+        .and_then(|x| x.parse().ok())
+        .unwrap_or(0)
 }
 
 fn main() -> enbeam::Result<()> {
@@ -45,11 +48,12 @@ fn main() -> enbeam::Result<()> {
     let m = parts[parts.len() / 2];
     let f = first.expect("one solve");
     println!(
-        "first  total {:.1} us (setup {:.1}, assembly {:.1}, linear {:.1})",
+        "first  total {:.1} us (setup {:.1}, assembly {:.1}, linear {:.1}), {} minor page faults",
         f.0 * 1e6,
         f.1 * 1e6,
         f.2 * 1e6,
-        f.3 * 1e6
+        f.3 * 1e6,
+        faults[0]
     );
     println!("median total {:.1} us (setup {:.1}, assembly {:.1}, linear {:.1}) over {reps} warm repeats, {} page faults in all of them", m.0 * 1e6, m.1 * 1e6, m.2 * 1e6, m.3 * 1e6, faults[1..].iter().sum::<i64>());
     Ok(())
