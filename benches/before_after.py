@@ -22,7 +22,10 @@ drift of the machine load hits both alike), one process per run, `--repeat` runs
 - modal runs (scenes/modal.toml, and 100 Hermite elements in 3D);
 - `examples/scaling` of both binaries with the same arguments: assembly ns/element and
   Newton iteration (assembly + LU) ns/element, the LU part as their difference, and the
-  assembly per quadrature point (ns/element / Gauss points) against the point-kernel call.
+  assembly per quadrature point (ns/element / Gauss points) against the point-kernel call;
+- `examples/warm_default` of both trees (the file copied into the before tree and built
+  there): the default scene solved repeatedly in one process, the first solve and the
+  median warm repeat (`Solution::timings`), `--repeat` processes per side.
 
 Scenes are written as TOML with keys both versions accept (the 4bee28b schema:
 runtime/scene.rs at 4bee28b; main only added keys). The figures are the in-process timings of
@@ -375,6 +378,8 @@ def main():
     ap.add_argument("--only", default=None, help="only cases whose family or name contains this")
     ap.add_argument("--no-solves", action="store_true", help="only the scaling / kernel tables")
     ap.add_argument("--no-scaling", action="store_true", help="skip examples/scaling")
+    ap.add_argument("--no-warm", action="store_true", help="skip examples/warm_default")
+    ap.add_argument("--warm-repeats", type=int, default=300, help="solves per examples/warm_default process")
     ap.add_argument("--scaling-max", type=int, default=100_000, help="max elements for examples/scaling")
     ap.add_argument("--before-scaling", default=None, help="default: <dir of --before>/examples/scaling")
     ap.add_argument("--after-scaling", default=None, help="default: <dir of --after>/examples/scaling")
@@ -403,6 +408,8 @@ def main():
         bins[side] = shutil.copy2(b, os.path.join(d, "enbeam"))
         sc = sc or os.path.join(os.path.dirname(os.path.abspath(b)), "examples", "scaling")
         bins[side + "_scaling"] = shutil.copy2(sc, os.path.join(d, "scaling")) if os.path.exists(sc) else None
+        wd = os.path.join(os.path.dirname(os.path.abspath(b)), "examples", "warm_default")
+        bins[side + "_warm"] = shutil.copy2(wd, os.path.join(d, "warm_default")) if os.path.exists(wd) else None
         mt = datetime.datetime.fromtimestamp(os.path.getmtime(b), datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         labels[side] += f"; binary {os.path.abspath(b)} built {mt}"
 
@@ -422,6 +429,8 @@ def main():
 
     if not a.no_solves:
         solve_tables(a, bins, work, emit)
+    if not a.no_warm:
+        warm_table(a, bins, emit)
     if not a.no_scaling:
         scaling_tables(a, bins, emit)
 
@@ -522,6 +531,44 @@ def summarize(runs, what):
     return (f"{fmt(b['total'])} | {fmt(f['total'])} | {speedup(b['total'], f['total'])} | "
             f"{fmt(b['asm'])} / {fmt(b['lin'])} | {fmt(f['asm'])} / {fmt(f['lin'])} | "
             f"{b['its']} / {f['its']}{conv} | {fmt(d, '.1e')} | {same} | {fmt(b['wall'], '.3f')} / {fmt(f['wall'], '.3f')} |")
+
+
+WARM_RE = re.compile(r"total ([0-9.]+) us \(setup ([0-9.]+), assembly ([0-9.]+), linear ([0-9.]+)\)")
+
+
+def warm_table(a, bins, emit):
+    """The default scene solved repeatedly in one process (examples/warm_default of both
+    trees): the first solve of the process and the median of the warm repeats."""
+    emit()
+    emit("## Default scene in-process, first solve and warm repeats (`examples/warm_default`)")
+    emit()
+    if not bins.get("before_warm") or not bins.get("after_warm"):
+        emit("examples/warm_default binary missing (copy examples/warm_default.rs into both trees and "
+             "`cargo build --release --example warm_default`): table skipped.")
+        return
+    res = {"before": [], "after": []}
+    for r in range(a.repeat):
+        order = ("before", "after") if r % 2 == 0 else ("after", "before")
+        for side in order:
+            out = subprocess.run([bins[side + "_warm"], str(a.warm_repeats)], capture_output=True,
+                                 text=True, timeout=600).stdout
+            rows = [tuple(float(x) for x in m.groups()) for m in WARM_RE.finditer(out)]
+            if len(rows) == 2:
+                res[side].append(rows)
+    if not res["before"] or not res["after"]:
+        emit("examples/warm_default printed no timings: table skipped.")
+        return
+    emit(f"{a.repeat} processes per side, alternating, {a.warm_repeats} solves each after the first; "
+         "medians over the processes of: the process's first solve, and the median of its warm "
+         "repeats (microseconds, `Solution::timings`, the figures of summary.json).")
+    emit()
+    emit("| solve | before total [us] | after total [us] | speed-up | before setup / asm / lin | after setup / asm / lin |")
+    emit("|---|---|---|---|---|---|")
+    for i, what in ((0, "first solve of a process"), (1, "warm repeat (median)")):
+        b = [med([r[i][k] for r in res["before"]]) for k in range(4)]
+        f = [med([r[i][k] for r in res["after"]]) for k in range(4)]
+        emit(f"| {what} | {b[0]:.1f} | {f[0]:.1f} | {speedup(b[0], f[0])} | "
+             f"{b[1]:.1f} / {b[2]:.1f} / {b[3]:.1f} | {f[1]:.1f} / {f[2]:.1f} / {f[3]:.1f} |")
 
 
 def scaling_tables(a, bins, emit):

@@ -47,6 +47,11 @@ enum Cmd {
         /// Output directory (default: the scene's [output] dir, else "out").
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Solve the scene N more times in this process after the first solve and report
+        /// the warm timings (summary.json `timings.repeat`; 1 to 100000). For benchmarks:
+        /// the outputs are the first solve's.
+        #[arg(long, value_name = "N")]
+        repeat: Option<usize>,
     },
     /// Solve a scene under several theories and report each one's deviation from `rod`.
     Compare {
@@ -141,7 +146,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.cmd {
         None => solve_default(),
-        Some(Cmd::Solve { scene, out }) => solve(scene.as_deref(), out.as_deref()),
+        Some(Cmd::Solve { scene, out, repeat }) => solve(scene.as_deref(), out.as_deref(), repeat),
         Some(Cmd::Compare {
             scene,
             theories,
@@ -243,6 +248,17 @@ fn print_summary(sol: &enbeam::Solution) {
         sol.timings.assembly,
         sol.timings.linear
     );
+    if let Some(r) = &sol.timings.repeat {
+        say!(
+            "repeat     {} solves in this process: median {:.3e} s, min {:.3e} s (assembly {:.3e} s, linear {:.3e} s); first {:.3e} s",
+            r.solves,
+            r.total_median,
+            r.total_min,
+            r.assembly_median,
+            r.linear_median,
+            sol.timings.total
+        );
+    }
 }
 
 fn solve_default() -> Result<(), Fail> {
@@ -352,7 +368,14 @@ fn ensure_writable(dir: &Path) -> Result<(), Fail> {
         .map_err(bad)
 }
 
-fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
+fn solve(scene: Option<&Path>, out: Option<&Path>, repeat: Option<usize>) -> Result<(), Fail> {
+    if let Some(n) = repeat {
+        if !(1..=MAX_REPEAT).contains(&n) {
+            return Err(bad(anyhow!(
+                "--repeat {n}: the number of repeated solves must be 1 to {MAX_REPEAT}"
+            )));
+        }
+    }
     let sc = match scene {
         Some(p) => Scene::from_file(p).map_err(|e| bad(e.into()))?,
         None => Scene::parse(DEFAULT_SCENE).map_err(|e| bad(e.into()))?,
@@ -378,6 +401,14 @@ fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
         }
         Err(e) => return Err(Fail(1, e.into())),
     };
+    let mut sol = sol;
+    if let Some(n) = repeat {
+        if sol.converged {
+            sol.timings.repeat = Some(repeat_solves(&sc.problem, &sol, n).map_err(|e| Fail(1, e))?);
+        } else {
+            say!("repeat     skipped: the first solve did not converge");
+        }
+    }
     print_summary(&sol);
     enbeam::output::write_all(&sol, &dir).map_err(|e| Fail(1, e.into()))?;
     say!(
@@ -395,6 +426,47 @@ fn solve(scene: Option<&Path>, out: Option<&Path>) -> Result<(), Fail> {
         ));
     }
     Ok(())
+}
+
+/// Largest `--repeat`.
+const MAX_REPEAT: usize = 100_000;
+
+/// Solves `p` `n` more times in this process and returns the timings of the repeats. Every
+/// repeat must reproduce the first solve's state bit for bit (the solver is deterministic);
+/// a difference is an error rather than a benchmark of something else.
+fn repeat_solves(
+    p: &enbeam::Problem,
+    first: &enbeam::Solution,
+    n: usize,
+) -> anyhow::Result<enbeam::solution::RepeatTimings> {
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mut tot, mut asm, mut lin) = (vec![], vec![], vec![]);
+    for i in 0..n {
+        if enbeam::solve::dynamics::interrupt_requested() {
+            anyhow::bail!("--repeat: interrupted by SIGINT/Ctrl-C after {i} repeats");
+        }
+        let s = enbeam::solve::solve(p).context("--repeat: a repeated solve failed")?;
+        if s.q != first.q {
+            anyhow::bail!(
+                "--repeat: repeat {} did not reproduce the first solve's state",
+                i + 1
+            );
+        }
+        tot.push(s.timings.total);
+        asm.push(s.timings.assembly);
+        lin.push(s.timings.linear);
+    }
+    let total_min = tot.iter().copied().fold(f64::INFINITY, f64::min);
+    Ok(enbeam::solution::RepeatTimings {
+        solves: n,
+        total_median: med(&mut tot),
+        total_min,
+        assembly_median: med(&mut asm),
+        linear_median: med(&mut lin),
+    })
 }
 
 /// Ctrl-C during a time integration: the first SIGINT only asks the time loop to stop

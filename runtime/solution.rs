@@ -115,6 +115,25 @@ pub struct Timings {
     pub linear: f64,
     /// Everything.
     pub total: f64,
+    /// The same solve repeated in the same process (`enbeam solve --repeat N`), if asked.
+    pub repeat: Option<RepeatTimings>,
+}
+
+/// Timings of a solve repeated in one process after its first run (`enbeam solve --repeat
+/// N`): caches, branch predictors and the allocator are warm, as in a library that solves
+/// many problems; the first run of a process also pays page faults and cold code.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RepeatTimings {
+    /// Number of repeated solves (after the first).
+    pub solves: usize,
+    /// Median `total` of the repeats (seconds).
+    pub total_median: f64,
+    /// Smallest `total` of the repeats (seconds).
+    pub total_min: f64,
+    /// Median `assembly` of the repeats (seconds).
+    pub assembly_median: f64,
+    /// Median `linear` of the repeats (seconds).
+    pub linear_median: f64,
 }
 
 /// Generalized stress resultants at a point.

@@ -163,3 +163,61 @@ fn equations_prints_latex_and_rejects_unknown_theory() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("allowed values"));
 }
+
+/// `enbeam solve --repeat N`: the scene solved N more times in the process, the warm timings
+/// in summary.json `timings.repeat` (an extension of the schema: the other keys unchanged),
+/// the outputs those of the first solve; out-of-range N is a usage error naming the range.
+#[test]
+fn solve_repeat_reports_warm_timings() {
+    let d = tmp("repeat");
+    let out = enbeam()
+        .args(["solve", "scenes/default.toml", "--repeat", "5", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let t = &v["timings"];
+    for k in ["setup_s", "assembly_s", "linear_s", "total_s"] {
+        assert!(t[k].as_f64().is_some_and(|x| x > 0.0), "{k}: {t}");
+    }
+    let r = &t["repeat"];
+    assert_eq!(r["solves"], 5);
+    let med = r["total_s_median"].as_f64().unwrap();
+    let min = r["total_s_min"].as_f64().unwrap();
+    assert!(min > 0.0 && min <= med, "{r}");
+    for k in ["assembly_s_median", "linear_s_median"] {
+        assert!(
+            r[k].as_f64().is_some_and(|x| x > 0.0 && x <= med),
+            "{k}: {r}"
+        );
+    }
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("repeat     5 solves in this process"), "{s}");
+    // Without the flag there is no `repeat` key.
+    let d2 = tmp("norepeat");
+    let out = enbeam()
+        .args(["solve", "scenes/default.toml", "--out"])
+        .arg(&d2)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d2.join("summary.json")).unwrap()).unwrap();
+    assert!(v["timings"].get("repeat").is_none(), "{}", v["timings"]);
+    for bad in ["0", "100001"] {
+        let out = enbeam()
+            .args(["solve", "scenes/default.toml", "--repeat", bad, "--out"])
+            .arg(&d2)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "--repeat {bad}");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains("--repeat") && e.contains("1 to 100000"), "{e}");
+    }
+}

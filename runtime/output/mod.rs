@@ -118,8 +118,25 @@ pub fn summary(sol: &Solution) -> Value {
             "warnings": sol.validity.warnings,
         },
         "error_estimate": sol.error_estimate.as_ref().map(|e| e.to_json()),
-        "timings": {"setup_s": sol.timings.setup, "assembly_s": sol.timings.assembly, "linear_s": sol.timings.linear, "total_s": sol.timings.total},
+        "timings": timings(&sol.timings),
     })
+}
+
+/// The `timings` object of summary.json: `setup_s`, `assembly_s`, `linear_s`, `total_s`, and
+/// with `enbeam solve --repeat N` also `repeat` = `{solves, total_s_median, total_s_min,
+/// assembly_s_median, linear_s_median}`.
+fn timings(t: &crate::solution::Timings) -> serde_json::Value {
+    let mut v = json!({"setup_s": t.setup, "assembly_s": t.assembly, "linear_s": t.linear, "total_s": t.total});
+    if let Some(r) = &t.repeat {
+        v["repeat"] = json!({
+            "solves": r.solves,
+            "total_s_median": r.total_median,
+            "total_s_min": r.total_min,
+            "assembly_s_median": r.assembly_median,
+            "linear_s_median": r.linear_median,
+        });
+    }
+    v
 }
 
 /// Writes `summary.json`, `fields.csv`, `beam.vtk`, `plot.png` and `plot.svg` into `dir`
