@@ -262,13 +262,18 @@ def write_scene(sc: Scene, directory) -> pathlib.Path:
     return p
 
 
-def enbeam_solve(sc: Scene, workdir=None):
-    """One `enbeam solve` process: (tip (4,), wall seconds of the process, summary.json)."""
+def enbeam_solve(sc: Scene, workdir=None, repeat=0):
+    """One `enbeam solve` process: (tip (4,), wall seconds of the process, summary.json).
+    With ``repeat`` > 0 the process also solves the scene ``repeat`` more times
+    (`--repeat`, summary.json ``timings.repeat``: the warm in-process figures)."""
     workdir = pathlib.Path(workdir or tempfile.mkdtemp(prefix="enbeam_wp_"))
     scene = write_scene(sc, workdir)
     out = workdir / f"out_{sc.elements}"
+    cmd = [str(ENBEAM), "solve", str(scene), "--out", str(out)]
+    if repeat > 0:
+        cmd += ["--repeat", str(repeat)]
     t = time.perf_counter()
-    r = subprocess.run([str(ENBEAM), "solve", str(scene), "--out", str(out)], capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - t
     if r.returncode not in (0, 1):
         raise RuntimeError(f"enbeam failed ({r.returncode}): {r.stderr}")

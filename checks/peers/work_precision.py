@@ -14,9 +14,13 @@ same Hermite / 4-point Gauss discretisation in all three implementations (fe_com
   ``|T_{n/2} - T_{n/4}| / |T_n - T_{n/2}|`` and all before it are in [12, 20] (order 3.6-4.3).
 * times, interleaved per mesh (one round = one enbeam process, one JAX solve, one CasADi
   solve; ``--repeat`` rounds, 3 when a peer solve takes over 2 s), medians:
-  - enbeam per process: wall time of ``enbeam solve SCENE --out DIR`` (parse, solve, and the
-    outputs summary.json, fields.csv, beam.vtk, plot.png, plot.svg: nothing subtracted), and
-    summary.json ``timings.total_s`` (the in-process solve);
+  - enbeam per process: wall time of ``enbeam solve SCENE --out DIR --repeat R`` minus
+    nothing (parse, the first solve, the R repeats, and the outputs summary.json, fields.csv,
+    beam.vtk, plot.png, plot.svg), summary.json ``timings.total_s`` (the first solve of the
+    process: page faults and cold code included) and ``timings.repeat.total_s_median`` (the
+    median of the R warm repeats in the same process, ``--enbeam-repeat``, the figure that
+    compares with the peers' in-process solves after setup); the process wall is measured
+    from a separate run without ``--repeat``;
   - JAX and CasADi in-process after setup: the Newton solve from d = 0 (all load steps),
     setup (JAX: jit trace + XLA compile per mesh; CasADi: SX + codegen + gcc once per field
     set, scatter maps per mesh) reported apart;
@@ -111,7 +115,7 @@ def run_scene(label, path, a, log):
             spent[name] += time.perf_counter() - t
             peers[name] = (mesh, asm)
             row[f"{name}_setup_s"] = t_setup
-        times = {"enbeam_wall": [], "enbeam_total": [], "jax": [], "casadi": []}
+        times = {"enbeam_wall": [], "enbeam_total": [], "enbeam_warm": [], "jax": [], "casadi": []}
         tips = {}
         iters = {}
         rounds = a.repeat
@@ -120,6 +124,9 @@ def run_scene(label, path, a, log):
             tip, wall, summ = fc.enbeam_solve(sc, work)
             times["enbeam_wall"].append(wall)
             times["enbeam_total"].append(summ["timings"]["total_s"])
+            if a.enbeam_repeat > 0 and summ["converged"]:
+                _, _, summ_r = fc.enbeam_solve(sc, work, repeat=a.enbeam_repeat)
+                times["enbeam_warm"].append(summ_r["timings"]["repeat"]["total_s_median"])
             tips["enbeam"] = tip
             row["enbeam_iterations"] = (summ.get("newton") or {}).get("total_iterations")
             if not summ["converged"]:
@@ -190,7 +197,8 @@ def plot(results, png):
     fig, axes = plt.subplots(1, len(results), figsize=(6.4 * len(results), 5.2))
     axes = np.atleast_1d(axes)
     floor = 1e-17
-    styles = [("enbeam_total", "enbeam (in-process solve, summary.json total_s)", "enbeam", "o-", "C0"),
+    styles = [("enbeam_warm", "enbeam (in-process, warm: --repeat median)", "enbeam", "D-", "C4"),
+              ("enbeam_total", "enbeam (in-process, first solve of a process: total_s)", "enbeam", "o-", "C0"),
               ("enbeam_wall", "enbeam (one process per solve, wall)", "enbeam", "s--", "C0"),
               ("jax", "JAX + SciPy (in-process, after jit)", "jax", "^-", "C1"),
               ("casadi", "CasADi codegen C + SciPy (in-process, after gcc)", "casadi", "v-", "C2")]
@@ -226,9 +234,10 @@ def table(res):
     out = [f"**{res['label']}** (`{res['path']}`; tip_inf = {np.array2string(np.array(res['ref']), precision=12)}, "
            f"{res['ref_note']})", "",
            "| n | tip error: enbeam / JAX / CasADi | Newton iterations: enbeam / JAX / CasADi | enbeam process wall [s] | enbeam total_s [s] | "
-           "JAX+SciPy solve [s] | CasADi solve [s] | JAX / enbeam (total_s) | CasADi / enbeam (total_s) | JAX / enbeam (process) | "
+           "enbeam warm [s] | JAX+SciPy solve [s] | CasADi solve [s] | JAX / enbeam (total_s) | CasADi / enbeam (total_s) | "
+           "JAX / enbeam (warm) | CasADi / enbeam (warm) | JAX / enbeam (process) | "
            "CasADi / enbeam (process) | JAX jit [s] | load avg (1 min) |",
-           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for r in res["rows"]:
         def g(k):
             return r.get(k + "_s")
@@ -240,9 +249,10 @@ def table(res):
             return " / ".join("-" if d.get(k) is None else fmt % d[k] for k in ("enbeam", "jax", "casadi"))
         it = dict(r["iterations"])
         it["enbeam"] = r.get("enbeam_iterations")
-        out.append("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
-            r["n"], three(r["err"], "%.2e"), three(it, "%d"), f(g("enbeam_wall")), f(g("enbeam_total")),
+        out.append("| %d | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |" % (
+            r["n"], three(r["err"], "%.2e"), three(it, "%d"), f(g("enbeam_wall")), f(g("enbeam_total")), f(g("enbeam_warm")),
             f(g("jax")), f(g("casadi")), f(ratio(g("jax"), g("enbeam_total")), "%.1f"), f(ratio(g("casadi"), g("enbeam_total")), "%.1f"),
+            f(ratio(g("jax"), g("enbeam_warm")), "%.1f"), f(ratio(g("casadi"), g("enbeam_warm")), "%.1f"),
             f(ratio(g("jax"), g("enbeam_wall")), "%.2f"), f(ratio(g("casadi"), g("enbeam_wall")), "%.2f"),
             f(r.get("jax_setup_s"), "%.2f"), r["load_end"].split()[0]))
     if res["process"]:
@@ -265,11 +275,12 @@ def frontier(res, key, impl, target):
 def equal_error_table(res):
     out = [f"Speed-up at equal error, {res['label']}: the least time (median, over the meshes of the table) at which each "
            "implementation's tip error is at or below the target, and its mesh; ratios = peer / enbeam.", "",
-           "| target error | enbeam total_s [s] (n) | enbeam process [s] (n) | JAX+SciPy [s] (n) | CasADi [s] (n) | "
-           "JAX / enbeam total_s | CasADi / enbeam total_s | JAX / enbeam process | CasADi / enbeam process |",
-           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+           "| target error | enbeam total_s [s] (n) | enbeam warm [s] (n) | enbeam process [s] (n) | JAX+SciPy [s] (n) | CasADi [s] (n) | "
+           "JAX / enbeam total_s | CasADi / enbeam total_s | JAX / enbeam warm | CasADi / enbeam warm | JAX / enbeam process | CasADi / enbeam process |",
+           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for E in TARGETS:
         et_, en = frontier(res, "enbeam_total", "enbeam", E)
+        wt, wn = frontier(res, "enbeam_warm", "enbeam", E)
         ew, ewn = frontier(res, "enbeam_wall", "enbeam", E)
         jt, jn = frontier(res, "jax", "jax", E)
         ct, cn = frontier(res, "casadi", "casadi", E)
@@ -279,8 +290,8 @@ def equal_error_table(res):
 
         def q(a, b):
             return "-" if a is None or b is None else f"{a / b:.1f}"
-        out.append(f"| {E:.0e} | {c(et_, en)} | {c(ew, ewn)} | {c(jt, jn)} | {c(ct, cn)} | {q(jt, et_)} | {q(ct, et_)} | "
-                   f"{q(jt, ew)} | {q(ct, ew)} |")
+        out.append(f"| {E:.0e} | {c(et_, en)} | {c(wt, wn)} | {c(ew, ewn)} | {c(jt, jn)} | {c(ct, cn)} | {q(jt, et_)} | {q(ct, et_)} | "
+                   f"{q(jt, wt)} | {q(ct, wt)} | {q(jt, ew)} | {q(ct, ew)} |")
     # per Newton iteration (same meshes): peers take more iterations (no adaptive load steps / predictor)
     per = {"jax": [], "casadi": []}
     for r in res["rows"]:
@@ -289,9 +300,9 @@ def equal_error_table(res):
             continue
         for k in per:
             if k + "_s" in r and r["iterations"].get(k):
-                per[k].append((r[k + "_s"] / r["iterations"][k]) / (r["enbeam_total_s"] / ie))
+                per[k].append((r[k + "_s"] / r["iterations"][k]) / (r.get("enbeam_warm_s", r["enbeam_total_s"]) / ie))
     if per["jax"] or per["casadi"]:
-        out += ["", "Per Newton iteration (time / iterations, peer / enbeam total_s, same mesh, all meshes): " + ", ".join(
+        out += ["", "Per Newton iteration (time / iterations, peer / enbeam warm (total_s where no warm figure), same mesh, all meshes): " + ", ".join(
             f"{name} {min(v):.1f} to {max(v):.1f} (median {np.median(v):.1f})" for name, v in (("JAX+SciPy", per["jax"]), ("CasADi", per["casadi"])) if v) + "."]
     return "\n".join(out)
 
@@ -318,6 +329,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--max-elements", type=int, default=4096)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--enbeam-repeat", type=int, default=20,
+                    help="warm solves per enbeam process (`enbeam solve --repeat`); 0 = no warm figure")
     ap.add_argument("--budget", type=float, default=240.0, help="seconds per peer and scene")
     ap.add_argument("--process-meshes", default="16,256,4096")
     ap.add_argument("--process-repeat", type=int, default=3)
