@@ -614,15 +614,44 @@ pub fn fixed_inertia(d: &Discretization) -> Option<FixedInertiaAssembly> {
     }
 }
 
-/// Expands `$nz!(i)` for `i = 0, 1, ..., 63` (the largest pattern: 8 x 8 jets).
-macro_rules! unroll_64 {
+/// Patterns up to this many non-zeros have their loop unrolled ([`unroll_32`]); the longer
+/// ones (`exact` and `rod` in 3D: 64, a dense 8 x 8) keep the loop, whose index arithmetic is
+/// small against their kernels (0.3-1 us a point), and would only lengthen the build.
+const UNROLL_MAX: usize = 32;
+
+/// Expands `$nz!(i)` for `i = 0, 1, ..., 31` ([`UNROLL_MAX`]).
+macro_rules! unroll_32 {
     ($nz:ident) => {
-        unroll_64!(@ $nz 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26
-            27 28 29 30 31 32 33 34 35 36 37 38 39 40 41 42 43 44 45 46 47 48 49 50 51 52 53 54 55
-            56 57 58 59 60 61 62 63)
+        unroll_32!(@ $nz 0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26
+            27 28 29 30 31)
     };
     (@ $nz:ident $($i:literal)*) => {
         $($nz!($i);)*
+    };
+}
+
+/// Runs `$one(i)` for every non-zero `i < $np`: unrolled ([`unroll_32`]) when the pattern has
+/// at most [`UNROLL_MAX`] entries, else a loop. Unrolled, `i` is a literal and the pattern
+/// and jets are the variant's constants, so after monomorphisation every block address and
+/// basis row is a constant and only the multiply-adds remain: as a loop, the index arithmetic
+/// of each non-zero (two jet lookups, the block offset) cost as many instructions as its 16
+/// multiply-adds (callgrind, enhanced 3D).
+macro_rules! for_each_nonzero {
+    ($np:expr, $one:expr) => {
+        if $np <= UNROLL_MAX {
+            macro_rules! nz {
+                ($i:literal) => {
+                    if $i < $np {
+                        $one($i);
+                    }
+                };
+            }
+            unroll_32!(nz);
+        } else {
+            for i in 0..$np {
+                $one(i);
+            }
+        }
     };
 }
 
@@ -674,43 +703,44 @@ fn contract_element<
     pat: &[(u8, u8); NP],
     tq: &[[f64; NP]; NQ_MAX],
 ) {
-    const { assert!(NP <= 64, "contract_element unrolls at most 64 non-zeros") };
-    macro_rules! nz {
-        ($i:literal) => {
-            if $i < NP {
-                let (j, k) = pat[$i];
-                let (fj, dj) = jets[j as usize];
-                let (fk, dk) = jets[k as usize];
-                let pp = &products[3 * dj + dk];
-                let mut acc = [[0.0; NL]; NL];
-                for (p, tqq) in pp.iter().zip(tq).take(nq) {
-                    let tv = tqq[$i];
-                    for a in 0..NL {
-                        for b in 0..NL {
-                            acc[a][b] += tv * p[a][b];
-                        }
-                    }
-                }
-                let blk = &mut kb[fj * NF + fk];
-                for a in 0..NL {
-                    for b in 0..NL {
-                        blk[a][b] += acc[a][b];
-                    }
+    #[inline(always)]
+    fn one<const NL: usize, const NF: usize, const NB: usize, const NJ: usize, const NP: usize>(
+        i: usize,
+        kb: &mut [[[f64; NL]; NL]; NB],
+        products: &[[[[f64; NL]; NL]; NQ_MAX]; 9],
+        nq: usize,
+        jets: &[(usize, usize); NJ],
+        pat: &[(u8, u8); NP],
+        tq: &[[f64; NP]; NQ_MAX],
+    ) {
+        let (j, k) = pat[i];
+        let (fj, dj) = jets[j as usize];
+        let (fk, dk) = jets[k as usize];
+        let pp = &products[3 * dj + dk];
+        let mut acc = [[0.0; NL]; NL];
+        for (p, tqq) in pp.iter().zip(tq).take(nq) {
+            let tv = tqq[i];
+            for a in 0..NL {
+                for b in 0..NL {
+                    acc[a][b] += tv * p[a][b];
                 }
             }
-        };
+        }
+        let blk = &mut kb[fj * NF + fk];
+        for a in 0..NL {
+            for b in 0..NL {
+                blk[a][b] += acc[a][b];
+            }
+        }
     }
-    unroll_64!(nz);
+    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
+        i, kb, products, nq, jets, pat, tq
+    ));
 }
 
 /// Adds `w v_i (b_dj (x) b_dk)` for the non-zeros `(j, k)` of `pat` into the blocks `kb`
-/// (jet `j` is `(field fj, derivative dj)` of `jets`, block `fj * NF + fk`).
-///
-/// The loop over the non-zeros is unrolled by [`unroll_64`]: `pat` and `jets` are the
-/// variant's constants, so after monomorphisation every block address and basis row is a
-/// constant and only the rank-1 updates remain. As a loop, the index arithmetic of each
-/// non-zero (two jet lookups, the block offset) cost as many instructions as its 16
-/// multiply-adds (callgrind, enhanced 3D).
+/// (jet `j` is `(field fj, derivative dj)` of `jets`, block `fj * NF + fk`), point by point;
+/// the loop over the non-zeros is unrolled ([`for_each_nonzero`]).
 #[inline(always)]
 fn add_pattern<
     const NL: usize,
@@ -726,26 +756,32 @@ fn add_pattern<
     v: &[f64; NP],
     w: f64,
 ) {
-    const { assert!(NP <= 64, "add_pattern unrolls at most 64 non-zeros") };
-    macro_rules! nz {
-        ($i:literal) => {
-            if $i < NP {
-                let (j, k) = pat[$i];
-                let (fj, dj) = ijets[j as usize];
-                let (fk, dk) = ijets[k as usize];
-                let tv = w * v[$i];
-                let (bj, bk) = (&bas[dj], &bas[dk]);
-                let blk = &mut kb[fj * NF + fk];
-                for a in 0..NL {
-                    let ta = tv * bj[a];
-                    for b in 0..NL {
-                        blk[a][b] += ta * bk[b];
-                    }
-                }
+    #[inline(always)]
+    fn one<const NL: usize, const NF: usize, const NB: usize, const NI: usize, const NP: usize>(
+        i: usize,
+        kb: &mut [[[f64; NL]; NL]; NB],
+        bas: &[[f64; NL]; 3],
+        ijets: &[(usize, usize); NI],
+        pat: &[(u8, u8); NP],
+        v: &[f64; NP],
+        w: f64,
+    ) {
+        let (j, k) = pat[i];
+        let (fj, dj) = ijets[j as usize];
+        let (fk, dk) = ijets[k as usize];
+        let tv = w * v[i];
+        let (bj, bk) = (&bas[dj], &bas[dk]);
+        let blk = &mut kb[fj * NF + fk];
+        for a in 0..NL {
+            let ta = tv * bj[a];
+            for b in 0..NL {
+                blk[a][b] += ta * bk[b];
             }
-        };
+        }
     }
-    unroll_64!(nz);
+    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NI, NP>(
+        i, kb, bas, ijets, pat, v, w
+    ));
 }
 
 /// The monomorphised inertia loop, in its AVX2 copy when the CPU has AVX2 (as
