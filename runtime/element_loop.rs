@@ -879,6 +879,18 @@ fn assemble_inertia_body<
     let mut kb = [[[0.0; NL]; NL]; NB];
     let mut bas = [[0.0; NL]; 3];
     let (mut xd, mut xv, mut xa) = ([0.0; NI], [0.0; NI], [0.0; NI]);
+    // Deferred contraction as in the static loop (`contract_element`): the weighted pattern
+    // values of the element's points, the polar-inertia mass weights, the table's products.
+    let nq = tables.of(0).len() / row_len;
+    let deferred = nq <= NQ_MAX;
+    let (mut mq, mut gq, mut sq) = (
+        [[0.0; NM]; NQ_MAX],
+        [[0.0; NG]; NQ_MAX],
+        [[0.0; NS]; NQ_MAX],
+    );
+    let mut pq = [[0.0; 1]; NQ_MAX];
+    let mut products = [[[[0.0; NL]; NL]; NQ_MAX]; 9];
+    let mut products_of: Option<*const f64> = None;
     for e in 0..d.space.n_elements() {
         let first = d.space.first(e) * NF;
         for a in 0..NL {
@@ -892,7 +904,12 @@ fn assemble_inertia_body<
         if want_k {
             kb = [[[0.0; NL]; NL]; NB];
         }
-        for (iq, row) in tables.of(e).chunks_exact(row_len).enumerate() {
+        let table = tables.of(e);
+        if want_k && deferred && products_of != Some(table.as_ptr()) {
+            basis_products::<NL>(table, &mut products);
+            products_of = Some(table.as_ptr());
+        }
+        for (iq, row) in table.chunks_exact(row_len).enumerate() {
             let wt = row[0];
             for (dd, b) in bas.iter_mut().enumerate() {
                 b.copy_from_slice(&row[1 + dd * NL..1 + (dd + 1) * NL]);
@@ -949,7 +966,17 @@ fn assemble_inertia_body<
                     re[3][a] += wt * polar * ga * bas[0][a];
                 }
             }
-            if want_k {
+            if want_k && deferred {
+                let scale = |out: &mut [f64], v: &[f64], c: f64| {
+                    for (o, &x) in out.iter_mut().zip(v) {
+                        *o = wt * c * x;
+                    }
+                };
+                scale(&mut mq[iq], &m, co.cm);
+                scale(&mut gq[iq], &g, co.cg);
+                scale(&mut sq[iq], &st, co.ck);
+                pq[iq][0] = wt * polar * co.cm;
+            } else if want_k {
                 if co.cm != 0.0 {
                     add_pattern::<NL, NF, NB, NI, NM>(
                         &mut kb,
@@ -989,6 +1016,50 @@ fn assemble_inertia_body<
                         }
                     }
                 }
+            }
+        }
+        if want_k && deferred {
+            if co.cm != 0.0 {
+                contract_element::<NL, NF, NB, NI, NM>(
+                    &mut kb,
+                    &products,
+                    nq,
+                    &K::IJETS,
+                    &K::MASS,
+                    &mq,
+                );
+            }
+            if co.cg != 0.0 {
+                contract_element::<NL, NF, NB, NI, NG>(
+                    &mut kb,
+                    &products,
+                    nq,
+                    &K::IJETS,
+                    &K::GYRO,
+                    &gq,
+                );
+            }
+            if co.ck != 0.0 {
+                contract_element::<NL, NF, NB, NI, NS>(
+                    &mut kb,
+                    &products,
+                    nq,
+                    &K::IJETS,
+                    &K::STIFF,
+                    &sq,
+                );
+            }
+            if torsion_extra && co.cm != 0.0 {
+                // The polar inertia of a section without rotary inertia: gamma's mass term
+                // `rho (Iy + Iz) gamma_tt` on the values (jet g0, derivative 0).
+                contract_element::<NL, NF, NB, 1, 1>(
+                    &mut kb,
+                    &products,
+                    nq,
+                    &[(3, 0)],
+                    &[(0, 0)],
+                    &pq,
+                );
             }
         }
         for a in 0..NL {
