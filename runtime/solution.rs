@@ -22,6 +22,11 @@ pub struct StepReport {
     /// Trial states checked with the residual alone (no tangent) because quadratic
     /// convergence predicted them converged ([`crate::solve::newton::newton`]).
     pub residual_only_checks: usize,
+    /// Iterations of the floor phase: at the round-off floor of a fine mesh, the Anderson-
+    /// accelerated chord iteration (a residual-only assembly and a solve with the factors of
+    /// the tangent where the phase started, no new tangent; [`crate::solve::newton`]);
+    /// included in `iterations`.
+    pub accelerated: usize,
 }
 
 /// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.

@@ -15,6 +15,25 @@
 //!   flagged `stagnated`.
 //!
 //! Elsewhere, stagnation is reported as a failure with the residual it stalled at.
+//!
+//! At the round-off floor (fine meshes, `floor > tolerance`; statics, whose problem gives
+//! the tangent's pattern, [`NewtonProblem::pattern`]) the banded LU's forward error in the
+//! smooth modes, `eps cond(K)` with `cond ~ (L/h)^4` (0.1-1 at 10^4 Hermite elements),
+//! makes each Newton step inexact and the iteration linear (12 iterations at 10^4 3D
+//! elements, none converging at 2*10^4). Two remedies ([`FloorAcceleration`], measured by
+//! `examples/newton_floor.rs`):
+//! - every linear solve of such a mesh is refined with the residual of the linear system
+//!   in double-double ([`refine_dd`]; an f64 residual does not help), which removes the
+//!   LU's error where refinement contracts;
+//! - once the residual is at the floor and an increment is at most 0.5 (or where plain
+//!   Newton would stop for stagnation at the floor), the iteration continues as the chord
+//!   iteration (the factors of the tangent at that state, residual-only assemblies)
+//!   accelerated by Anderson mixing (type II, Walker & Ni 2011, window 3), until the next
+//!   correction is at most `1e-8 |q|`; that correction is taken as the last iteration (so
+//!   the criterion above keeps its meaning: the last increment is at most 1e-8). Counted in
+//!   `iterations` and in `accelerated`.
+//!
+//! Coarse meshes (floor below the tolerance) and the dynamics (no pattern) are unchanged.
 
 use std::time::Instant;
 
@@ -33,6 +52,12 @@ pub trait NewtonProblem {
     /// cancellation sets, beyond the relative floor of the settings (default none).
     fn abs_floor(&self) -> f64 {
         0.0
+    }
+    /// The CSC pattern `(col_ptr, row_idx)` of the free tangent that `eval` writes into
+    /// `vals`, for the extra-precise residual of the linear system at the round-off floor
+    /// ([`FloorAcceleration`]); `None` (the default) leaves the floor to plain Newton.
+    fn pattern(&self) -> Option<(&[usize], &[usize])> {
+        None
     }
 }
 
@@ -60,6 +85,375 @@ fn h_min(d: &Discretization) -> f64 {
 pub fn roundoff_floor(d: &Discretization) -> f64 {
     let l = *d.space.nodes.last().expect("nodes");
     200.0 * f64::EPSILON * (l / h_min(d)).powi(3)
+}
+
+/// How [`newton`] continues once the residual is at its round-off floor (see the module
+/// doc): Anderson acceleration (type II, Walker & Ni 2011) of the fixed-point map
+/// `g(x) = x + dx(x)`, `dx = -K~^-1 R(x)`, with the factors of the floor's tangent reused
+/// (`chord`) or a new tangent at each iterate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FloorAcceleration {
+    /// Anderson window `m` (number of differences kept); 0: no Anderson mixing (the chord or
+    /// Newton map alone; with `refine` also 0, plain Newton at the floor as before).
+    pub window: usize,
+    /// Reuse the factors of the tangent at the first state at the floor (chord map: residual-
+    /// only assemblies and back substitutions), else assemble and factorise at each iterate.
+    pub chord: bool,
+    /// The relative increment `|dq|/|q|` that ends a step at the floor (1e-8; smaller for
+    /// reference solutions).
+    pub increment_tol: f64,
+    /// The phase starts at the floor once a Newton increment is at most this (the chord's
+    /// tangent is then close enough to the solution's; 0.5, measured against 0.1, 1e-2 and
+    /// the first iterate at the floor), or where plain Newton would stop for stagnation.
+    pub start_increment: f64,
+    /// Refinements of each linear solve with the residual `b - K~ dx` of the linear system
+    /// in double-double ([`refine_dd`]; 2, measured against 1, 3 and 4), in the floor phase.
+    pub refine: usize,
+    /// Also refine the Newton solves before the floor phase, from the first iteration, on
+    /// meshes whose floor exceeds the tolerance (the first step's LU error of 1e-2 at 10^4
+    /// elements otherwise costs 2-3 extra iterations).
+    pub refine_all: bool,
+}
+
+impl Default for FloorAcceleration {
+    fn default() -> Self {
+        FloorAcceleration {
+            window: 3,
+            chord: true,
+            increment_tol: 1e-8,
+            start_increment: 0.5,
+            refine: 2,
+            refine_all: true,
+        }
+    }
+}
+
+thread_local! {
+    static FLOOR_ACCELERATION: std::cell::Cell<FloorAcceleration> =
+        std::cell::Cell::new(FloorAcceleration::default());
+}
+
+/// Sets how [`newton`] iterates at the round-off floor on the calling thread (for
+/// comparisons and reference solutions; [`Problem::solve`] runs on the calling thread);
+/// returns the previous setting.
+pub fn set_floor_acceleration(a: FloorAcceleration) -> FloorAcceleration {
+    FLOOR_ACCELERATION.with(|f| f.replace(a))
+}
+
+/// The calling thread's setting of [`set_floor_acceleration`].
+pub fn floor_acceleration() -> FloorAcceleration {
+    FLOOR_ACCELERATION.with(|f| f.get())
+}
+
+/// How the floor phase ended.
+enum FloorEnd {
+    /// Converged or failed: the report says which.
+    Done,
+    /// No progress: plain Newton continues from `x` (residual `r`, its tangent in
+    /// `sys.vals`) with this relative residual.
+    Plain(f64),
+}
+
+/// The Anderson (type II) combination of Walker & Ni (2011), eq. (2.3)-(2.4): with the
+/// differences `df_j = f_{j+1} - f_j` of the map's corrections and `dx_j = x_{j+1} - x_j`
+/// of the iterates, `gamma = argmin |f - DF gamma|_2` and the step
+/// `s = f - (DX + DF) gamma`. The least-squares problem is solved by modified Gram-Schmidt
+/// (twice, for orthogonality); the oldest differences are dropped while `R` is ill-
+/// conditioned (`cond > 1e8`, Walker & Ni section 4). `None` when no difference is left (the
+/// plain step).
+fn anderson_step(
+    f: &[f64],
+    dfs: &mut std::collections::VecDeque<Vec<f64>>,
+    dxs: &mut std::collections::VecDeque<Vec<f64>>,
+) -> Option<Vec<f64>> {
+    while !dfs.is_empty() {
+        let m = dfs.len();
+        let mut q: Vec<Vec<f64>> = Vec::with_capacity(m);
+        let mut rr = vec![vec![0.0; m]; m];
+        let mut ok = true;
+        for j in 0..m {
+            let mut v = dfs[j].clone();
+            let vn0 = norm(&v);
+            for _pass in 0..2 {
+                for (i, qi) in q.iter().enumerate() {
+                    let c: f64 = qi.iter().zip(&v).map(|(a, b)| a * b).sum();
+                    rr[i][j] += c;
+                    v.iter_mut().zip(qi).for_each(|(a, b)| *a -= c * b);
+                }
+            }
+            let vn = norm(&v);
+            if !(vn > 1e-8 * vn0) || !vn.is_finite() {
+                ok = false;
+                break;
+            }
+            rr[j][j] = vn;
+            v.iter_mut().for_each(|a| *a /= vn);
+            q.push(v);
+        }
+        let (dmax, dmin) = (0..q.len()).fold((0.0f64, f64::INFINITY), |(a, b), i| {
+            (a.max(rr[i][i]), b.min(rr[i][i]))
+        });
+        if !ok || dmax > 1e8 * dmin {
+            dfs.pop_front();
+            dxs.pop_front();
+            continue;
+        }
+        // gamma = R^-1 Q^T f.
+        let mut g: Vec<f64> = q
+            .iter()
+            .map(|qi| qi.iter().zip(f).map(|(a, b)| a * b).sum())
+            .collect();
+        for i in (0..m).rev() {
+            for j in i + 1..m {
+                g[i] -= rr[i][j] * g[j];
+            }
+            g[i] /= rr[i][i];
+        }
+        let mut st = f.to_vec();
+        for j in 0..m {
+            for ((a, dx), df) in st.iter_mut().zip(&dxs[j]).zip(&dfs[j]) {
+                *a -= g[j] * (dx + df);
+            }
+        }
+        if st.iter().all(|v| v.is_finite()) {
+            return Some(st);
+        }
+        dfs.clear();
+        dxs.clear();
+    }
+    None
+}
+
+/// `a + b = s + e` exactly (Knuth's TwoSum).
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `b - A x` for the CSC matrix `(col_ptr, row_idx, vals)`, accumulated per row in double-
+/// double (TwoSum, and TwoProduct by `mul_add`; Ogita, Rump & Oishi 2005), rounded to f64.
+fn residual_dd(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    vals: &[f64],
+    b: &[f64],
+    x: &[f64],
+) -> Vec<f64> {
+    let mut hi = b.to_vec();
+    let mut lo = vec![0.0; b.len()];
+    for (c, &xc) in x.iter().enumerate() {
+        for p in col_ptr[c]..col_ptr[c + 1] {
+            let i = row_idx[p];
+            let pr = -vals[p] * xc;
+            let e = (-vals[p]).mul_add(xc, -pr);
+            let (s, t) = two_sum(hi[i], pr);
+            hi[i] = s;
+            lo[i] += t + e;
+        }
+    }
+    hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
+}
+
+/// Iterative refinement of `K~ dx = b` (the factors of the last solve of `sys`) with the
+/// residual of the linear system in double-double ([`residual_dd`]): at the round-off floor
+/// the banded LU's forward error in the smooth modes (`eps cond`, cond ~ (L/h)^4) makes each
+/// Newton step inexact, and refinement with an f64 residual cannot remove it (its residual
+/// carries the same error); with the extra-precise residual it converges to the solution of
+/// the assembled system (mixed-precision refinement, Wilkinson; Higham, Accuracy and
+/// Stability, ch. 12). Safeguard: a correction that does not halve (or exceeds half of
+/// `dx`) is not applied and ends the refinement.
+fn refine_dd(
+    sys: &mut SparseSystem,
+    pattern: (&[usize], &[usize]),
+    b: &[f64],
+    dx: &mut [f64],
+    steps: usize,
+    t: &mut (f64, f64),
+) {
+    let tl = Instant::now();
+    let mut last = 0.5 * norm(dx);
+    for _ in 0..steps {
+        let mut c = residual_dd(pattern.0, pattern.1, &sys.vals, b, dx);
+        if sys.solve_again(&mut c).is_err() {
+            break;
+        }
+        let cn = norm(&c);
+        if !(cn <= 0.5 * last) {
+            break;
+        }
+        last = cn;
+        dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
+    }
+    t.1 += tl.elapsed().as_secs_f64();
+}
+
+/// The iteration at the round-off floor ([`FloorAcceleration`]): from `x` at the floor
+/// (residual `r`, its tangent in `sys.vals`; `first`: its correction already solved with
+/// those factors), Anderson-accelerated chord (or Newton) steps until the next correction
+/// `|f|/|x| <= increment_tol`, which is then taken (one more iteration, residual-only).
+/// Safeguards: the plain step when the least-squares problem is ill-conditioned; the
+/// history is restarted when a step does not decrease the correction; after 3 iterations
+/// without halving the smallest correction, plain Newton takes over.
+#[allow(clippy::too_many_arguments)]
+fn floor_phase(
+    sys: &mut SparseSystem,
+    prob: &mut dyn NewtonProblem,
+    x: &mut Vec<f64>,
+    r: &mut Vec<f64>,
+    first: Option<Vec<f64>>,
+    scale0: f64,
+    bound: f64,
+    max_iter: usize,
+    acc: FloorAcceleration,
+    t: &mut (f64, f64),
+    rep: &mut StepReport,
+) -> FloorEnd {
+    let n = x.len();
+    let mut f = match first {
+        Some(mut d) => {
+            if let Some(pat) = prob.pattern() {
+                let b: Vec<f64> = r.iter().map(|v| -v).collect();
+                refine_dd(sys, pat, &b, &mut d, acc.refine, t);
+            }
+            d
+        }
+        None => {
+            let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
+            let tl = Instant::now();
+            let solved = sys.solve(&mut d);
+            t.1 += tl.elapsed().as_secs_f64();
+            if let Err(e) = solved {
+                rep.failure = Some(e.to_string());
+                return FloorEnd::Done;
+            }
+            if let Some(pat) = prob.pattern() {
+                let b: Vec<f64> = r.iter().map(|v| -v).collect();
+                refine_dd(sys, pat, &b, &mut d, acc.refine, t);
+            }
+            d
+        }
+    };
+    let mut dfs: std::collections::VecDeque<Vec<f64>> = Default::default();
+    let mut dxs: std::collections::VecDeque<Vec<f64>> = Default::default();
+    let mut xt = vec![0.0; n];
+    let mut rt = vec![0.0; n];
+    let mut best = f64::INFINITY;
+    let mut since_best = 0usize;
+    // `last`: the final correction is taken without a new solve.
+    let mut last = false;
+    while rep.iterations < max_iter {
+        let xnorm = norm(x).max(1e-300);
+        let fnorm = norm(&f);
+        if fnorm / xnorm <= acc.increment_tol {
+            last = true;
+        }
+        let step = if last || acc.window == 0 {
+            None
+        } else {
+            anderson_step(&f, &mut dfs, &mut dxs)
+        };
+        let combined = step.is_some();
+        let s = step.unwrap_or_else(|| f.clone());
+        for i in 0..n {
+            xt[i] = x[i] + s[i];
+        }
+        let ta = Instant::now();
+        let tangent = !acc.chord && !last;
+        if tangent {
+            sys.clear();
+        }
+        let res = if tangent {
+            prob.eval(&xt, &mut rt, Some(&mut sys.vals))
+        } else {
+            prob.eval(&xt, &mut rt, None)
+        };
+        t.0 += ta.elapsed().as_secs_f64();
+        let sc = match res {
+            Ok(sc) => sc,
+            Err(e) => {
+                rep.failure = Some(format!("at the round-off floor: {e}"));
+                return FloorEnd::Done;
+            }
+        };
+        let rel = norm(&rt) / sc.max(scale0);
+        if !rel.is_finite() {
+            rep.failure = Some("non-finite residual at the round-off floor".into());
+            return FloorEnd::Done;
+        }
+        std::mem::swap(x, &mut xt);
+        std::mem::swap(r, &mut rt);
+        rep.iterations += 1;
+        rep.accelerated += 1;
+        rep.increments
+            .push(norm(&s) / xnorm.max(norm(x)).max(1e-300));
+        rep.residuals.push(rel);
+        if last {
+            if rel <= bound {
+                rep.converged = true;
+                return FloorEnd::Done;
+            }
+            break;
+        }
+        if rel > 10.0 * bound {
+            break;
+        }
+        let mut fnew: Vec<f64> = r.iter().map(|v| -v).collect();
+        let tl = Instant::now();
+        let solved = if acc.chord {
+            sys.solve_again(&mut fnew)
+        } else {
+            sys.solve(&mut fnew)
+        };
+        t.1 += tl.elapsed().as_secs_f64();
+        if let Err(e) = solved {
+            rep.failure = Some(e.to_string());
+            return FloorEnd::Done;
+        }
+        if let Some(pat) = prob.pattern() {
+            let b: Vec<f64> = r.iter().map(|v| -v).collect();
+            refine_dd(sys, pat, &b, &mut fnew, acc.refine, t);
+        }
+        let fnew_norm = norm(&fnew);
+        if fnew_norm >= fnorm && combined {
+            // The combined step did not decrease the correction: restart the history.
+            dfs.clear();
+            dxs.clear();
+        } else {
+            dfs.push_back(fnew.iter().zip(&f).map(|(a, b)| a - b).collect());
+            dxs.push_back(s);
+            while dfs.len() > acc.window {
+                dfs.pop_front();
+                dxs.pop_front();
+            }
+        }
+        if fnew_norm <= 0.5 * best {
+            best = fnew_norm;
+            since_best = 0;
+        } else {
+            since_best += 1;
+            if since_best >= 3 {
+                break;
+            }
+        }
+        f = fnew;
+    }
+    if rep.iterations >= max_iter {
+        rep.failure = Some(format!("{max_iter} iterations without convergence"));
+        return FloorEnd::Done;
+    }
+    // Plain Newton from here: the tangent at the current state.
+    let ta = Instant::now();
+    sys.clear();
+    let res = prob.eval(x, r, Some(&mut sys.vals));
+    t.0 += ta.elapsed().as_secs_f64();
+    match res {
+        Ok(sc) => FloorEnd::Plain(norm(r) / sc.max(scale0)),
+        Err(e) => {
+            rep.failure = Some(format!("at the round-off floor: {e}"));
+            FloorEnd::Done
+        }
+    }
 }
 
 /// Runs Newton from `x`; on success `x` holds the solution. Time spent is added to `t`.
@@ -99,7 +493,9 @@ pub fn newton(
     let mut dx = vec![0.0; n];
     let mut full_steps = 0usize;
     let mut next_dx: Option<Vec<f64>> = None;
-    for _it in 0..set.max_iter {
+    let accel = floor_acceleration();
+    let mut phases = 0usize;
+    while rep.iterations < set.max_iter {
         if rel <= set.tol {
             rep.converged = true;
             return rep;
@@ -120,6 +516,12 @@ pub fn newton(
             if let Err(e) = solved {
                 rep.failure = Some(e.to_string());
                 return rep;
+            }
+            if accel.refine_all && set.floor > set.tol && accel.refine > 0 {
+                if let Some(pat) = prob.pattern() {
+                    let b: Vec<f64> = r.iter().map(|v| -v).collect();
+                    refine_dd(sys, pat, &b, &mut dx, accel.refine, t);
+                }
             }
         }
         let dxnorm = norm(&dx);
@@ -233,6 +635,40 @@ pub fn newton(
         if rel <= set.tol || (rel <= bound && inc <= 1e-8) {
             rep.converged = true;
             return rep;
+        }
+        // The floor phase starts once the increment is small enough for the chord's tangent,
+        // or where plain Newton would stop for stagnation at the floor (2e4 elements).
+        let ni = rep.increments.len();
+        let stalled = ni >= 3 && inc > 0.5 * rep.increments[ni - 3] && inc > 1e-6;
+        if rel <= bound
+            && set.floor > set.tol
+            && (accel.window > 0 || accel.refine > 0)
+            && prob.pattern().is_some()
+            && phases < 2
+            && (inc <= accel.start_increment || stalled)
+        {
+            phases += 1;
+            match floor_phase(
+                sys,
+                prob,
+                x,
+                &mut r,
+                next_dx.take(),
+                scale0,
+                bound,
+                set.max_iter,
+                accel,
+                t,
+                &mut rep,
+            ) {
+                FloorEnd::Done => return rep,
+                FloorEnd::Plain(relf) => {
+                    // Back to plain Newton from the phase's last state (its tangent assembled).
+                    rel = relf;
+                    full_steps = 0;
+                    continue;
+                }
+            }
         }
         let k = rep.residuals.len();
         let ni = rep.increments.len();
@@ -388,6 +824,9 @@ impl NewtonProblem for Statics<'_> {
     }
     fn abs_floor(&self) -> f64 {
         self.d.axial_roundoff()
+    }
+    fn pattern(&self) -> Option<(&[usize], &[usize])> {
+        Some((&self.d.col_ptr, &self.d.row_idx))
     }
 }
 

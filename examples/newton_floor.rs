@@ -1,0 +1,261 @@
+//! Newton at the residual's round-off floor: iterations after the floor, total iterations,
+//! wall time of the solve and the tip's difference from a reference, for the plain Newton
+//! iteration (the previous behaviour) and the Anderson-accelerated chord iteration at the
+//! floor (Walker & Ni 2011, `enbeam::solve::newton::FloorAcceleration`).
+//!
+//! `cargo run --release --example newton_floor -- [--sweep] [elements ...]`
+//!
+//! Problems as in `examples/scaling.rs` (steel cantilever, enhanced theory, one load step,
+//! tolerance 1e-8), 3D and planar, default 1000, 5000, 10000 and 20000 elements, then the
+//! default scene (20 elements, tolerance 1e-10, 2 load steps). The reference tip is the plain
+//! iteration run to `|dq|/|q| <= 1e-11`; the floor's precision is the tip's difference
+//! between the banded and faer's sparse LU (both accelerated). `--sweep` adds the windows
+//! m = 1..5 of the chord map and the Newton map (a new tangent at each iterate).
+
+use std::time::Instant;
+
+use enbeam::assembly::force_sparse_lu;
+use enbeam::scene::Scene;
+use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
+use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, Theory};
+
+/// One run: the solution and its wall time.
+fn run(p: &Problem, acc: FloorAcceleration, sparse: bool) -> enbeam::Result<(Solution, f64)> {
+    let before = set_floor_acceleration(acc);
+    let lu_before = force_sparse_lu(sparse);
+    let t0 = Instant::now();
+    let sol = p.solve();
+    let dt = t0.elapsed().as_secs_f64();
+    force_sparse_lu(lu_before);
+    set_floor_acceleration(before);
+    Ok((sol?, dt))
+}
+
+/// `|tip_a - tip_b| / |tip_b|` over `[u, v, w, gamma]`.
+fn tip_diff(a: &Solution, b: &Solution) -> f64 {
+    let (ta, tb) = (a.tip(), b.tip());
+    let d: f64 = ta.iter().zip(&tb).map(|(x, y)| (x - y).powi(2)).sum();
+    let s: f64 = tb.iter().map(|y| y * y).sum();
+    (d / s.max(1e-300)).sqrt()
+}
+
+/// Iterations after the first one whose relative residual is at most `max(tol, floor)`
+/// (summed over the load steps; steps that never reach it count 0).
+fn after_floor(sol: &Solution, tol: f64) -> usize {
+    let bound = tol.max(roundoff_floor(&sol.disc));
+    sol.steps
+        .iter()
+        .filter(|s| s.converged)
+        .map(
+            |s| match (1..s.residuals.len()).find(|&i| s.residuals[i] <= bound) {
+                Some(i) => s.iterations - i,
+                None => 0,
+            },
+        )
+        .sum()
+}
+
+fn cantilever(n: usize, three_d: bool) -> Problem {
+    let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
+    let mut p = Problem::new(1.0, sec)
+        .elements(n)
+        .theory(Theory::Enhanced)
+        .clamp(End::Start)
+        .tip_force([0.0, -200.0, if three_d { -100.0 } else { 0.0 }])
+        .analysis(Analysis::Static {
+            steps: 1,
+            tolerance: 1e-8,
+            max_iterations: 60,
+        });
+    if three_d {
+        p = p.fields(FieldsChoice::ThreeD).tip_moment([50.0, 0.0, 0.0]);
+    }
+    p
+}
+
+fn main() -> enbeam::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let sweep = args.iter().any(|a| a == "--sweep");
+    let mut ns: Vec<usize> = args.iter().filter_map(|a| a.parse().ok()).collect();
+    if ns.is_empty() {
+        ns = vec![1000, 5000, 10_000, 20_000];
+    }
+    // The previous behaviour: plain Newton at the floor, no refinement.
+    let plain = FloorAcceleration {
+        window: 0,
+        refine: 0,
+        ..FloorAcceleration::default()
+    };
+    let d = FloorAcceleration::default();
+    let reference = FloorAcceleration {
+        increment_tol: 1e-11,
+        ..d
+    };
+    let v = |name: &str, acc: FloorAcceleration, sparse: bool| (name.to_string(), acc, sparse);
+    let mut variants = vec![
+        v("new (default)", d, false),
+        v("new, sparse LU", d, true),
+        v("plain, sparse LU", plain, true),
+    ];
+    if sweep {
+        variants.extend([
+            v(
+                "dd refinement only (no Anderson)",
+                FloorAcceleration { window: 0, ..d },
+                false,
+            ),
+            v(
+                "dd refinement, Newton map + Anderson m=3",
+                FloorAcceleration { chord: false, ..d },
+                false,
+            ),
+            v(
+                "dd refinement, Newton map, no Anderson",
+                FloorAcceleration {
+                    window: 0,
+                    chord: false,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "dd refinement, chord + Anderson m=1",
+                FloorAcceleration { window: 1, ..d },
+                false,
+            ),
+            v(
+                "dd refinement, chord + Anderson m=5",
+                FloorAcceleration { window: 5, ..d },
+                false,
+            ),
+            v(
+                "new, start at the first floor iterate",
+                FloorAcceleration {
+                    start_increment: f64::INFINITY,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "new, start at inc <= 0.5",
+                FloorAcceleration {
+                    start_increment: 0.5,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "new, window 5, start at the first floor iterate",
+                FloorAcceleration {
+                    start_increment: f64::INFINITY,
+                    window: 5,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "dd refinement x1",
+                FloorAcceleration { refine: 1, ..d },
+                false,
+            ),
+            v(
+                "dd refinement x4",
+                FloorAcceleration { refine: 4, ..d },
+                false,
+            ),
+            v(
+                "dd refinement at the floor phase only",
+                FloorAcceleration {
+                    refine_all: false,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "Anderson m=3 chord only (no refinement)",
+                FloorAcceleration { refine: 0, ..d },
+                false,
+            ),
+            v(
+                "Anderson m=3 Newton map only (no refinement)",
+                FloorAcceleration {
+                    refine: 0,
+                    chord: false,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "Anderson m=3 chord only, from the first floor iterate",
+                FloorAcceleration {
+                    refine: 0,
+                    start_increment: f64::INFINITY,
+                    ..d
+                },
+                false,
+            ),
+        ]);
+    }
+    println!("| case | elements | floor | variant | converged | iterations after floor | total iterations | accelerated | solve [s] | tip vs reference | tip vs plain | increments |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for three_d in [true, false] {
+        for &n in &ns {
+            let p = cantilever(n, three_d);
+            let case = if three_d { "3D" } else { "planar" };
+            let (rsol, rt) = run(&p, reference, false)?;
+            let (psol, pt) = run(&p, plain, false)?;
+            let fl = roundoff_floor(&rsol.disc);
+            let row = |name: &str, sol: &Solution, dt: f64| {
+                println!(
+                    "| {case} | {n} | {fl:.1e} | {name} | {} | {} | {} | {} | {dt:.3} | {:.1e} | {:.1e} | {} |",
+                    sol.converged,
+                    after_floor(sol, 1e-8),
+                    sol.newton_iterations(),
+                    sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
+                    tip_diff(sol, &rsol),
+                    tip_diff(sol, &psol),
+                    incs(sol)
+                )
+            };
+            row("reference: new to |dq|/|q| <= 1e-11", &rsol, rt);
+            row("plain (previous)", &psol, pt);
+            for (name, acc, sparse) in &variants {
+                let (sol, dt) = run(&p, *acc, *sparse)?;
+                row(name, &sol, dt);
+            }
+        }
+    }
+    // The default scene (20 elements): unchanged.
+    let text = include_str!("../scenes/default.toml");
+    let p = Scene::parse(text)?.problem;
+    let (a, at) = run(&p, plain, false)?;
+    let (b, bt) = run(&p, d, false)?;
+    let fl = roundoff_floor(&b.disc);
+    for (name, sol, dt) in [("plain (previous)", &a, at), ("new (default)", &b, bt)] {
+        println!(
+            "| default scene | 20 | {fl:.1e} | {name} | {} | {} | {} | {} | {dt:.4} | - | {:.1e} | {} |",
+            sol.converged,
+            after_floor(sol, 1e-10),
+            sol.newton_iterations(),
+            sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
+            tip_diff(sol, &a),
+            incs(sol)
+        );
+    }
+    Ok(())
+}
+
+/// The increments of all steps, `;` between steps.
+fn incs(sol: &Solution) -> String {
+    sol.steps
+        .iter()
+        .map(|s| {
+            s.increments
+                .iter()
+                .map(|v| format!("{v:.1e}"))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}

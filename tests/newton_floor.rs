@@ -1,0 +1,128 @@
+//! Newton at the residual's round-off floor (`enbeam::solve::newton::FloorAcceleration`):
+//! on fine meshes the linear solves are refined with a double-double residual and the
+//! iteration at the floor is the Anderson-accelerated chord iteration (Walker & Ni 2011);
+//! coarse meshes (floor below the tolerance) are unchanged bit for bit.
+
+use enbeam::scene::Scene;
+use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
+use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, Theory};
+
+/// The previous behaviour: plain Newton at the floor, no refinement.
+fn plain() -> FloorAcceleration {
+    FloorAcceleration {
+        window: 0,
+        refine: 0,
+        ..FloorAcceleration::default()
+    }
+}
+
+fn solve_with(p: &Problem, acc: FloorAcceleration) -> Solution {
+    let before = set_floor_acceleration(acc);
+    let sol = p.solve();
+    set_floor_acceleration(before);
+    sol.expect("solves")
+}
+
+/// The cantilever of `examples/scaling.rs` (one load step, tolerance 1e-8).
+fn cantilever(n: usize, three_d: bool) -> Problem {
+    let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
+    let mut p = Problem::new(1.0, sec)
+        .elements(n)
+        .theory(Theory::Enhanced)
+        .clamp(End::Start)
+        .tip_force([0.0, -200.0, if three_d { -100.0 } else { 0.0 }])
+        .analysis(Analysis::Static {
+            steps: 1,
+            tolerance: 1e-8,
+            max_iterations: 30,
+        });
+    if three_d {
+        p = p.fields(FieldsChoice::ThreeD).tip_moment([50.0, 0.0, 0.0]);
+    }
+    p
+}
+
+fn tip_diff(a: &Solution, b: &Solution) -> f64 {
+    let (ta, tb) = (a.tip(), b.tip());
+    let d: f64 = ta.iter().zip(&tb).map(|(x, y)| (x - y).powi(2)).sum();
+    let s: f64 = tb.iter().map(|y| y * y).sum();
+    (d / s).sqrt()
+}
+
+/// Iterations after the first whose relative residual is at most `max(tol, floor)`.
+fn after_floor(sol: &Solution, tol: f64) -> usize {
+    let bound = tol.max(roundoff_floor(&sol.disc));
+    sol.steps
+        .iter()
+        .map(
+            |s| match (1..s.residuals.len()).find(|&i| s.residuals[i] <= bound) {
+                Some(i) => s.iterations - i,
+                None => 0,
+            },
+        )
+        .sum()
+}
+
+/// 10^4 Hermite elements (floor 4.4e-2): measured (examples/newton_floor.rs) 3D 6
+/// iterations (5 after the floor) against 12 (11) before, planar 4 (3) against 9 (8); the
+/// bounds leave one iteration of margin. The tips: the plain iteration's and the new one's
+/// differ from the reference (the new iteration to |dq|/|q| <= 1e-11) by 2e-9 / 6e-11 in
+/// 3D and 4e-10 / 3e-11 planar, at the floor's precision (the plain iteration's tip with the
+/// banded against faer's sparse LU: 2e-9 in 3D); the bound 1e-8 is a few times that.
+#[test]
+fn fine_meshes_converge_in_few_iterations_at_the_floor() {
+    for (three_d, max_total, max_after) in [(true, 7, 6), (false, 5, 4)] {
+        let p = cantilever(10_000, three_d);
+        let new = solve_with(&p, FloorAcceleration::default());
+        let old = solve_with(&p, plain());
+        let reference = solve_with(
+            &p,
+            FloorAcceleration {
+                increment_tol: 1e-11,
+                ..FloorAcceleration::default()
+            },
+        );
+        assert!(new.converged && old.converged && reference.converged);
+        let (its, after) = (new.newton_iterations(), after_floor(&new, 1e-8));
+        assert!(
+            its <= max_total && after <= max_after,
+            "3D {three_d}: {its} iterations, {after} after the floor: {:?}",
+            new.steps[0].increments
+        );
+        assert!(its < old.newton_iterations());
+        assert!(new.steps[0].accelerated >= 1);
+        let (dn, dp) = (tip_diff(&new, &reference), tip_diff(&old, &reference));
+        assert!(
+            dn <= 1e-8 && dp <= 1e-8,
+            "3D {three_d}: tips {dn:e}, {dp:e}"
+        );
+    }
+}
+
+/// Below the floor (20 elements, tolerance 1e-8 above the floor 3.5e-10) nothing changes:
+/// the same iterations and the same tip bit for bit.
+#[test]
+fn coarse_meshes_are_unchanged() {
+    for three_d in [true, false] {
+        let p = cantilever(20, three_d);
+        let new = solve_with(&p, FloorAcceleration::default());
+        let old = solve_with(&p, plain());
+        assert_eq!(new.newton_iterations(), old.newton_iterations());
+        assert_eq!(new.tip(), old.tip());
+        assert_eq!(new.steps[0].accelerated, 0);
+    }
+}
+
+/// The default scene (20 elements, tolerance 1e-10 below the floor 3.5e-10, so the
+/// refinement is active): the same iterations, the tip to 1e-14 (measured 8e-17).
+#[test]
+fn default_scene_is_unchanged() {
+    let text = include_str!("../scenes/default.toml");
+    let p = Scene::parse(text).expect("default scene").problem;
+    let new = solve_with(&p, FloorAcceleration::default());
+    let old = solve_with(&p, plain());
+    assert!(new.converged);
+    assert_eq!(new.newton_iterations(), old.newton_iterations());
+    let d = tip_diff(&new, &old);
+    assert!(d <= 1e-14, "{d:e}");
+}
