@@ -182,7 +182,7 @@ fn anderson_step(
                 }
             }
             let vn = norm(&v);
-            if !(vn > 1e-8 * vn0) || !vn.is_finite() {
+            if vn.is_nan() || vn <= 1e-8 * vn0 || !vn.is_finite() {
                 ok = false;
                 break;
             }
@@ -279,7 +279,7 @@ fn refine_dd(
             break;
         }
         let cn = norm(&c);
-        if !(cn <= 0.5 * last) {
+        if cn.is_nan() || cn > 0.5 * last {
             break;
         }
         last = cn;
