@@ -115,6 +115,16 @@ pub struct FloorAcceleration {
     pub refine_all: bool,
 }
 
+/// `refine_all` refines the Newton solves before the floor phase only on meshes whose floor
+/// exceeds this (uniform Hermite: above ~2800 elements). The LU's forward error in the
+/// smooth modes grows like `(L/h)^4`: about 1e-2 at 10^4 elements (floor 4.4e-2), 6e-5 at
+/// 2800 (floor 1e-3), below which the error left by a step is already under what two Newton
+/// iterations remove, and the refinements only cost time: measured with
+/// `examples/newton_floor.rs`, 1000 elements (floor 4.4e-5) 0.022 -> 0.027 s, the default
+/// scene's 20 (floor 3.6e-10, above its tolerance 1e-10) 87 -> 230 us of linear solves per
+/// solve, with the same iterations and tips.
+pub const REFINE_ALL_FLOOR: f64 = 1e-3;
+
 impl Default for FloorAcceleration {
     fn default() -> Self {
         FloorAcceleration {
@@ -517,7 +527,7 @@ pub fn newton(
                 rep.failure = Some(e.to_string());
                 return rep;
             }
-            if accel.refine_all && set.floor > set.tol && accel.refine > 0 {
+            if accel.refine_all && set.floor > set.tol.max(REFINE_ALL_FLOOR) && accel.refine > 0 {
                 if let Some(pat) = prob.pattern() {
                     let b: Vec<f64> = r.iter().map(|v| -v).collect();
                     refine_dd(sys, pat, &b, &mut dx, accel.refine, t);
