@@ -9,6 +9,7 @@ use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
+use crate::block_tridiagonal::{BlockTridiagonalLu, Breakdown};
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
 use crate::element_loop::{
     fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
@@ -905,6 +906,7 @@ pub const BAND_STORAGE_RATIO: usize = 4;
 
 thread_local! {
     static FORCE_SPARSE_LU: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static FORCE_BANDED_LU: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// Makes every [`SparseSystem::new`] on the calling thread use faer's sparse LU (`true`) or
@@ -915,43 +917,241 @@ pub fn force_sparse_lu(on: bool) -> bool {
     FORCE_SPARSE_LU.with(|f| f.replace(on))
 }
 
-/// The free x free sparse matrix and its LU, equilibrated. Banded LU with partial pivoting
-/// ([`crate::banded`], storage reused across factorisations) when the pattern's band is
-/// narrow (always for the 1D meshes), else faer's sparse LU with its `SymbolicLu` computed
-/// once and reused.
+/// Makes every [`SparseSystem::new`] on the calling thread use the plain banded LU (`true`)
+/// where it would use the block-tridiagonal LU (`false`, the default); returns the previous
+/// setting. [`force_sparse_lu`] takes precedence. For tests and benchmarks that compare the
+/// two paths.
+pub fn force_banded_lu(on: bool) -> bool {
+    FORCE_BANDED_LU.with(|f| f.replace(on))
+}
+
+/// The block-tridiagonal LU of one block size.
+enum BlockLu {
+    /// Planar Hermite (`nf = 2`).
+    B4(BlockTridiagonalLu<4>),
+    /// 3D Hermite (`nf = 4`).
+    B8(BlockTridiagonalLu<8>),
+}
+
+/// The block-tridiagonal path of [`SparseSystem`]: the LU in the padded numbering (block
+/// row `i` = global dofs `i B .. (i + 1) B`, fixed dofs identity rows and columns).
+struct BlockPath {
+    lu: BlockLu,
+    /// Global (= padded) index of each free index.
+    global_of: Vec<usize>,
+    /// Positions of the fixed dofs' diagonal entries (set to 1 on a reset).
+    fixed_diag: Vec<usize>,
+    /// Positions of free x free entries of the block pattern outside the CSC pattern (zeroed
+    /// at every load; none for Hermite meshes).
+    uncovered: Vec<usize>,
+    /// Right-hand side / solution in the padded numbering.
+    padded: Vec<f64>,
+    /// The storage must be reset (zero, identity at the fixed dofs) before the next load: a
+    /// failed factorisation leaves values at positions that loads do not overwrite.
+    reset: bool,
+}
+
+impl BlockPath {
+    /// The block path for `d`, or `None` if `d` is not Hermite with `nf` 2 or 4 or its free
+    /// pattern leaves the block-tridiagonal pattern of blocks `2 nf`.
+    fn new(d: &Discretization) -> Option<BlockPath> {
+        if d.space.kind != BasisKind::Hermite || !(d.nf == 2 || d.nf == 4) {
+            return None;
+        }
+        let b = 2 * d.nf;
+        if d.ndof % b != 0 || d.global_of.iter().any(|&g| g >= d.ndof) {
+            return None;
+        }
+        let nb = d.ndof / b;
+        let mut lu = if b == 4 {
+            BlockLu::B4(BlockTridiagonalLu::new(nb))
+        } else {
+            BlockLu::B8(BlockTridiagonalLu::new(nb))
+        };
+        let n = d.nfree();
+        let len = 3 * nb * b * b;
+        let mut covered = vec![false; len];
+        for c in 0..n {
+            for &r in &d.row_idx[d.col_ptr[c]..d.col_ptr[c + 1]] {
+                match lu.index(d.global_of[r], d.global_of[c]) {
+                    Some(k) => covered[k] = true,
+                    None => return None,
+                }
+            }
+        }
+        let free = |g: usize| d.free_of[g] != usize::MAX;
+        let uncovered = (0..len)
+            .filter(|&k| !covered[k])
+            .filter(|&k| lu.entry_of(k).is_some_and(|(r, c)| free(r) && free(c)))
+            .collect();
+        let fixed_diag = (0..d.ndof)
+            .filter(|&g| !free(g))
+            .filter_map(|g| lu.index(g, g))
+            .collect();
+        lu.clear();
+        let mut bp = BlockPath {
+            lu,
+            global_of: d.global_of.clone(),
+            fixed_diag,
+            uncovered,
+            padded: vec![0.0; d.ndof],
+            reset: true,
+        };
+        bp.reset_storage();
+        Some(bp)
+    }
+
+    /// Zero everywhere, 1 on the fixed dofs' diagonal.
+    fn reset_storage(&mut self) {
+        let v = self.lu.values_mut();
+        v.iter_mut().for_each(|x| *x = 0.0);
+        for &k in &self.fixed_diag {
+            v[k] = 1.0;
+        }
+        self.reset = false;
+    }
+}
+
+impl BlockLu {
+    fn index(&self, row: usize, col: usize) -> Option<usize> {
+        match self {
+            BlockLu::B4(lu) => lu.index(row, col),
+            BlockLu::B8(lu) => lu.index(row, col),
+        }
+    }
+
+    fn entry_of(&self, k: usize) -> Option<(usize, usize)> {
+        match self {
+            BlockLu::B4(lu) => lu.entry_of(k),
+            BlockLu::B8(lu) => lu.entry_of(k),
+        }
+    }
+
+    fn values_mut(&mut self) -> &mut [f64] {
+        match self {
+            BlockLu::B4(lu) => lu.values_mut(),
+            BlockLu::B8(lu) => lu.values_mut(),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.values_mut().iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    fn factor(&mut self) -> std::result::Result<(), Breakdown> {
+        match self {
+            BlockLu::B4(lu) => lu.factor(),
+            BlockLu::B8(lu) => lu.factor(),
+        }
+    }
+
+    fn solve(&self, b: &mut [f64]) {
+        match self {
+            BlockLu::B4(lu) => lu.solve(b),
+            BlockLu::B8(lu) => lu.solve(b),
+        }
+    }
+
+    fn growth(&self) -> f64 {
+        match self {
+            BlockLu::B4(lu) => lu.growth(),
+            BlockLu::B8(lu) => lu.growth(),
+        }
+    }
+}
+
+/// Loads `D A D` from the CSC values into the blocks (one pass; `diag` = `D`).
+#[inline(always)]
+fn load_blocks<const B: usize>(
+    values: &mut [f64],
+    col_ptr: &[usize],
+    first_row: &[usize],
+    global_of: &[usize],
+    vals: &[f64],
+    diag: &[f64],
+) {
+    for (c, &gc) in global_of.iter().enumerate() {
+        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
+        let (r0, dc) = (first_row[c], diag[c]);
+        let rows = r0..r0 + (p1 - p0);
+        for ((v, &dr), &gr) in vals[p0..p1]
+            .iter()
+            .zip(&diag[rows.clone()])
+            .zip(&global_of[rows])
+        {
+            if let Some(k) = BlockTridiagonalLu::<B>::position(gr, gc) {
+                values[k] = dr * v * dc;
+            }
+        }
+    }
+}
+
+/// Which factors [`SparseSystem::solve_again`] can reuse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Factors {
+    /// None (not factorised yet, or the last factorisation failed).
+    None,
+    /// The block-tridiagonal LU's.
+    Block,
+    /// The banded LU's.
+    Banded,
+}
+
+/// The free x free sparse matrix and its LU, equilibrated. Three paths, chosen at
+/// construction: the block-tridiagonal LU ([`crate::block_tridiagonal`]) for Hermite meshes
+/// (`nf` 2 or 4, free pattern inside the block-tridiagonal pattern of blocks `2 nf`), with the
+/// banded LU as fallback when the block LU breaks down (indefinite tangents); the banded LU
+/// with partial pivoting ([`crate::banded`]) when the pattern's band is narrow (the other 1D
+/// meshes); else faer's sparse LU with its `SymbolicLu` computed once and reused. Storage is
+/// reused across factorisations.
 pub struct SparseSystem {
     sym: SymbolicSparseColMat<usize>,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     first_row: Vec<usize>,
+    /// Last row of each column (the banded LU's profile with `first_row`).
+    last_row: Vec<usize>,
     scaled: Vec<f64>,
     diag: Vec<f64>,
     lu_sym: Option<SymbolicLu<usize>>,
     band: Option<BandedLu>,
+    block: Option<BlockPath>,
+    factors: Factors,
     /// Values on the pattern.
     pub vals: Vec<f64>,
-    /// Number of numeric factorisations so far.
+    /// Number of numeric factorisations so far (a block LU that broke down and the banded LU
+    /// that replaced it count once).
     pub factorizations: usize,
+    /// Number of block-tridiagonal factorisations that broke down (or gave a non-finite
+    /// solution) and were replaced by the banded LU.
+    pub block_fallbacks: usize,
 }
 
 impl SparseSystem {
-    /// The system for a discretisation's pattern (values zero): banded LU if its storage is
-    /// at most [`BAND_STORAGE_RATIO`] times the non-zeros (and [`force_sparse_lu`] is off on
-    /// this thread), faer's sparse LU otherwise.
+    /// The system for a discretisation's pattern (values zero): faer's sparse LU if
+    /// [`force_sparse_lu`] is on on this thread; else the block-tridiagonal LU if the
+    /// discretisation qualifies (Hermite, `nf` 2 or 4, free pattern block tridiagonal) and
+    /// [`force_banded_lu`] is off; else the banded LU if its storage is at most
+    /// [`BAND_STORAGE_RATIO`] times the non-zeros; faer's sparse LU otherwise.
     pub fn new(d: &Discretization) -> Result<SparseSystem> {
         let mut s = SparseSystem::with_sparse_lu(d)?;
         if FORCE_SPARSE_LU.with(|f| f.get()) {
             return Ok(s);
         }
-        let n = d.nfree();
-        let last: Vec<usize> = (0..n)
-            .map(|c| (d.first_row[c] + (d.col_ptr[c + 1] - d.col_ptr[c])).saturating_sub(1))
-            .collect();
-        if let Some((kl, ku)) = BandedLu::bandwidths(&d.first_row, &last) {
-            if n * (2 * kl + ku + 1) <= BAND_STORAGE_RATIO * d.nnz().max(1) {
-                s.band = Some(BandedLu::from_profile(&d.first_row, &last));
+        let Some((kl, ku)) = BandedLu::bandwidths(&s.first_row, &s.last_row) else {
+            return Ok(s);
+        };
+        if !FORCE_BANDED_LU.with(|f| f.get()) {
+            if let Some(bp) = BlockPath::new(d) {
+                // The banded LU (the fallback) is allocated at the first breakdown.
+                s.block = Some(bp);
                 s.scaled = vec![];
+                return Ok(s);
             }
+        }
+        if d.nfree() * (2 * kl + ku + 1) <= BAND_STORAGE_RATIO * d.nnz().max(1) {
+            s.band = Some(BandedLu::from_profile(&s.first_row, &s.last_row));
+            s.scaled = vec![];
         }
         Ok(s)
     }
@@ -962,23 +1162,42 @@ impl SparseSystem {
         let n = d.nfree();
         let sym =
             SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
+        let last_row = (0..n)
+            .map(|c| (d.first_row[c] + (d.col_ptr[c + 1] - d.col_ptr[c])).saturating_sub(1))
+            .collect();
         Ok(SparseSystem {
             sym,
             col_ptr: d.col_ptr.clone(),
             row_idx: d.row_idx.clone(),
             first_row: d.first_row.clone(),
+            last_row,
             scaled: vec![0.0; d.nnz()],
             diag: vec![1.0; n],
             lu_sym: None,
             band: None,
+            block: None,
+            factors: Factors::None,
             vals: vec![0.0; d.nnz()],
             factorizations: 0,
+            block_fallbacks: 0,
         })
     }
 
-    /// Whether the banded LU is used (else faer's sparse LU).
+    /// Whether a band solver is used: the block-tridiagonal LU (with the banded LU as its
+    /// fallback) or the banded LU (else faer's sparse LU).
     pub fn is_banded(&self) -> bool {
-        self.band.is_some()
+        self.band.is_some() || self.block.is_some()
+    }
+
+    /// Whether the block-tridiagonal LU is used (with the banded LU as fallback).
+    pub fn is_block_tridiagonal(&self) -> bool {
+        self.block.is_some()
+    }
+
+    /// Pivot growth of the last block-tridiagonal factorisation (`None` off that path), see
+    /// [`crate::block_tridiagonal`] "Stability guard".
+    pub fn block_growth(&self) -> Option<f64> {
+        self.block.as_ref().map(|b| b.lu.growth())
     }
 
     /// Sets all values to zero.
@@ -991,7 +1210,8 @@ impl SparseSystem {
     /// moments, Hermite slopes scaled by h), and the scaling keeps LU's round-off at the
     /// level of the conditioning of the problem rather than of its units.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
-        if self.band.is_none() && self.lu_sym.is_none() {
+        self.factors = Factors::None;
+        if self.band.is_none() && self.block.is_none() && self.lu_sym.is_none() {
             self.lu_sym = Some(
                 SymbolicLu::try_new(self.sym.as_ref())
                     .map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?,
@@ -1012,25 +1232,18 @@ impl SparseSystem {
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        if let Some(band) = &mut self.band {
-            // The pattern's rows of column c are first_row[c].. (contiguous).
-            for c in 0..n {
-                let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
-                let (r0, dc) = (self.first_row[c], self.diag[c]);
-                let rows = &self.diag[r0..r0 + (p1 - p0)];
-                let col = self.vals[p0..p1]
-                    .iter()
-                    .zip(rows)
-                    .map(|(v, dr)| dr * v * dc);
-                band.set_column(c, r0, col);
+        if self.block.is_some() {
+            if self.solve_block(rhs) {
+                self.factorizations += 1;
+                self.factors = Factors::Block;
+            } else {
+                self.block_fallbacks += 1;
+                self.factor_banded()?;
+                self.solve_banded(rhs);
             }
-            band.factor().map_err(|e| {
-                Error::Linear(format!(
-                    "singular tangent ({e}): is the beam restrained against rigid motion?"
-                ))
-            })?;
-            self.factorizations += 1;
-            band.solve(rhs);
+        } else if self.band.is_some() {
+            self.factor_banded()?;
+            self.solve_banded(rhs);
         } else {
             self.solve_sparse(rhs)?;
         }
@@ -1043,20 +1256,114 @@ impl SparseSystem {
         Ok(())
     }
 
-    /// Solves `A x = rhs` in place with the factors of the last [`SparseSystem::solve`]
-    /// (banded path; the sparse path, which keeps no factors, factorises again). For
-    /// iterative refinement with an unchanged matrix.
-    pub fn solve_again(&mut self, rhs: &mut [f64]) -> Result<()> {
-        let Some(band) = &self.band else {
-            return self.solve(rhs);
+    /// Loads `D A D` into the block LU, factorises and solves the scaled `rhs` in place;
+    /// `false` (`rhs` untouched) on a breakdown or a non-finite solution.
+    fn solve_block(&mut self, rhs: &mut [f64]) -> bool {
+        let Some(bp) = &mut self.block else {
+            return false;
         };
-        if self.factorizations == 0 {
+        if bp.reset {
+            bp.reset_storage();
+        }
+        let args = (
+            &self.col_ptr[..],
+            &self.first_row[..],
+            &bp.global_of[..],
+            &self.vals[..],
+            &self.diag[..],
+        );
+        match &mut bp.lu {
+            BlockLu::B4(lu) => {
+                load_blocks::<4>(lu.values_mut(), args.0, args.1, args.2, args.3, args.4)
+            }
+            BlockLu::B8(lu) => {
+                load_blocks::<8>(lu.values_mut(), args.0, args.1, args.2, args.3, args.4)
+            }
+        }
+        let v = bp.lu.values_mut();
+        for &k in &bp.uncovered {
+            v[k] = 0.0;
+        }
+        if bp.lu.factor().is_err() {
+            bp.reset = true;
+            return false;
+        }
+        for (&g, &r) in bp.global_of.iter().zip(rhs.iter()) {
+            bp.padded[g] = r;
+        }
+        bp.lu.solve(&mut bp.padded);
+        if bp.padded.iter().any(|x| !x.is_finite()) {
+            // Zero the fixed entries again (the padded right-hand side must be zero there).
+            bp.padded.iter_mut().for_each(|x| *x = 0.0);
+            return false;
+        }
+        for (&g, r) in bp.global_of.iter().zip(rhs.iter_mut()) {
+            *r = bp.padded[g];
+        }
+        true
+    }
+
+    /// Loads `D A D` into the banded LU (allocated here on the block path's first fallback)
+    /// and factorises it.
+    fn factor_banded(&mut self) -> Result<()> {
+        let band = self
+            .band
+            .get_or_insert_with(|| BandedLu::from_profile(&self.first_row, &self.last_row));
+        let n = self.diag.len();
+        // The pattern's rows of column c are first_row[c].. (contiguous).
+        for c in 0..n {
+            let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
+            let (r0, dc) = (self.first_row[c], self.diag[c]);
+            let rows = &self.diag[r0..r0 + (p1 - p0)];
+            let col = self.vals[p0..p1]
+                .iter()
+                .zip(rows)
+                .map(|(v, dr)| dr * v * dc);
+            band.set_column(c, r0, col);
+        }
+        band.factor().map_err(|e| {
+            Error::Linear(format!(
+                "singular tangent ({e}): is the beam restrained against rigid motion?"
+            ))
+        })?;
+        self.factorizations += 1;
+        self.factors = Factors::Banded;
+        Ok(())
+    }
+
+    /// Solves with the banded factors (scaled right-hand side, in place).
+    fn solve_banded(&self, rhs: &mut [f64]) {
+        if let Some(band) = &self.band {
+            band.solve(rhs);
+        }
+    }
+
+    /// Solves `A x = rhs` in place with the factors of the last [`SparseSystem::solve`]
+    /// (block-tridiagonal and banded paths; the sparse path, which keeps no factors, and a
+    /// system whose last factorisation failed factorise again). For iterative refinement
+    /// with an unchanged matrix.
+    pub fn solve_again(&mut self, rhs: &mut [f64]) -> Result<()> {
+        if self.factors == Factors::None {
             return self.solve(rhs);
         }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        band.solve(rhs);
+        match (self.factors, &mut self.block) {
+            (Factors::Block, Some(bp)) => {
+                for (&g, &r) in bp.global_of.iter().zip(rhs.iter()) {
+                    bp.padded[g] = r;
+                }
+                bp.lu.solve(&mut bp.padded);
+                for (&g, r) in bp.global_of.iter().zip(rhs.iter_mut()) {
+                    *r = bp.padded[g];
+                }
+                if bp.padded.iter().any(|x| !x.is_finite()) {
+                    bp.padded.iter_mut().for_each(|x| *x = 0.0);
+                }
+            }
+            _ => self.solve_banded(rhs),
+        }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }

@@ -12,6 +12,7 @@
 
 pub mod assembly;
 pub mod banded;
+pub mod block_tridiagonal;
 pub mod basis;
 pub mod compare;
 pub mod element_loop;

@@ -1,0 +1,527 @@
+//! Block-tridiagonal LU (block Thomas algorithm) for the Hermite tangents of the 1D mesh.
+//!
+//! With Hermite cubics a node holds `2 nf` consecutive global dofs (`nf` fields, two basis
+//! functions per node) and an element couples two adjacent nodes, so the global matrix is
+//! exactly block tridiagonal with blocks of `B = 2 nf` (8 in 3D, 4 planar). The banded LU
+//! ([`crate::banded`]) sees the same matrix as a band of width `kl + ku + 1 = 31` (3D) with
+//! fill up to `2 kl + ku + 1` and element-by-element bookkeeping; here every operation is a
+//! fixed-size `B x B` product or solve, which the compiler unrolls and vectorises.
+//!
+//! # Storage: the padded numbering
+//!
+//! Block row `i` holds the dofs `i B .. (i + 1) B` of the *full* numbering (free and fixed
+//! dofs). The caller makes every fixed dof an identity row and column (zero couplings, 1 on
+//! the diagonal, zero right-hand side), so every block is full size and the blocks of a
+//! block row are contiguous: `[L_i, D_i, U_i]` (sub-diagonal `A(i, i-1)`, diagonal, super-
+//! diagonal `A(i, i+1)`), each a row-major `[[f64; B]; B]`; `L_0` and `U_{n-1}` are unused
+//! (zero). [`BlockTridiagonalLu::index`] gives the position of an entry in
+//! [`BlockTridiagonalLu::values_mut`].
+//!
+//! # Algorithm
+//!
+//! Block LU without interchanges across block rows, `A = L~ U~` with `L~` block lower
+//! bidiagonal (diagonal `D'_i`, sub-diagonal `L_i`) and `U~` unit block upper bidiagonal
+//! (super-diagonal `W_i`):
+//!
+//! ```text
+//! D'_0 = D_0;   W_i = D'_i^-1 U_i;   D'_i = D_i - L_i W_{i-1}
+//! ```
+//!
+//! Each `D'_i` is factorised in place by LU with partial pivoting inside the block (LAPACK
+//! `dgetf2`), `W_i` overwrites `U_i` (`B` right-hand sides, row-oriented so that each step is
+//! a `B`-long axpy). Solve: forward `z_i = D'_i^-1 (b_i - L_i z_{i-1})`, backward `x_i = z_i -
+//! W_i x_{i+1}`. Cost per block row: `2 B^3` (product) `+ 2 B^3` (`W_i`) `+ 2 B^3 / 3` (LU)
+//! flops, 2.4 kflop for `B = 8`; 3 `B^2` storage per block row and no fill (the banded LU stores
+//! `2 kl + ku + 1 = 46` values per row in 3D, 5.75 `B^2` per block row). Everything is
+//! allocated at construction: [`BlockTridiagonalLu::factor`] and
+//! [`BlockTridiagonalLu::solve`] allocate nothing.
+//!
+//! # Stability guard
+//!
+//! Without interchanges across block rows the factorisation is stable for block diagonally
+//! dominant and symmetric positive definite matrices (Higham, *Accuracy and Stability of
+//! Numerical Algorithms*, 2nd ed., Sec. 13.3: `|A - L~ U~| <= c_B u (|A| + |L~| |U~|)`), i.e.
+//! for the tangents of stable equilibria, but it can break down or lose accuracy for
+//! indefinite ones (stability analyses past a critical point), where a leading principal
+//! block `D'_i` can be singular or nearly so while the whole matrix is regular. Two checks,
+//! both cheap (in-cache, per block row):
+//!
+//! - a pivot of an in-block LU that is zero or not finite ([`Breakdown::Pivot`]);
+//! - pivot growth ([`Breakdown::Growth`]): `rho_i = max_{k <= i} |[D'_k, W_k]|_1 / max_{k <=
+//!   i} |[L_k, D_k, U_k]|_1` (block 1-norms, the largest column sum of a `B x B` block; the
+//!   factors of `D'_k` packed as LAPACK stores them, so the unit-lower multipliers, at most 1
+//!   each by partial pivoting, count too) above [`GROWTH_LIMIT`], or not a number (a NaN or an
+//!   infinity in a factor makes the sums non-finite).
+//!
+//! The bound: the backward error of the block LU is of order `B u rho` against `u` times a
+//! small constant for the banded LU with partial pivoting (the same order for `rho = O(1)`),
+//! so `rho <= 1e4` keeps it below `1e4 * 8 * 1.1e-16 = 9e-12` relative, three to four orders
+//! above the measured growth of the equilibrated tangents of stable states (1 to 3, see
+//! `tests/block_tridiagonal.rs`) and still far below what Newton's method needs of a step. On
+//! a breakdown the caller ([`crate::assembly::SparseSystem`]) factorises the same matrix with
+//! the banded LU with partial pivoting (today's path, same answer); the storage then holds a
+//! partial factorisation and must be loaded again (all of it, fixed dofs included).
+//!
+//! # Kernels
+//!
+//! The `B x B` kernels are generic `#[inline(always)]` functions instantiated twice: once in
+//! a `#[target_feature(enable = "avx2")]` copy of the factor and solve loops, selected at run
+//! time with `is_x86_feature_detected!("avx2")`, and once in the portable copy (SSE2 on
+//! x86-64, whatever the target offers elsewhere). `fma` is deliberately *not* enabled, and
+//! Rust never contracts `a * b + c` into a fused multiply-add by itself: the vectorised code
+//! performs the same IEEE multiply and the same add per element, in the same order, as the
+//! portable one, so the factors and solutions are bit-identical on every x86-64 machine with
+//! or without AVX2. Vectorisation is across the columns of a block row (axpy form); no
+//! reduction is reordered. [`force_portable_kernels`] selects the portable copy (benchmarks).
+//!
+//! # Why our own
+//!
+//! Checked (2026-12), as for [`crate::banded`] ("Why our own"): faer 0.24 has dense and general
+//! sparse LU but no banded or block-tridiagonal factorisation; nalgebra has dense LU of
+//! fixed-size matrices (usable for the blocks, but its `SMatrix` LU allocates nothing and
+//! pivots the same way as the 40 lines below, and it is not a dependency of the runtime);
+//! the `lapack` crate needs a system LAPACK (`dgbtrf` is banded, LAPACK has no
+//! block-tridiagonal LU either); the machine's package lists (`/work/.library/env/packages/`)
+//! hold no crate with a block-tridiagonal solver. The algorithm is short, so it lives here.
+
+use std::fmt;
+
+/// Pivot growth above which [`BlockTridiagonalLu::factor`] reports [`Breakdown::Growth`]
+/// (the module doc, "Stability guard", justifies the value).
+pub const GROWTH_LIMIT: f64 = 1e4;
+
+/// A `B x B` block, row-major: `blk[r][c]`.
+pub type Block<const B: usize> = [[f64; B]; B];
+
+/// Why the block LU without interchanges across block rows stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Breakdown {
+    /// Every pivot candidate of a column of an in-block LU was zero, or the pivot is not
+    /// finite.
+    Pivot {
+        /// Row (and column) of the padded numbering of the elimination step.
+        index: usize,
+        /// The pivot found (0, infinite or NaN).
+        value: f64,
+    },
+    /// The pivot growth exceeded [`GROWTH_LIMIT`] (or is not a number) at a block row.
+    Growth {
+        /// The block row.
+        block: usize,
+        /// The growth measured there.
+        growth: f64,
+    },
+}
+
+impl fmt::Display for Breakdown {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Breakdown::Pivot { index, value } => {
+                write!(f, "pivot {value} at row {index} of the block-tridiagonal LU")
+            }
+            Breakdown::Growth { block, growth } => write!(
+                f,
+                "pivot growth {growth:e} at block row {block} of the block-tridiagonal LU (limit {GROWTH_LIMIT:e})"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for Breakdown {}
+
+thread_local! {
+    static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Makes [`BlockTridiagonalLu::factor`] and [`BlockTridiagonalLu::solve`] on the calling
+/// thread use the portable kernels (`true`) instead of the AVX2 copy where the CPU has AVX2
+/// (`false`, the default); returns the previous setting. The answers are bit-identical
+/// either way (module doc, "Kernels"); for benchmarks.
+pub fn force_portable_kernels(on: bool) -> bool {
+    PORTABLE.with(|f| f.replace(on))
+}
+
+/// Whether the AVX2 copy of the kernels runs on this thread.
+fn use_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        !PORTABLE.with(|f| f.get()) && std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// A block-tridiagonal matrix with `B x B` blocks and its block LU, in place.
+#[derive(Clone, Debug)]
+pub struct BlockTridiagonalLu<const B: usize> {
+    nb: usize,
+    /// `[L_i, D_i, U_i]` for every block row `i`, `3 nb` blocks.
+    blocks: Vec<Block<B>>,
+    /// Row interchanged with row `k` at step `k` of the LU of `D'_i`.
+    piv: Vec<[u8; B]>,
+    growth: f64,
+    factored: bool,
+}
+
+impl<const B: usize> BlockTridiagonalLu<B> {
+    /// A zero matrix of `n_blocks` block rows (order `n_blocks * B`).
+    ///
+    /// # Panics
+    ///
+    /// If `B` is 0 or above 255 (pivot indices are stored as bytes).
+    pub fn new(n_blocks: usize) -> BlockTridiagonalLu<B> {
+        assert!(B > 0 && B <= 255, "block size {B}");
+        BlockTridiagonalLu {
+            nb: n_blocks,
+            blocks: vec![[[0.0; B]; B]; 3 * n_blocks],
+            piv: vec![[0; B]; n_blocks],
+            growth: 0.0,
+            factored: false,
+        }
+    }
+
+    /// Number of block rows.
+    pub fn n_blocks(&self) -> usize {
+        self.nb
+    }
+
+    /// Order of the matrix, `n_blocks * B`.
+    pub fn order(&self) -> usize {
+        self.nb * B
+    }
+
+    /// Position of `A(row, col)` in [`BlockTridiagonalLu::values_mut`], `None` outside the
+    /// block-tridiagonal pattern (or the matrix).
+    #[inline]
+    pub fn index(&self, row: usize, col: usize) -> Option<usize> {
+        if row / B >= self.nb || col / B >= self.nb {
+            return None;
+        }
+        Self::position(row, col)
+    }
+
+    /// [`BlockTridiagonalLu::index`] without the check against the order: `None` only if the
+    /// block column is not within one of the block row (for loops that know their indices are
+    /// in the matrix; a position past the end fails the slice's bounds check).
+    #[inline(always)]
+    pub fn position(row: usize, col: usize) -> Option<usize> {
+        let (bi, bj) = (row / B, col / B);
+        if bj + 1 < bi || bj > bi + 1 {
+            return None;
+        }
+        Some(((2 * bi + bj + 1) * B + row % B) * B + col % B)
+    }
+
+    /// `(row, col)` of the stored value at `position` (the inverse of
+    /// [`BlockTridiagonalLu::index`]; `None` for the unused `L_0`, `U_{n-1}` and past the end).
+    pub fn entry_of(&self, position: usize) -> Option<(usize, usize)> {
+        let blk = position / (B * B);
+        let (i, slot) = (blk / 3, blk % 3);
+        let (r, c) = ((position / B) % B, position % B);
+        if i >= self.nb || (slot == 0 && i == 0) || (slot == 2 && i + 1 == self.nb) {
+            return None;
+        }
+        Some((i * B + r, (i + slot - 1) * B + c))
+    }
+
+    /// All stored values, block row by block row `[L_i, D_i, U_i]`, each block row-major
+    /// (`3 n_blocks B^2` values). Writing them loads a new matrix (the previous factorisation
+    /// is discarded).
+    pub fn values_mut(&mut self) -> &mut [f64] {
+        self.factored = false;
+        self.blocks.as_flattened_mut().as_flattened_mut()
+    }
+
+    /// Sets every stored value to zero.
+    pub fn clear(&mut self) {
+        self.values_mut().iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    /// Sets `A(row, col) = v`.
+    ///
+    /// # Panics
+    ///
+    /// If `(row, col)` is outside the block-tridiagonal pattern.
+    pub fn set(&mut self, row: usize, col: usize, v: f64) {
+        let k = self
+            .index(row, col)
+            .unwrap_or_else(|| panic!("({row}, {col}) outside the block-tridiagonal pattern"));
+        self.values_mut()[k] = v;
+    }
+
+    /// The pivot growth of the last factorisation (module doc, "Stability guard"), up to
+    /// the block row where it stopped.
+    pub fn growth(&self) -> f64 {
+        self.growth
+    }
+
+    /// Factorises the loaded matrix in place (no allocation).
+    ///
+    /// # Errors
+    ///
+    /// [`Breakdown`] if a pivot of an in-block LU is zero or not finite, or the pivot growth
+    /// exceeds [`GROWTH_LIMIT`]; the storage then holds a partial factorisation (load the
+    /// whole matrix again before retrying).
+    pub fn factor(&mut self) -> Result<(), Breakdown> {
+        self.factored = false;
+        #[cfg(target_arch = "x86_64")]
+        if use_avx2() {
+            // SAFETY: the CPU has AVX2 (checked at run time just above).
+            let r = unsafe { self.factor_avx2() };
+            self.factored = r.is_ok();
+            return r;
+        }
+        let r = self.factor_portable();
+        self.factored = r.is_ok();
+        r
+    }
+
+    /// Solves `A x = b` in place with the last factorisation (padded numbering, length
+    /// [`BlockTridiagonalLu::order`]; no allocation).
+    ///
+    /// # Panics
+    ///
+    /// If the matrix was not (successfully) factorised since it was last loaded, or `b` has
+    /// the wrong length.
+    pub fn solve(&self, b: &mut [f64]) {
+        assert!(
+            self.factored,
+            "BlockTridiagonalLu::solve before a successful factor"
+        );
+        assert_eq!(b.len(), self.order(), "right-hand side length");
+        #[cfg(target_arch = "x86_64")]
+        if use_avx2() {
+            // SAFETY: the CPU has AVX2 (checked at run time just above).
+            unsafe { self.solve_avx2(b) };
+            return;
+        }
+        self.solve_portable(b);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factor_avx2(&mut self) -> Result<(), Breakdown> {
+        self.factor_body()
+    }
+
+    fn factor_portable(&mut self) -> Result<(), Breakdown> {
+        self.factor_body()
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn solve_avx2(&self, b: &mut [f64]) {
+        self.solve_body(b)
+    }
+
+    fn solve_portable(&self, b: &mut [f64]) {
+        self.solve_body(b)
+    }
+
+    #[inline(always)]
+    fn factor_body(&mut self) -> Result<(), Breakdown> {
+        let mut amax = 0.0f64;
+        let mut fmax = 0.0f64;
+        self.growth = 0.0;
+        for i in 0..self.nb {
+            let (done, rest) = self.blocks.split_at_mut(3 * i);
+            let [lo, dg, up] = &mut rest[..3] else {
+                unreachable!("three blocks per block row")
+            };
+            amax = nan_max(
+                amax,
+                nan_max(norm1(lo), nan_max(norm1(dg), norm1(up))),
+            );
+            if i > 0 {
+                mul_sub(dg, lo, &done[3 * i - 1]);
+            }
+            lu_in_place(dg, &mut self.piv[i]).map_err(|(k, value)| Breakdown::Pivot {
+                index: i * B + k,
+                value,
+            })?;
+            fmax = nan_max(fmax, norm1(dg));
+            if i + 1 < self.nb {
+                solve_rhs_block(dg, &self.piv[i], up);
+                fmax = nan_max(fmax, norm1(up));
+            }
+            // amax >= 1 for an equilibrated matrix; a zero block row fails the pivot test.
+            let growth = fmax / amax;
+            self.growth = growth;
+            if !(growth <= GROWTH_LIMIT) {
+                return Err(Breakdown::Growth { block: i, growth });
+            }
+        }
+        Ok(())
+    }
+
+    #[inline(always)]
+    fn solve_body(&self, b: &mut [f64]) {
+        let nb = self.nb;
+        let get = |b: &[f64], i: usize| -> [f64; B] { std::array::from_fn(|k| b[i * B + k]) };
+        // Forward: z_i = D'_i^-1 (b_i - L_i z_{i-1}).
+        let mut z = [0.0; B];
+        for i in 0..nb {
+            let mut y = get(b, i);
+            if i > 0 {
+                mat_vec_sub(&mut y, &self.blocks[3 * i], &z);
+            }
+            lu_solve_vec(&self.blocks[3 * i + 1], &self.piv[i], &mut y);
+            b[i * B..(i + 1) * B].copy_from_slice(&y);
+            z = y;
+        }
+        // Backward: x_i = z_i - W_i x_{i+1} (z holds x_{nb-1} here).
+        for i in (0..nb.saturating_sub(1)).rev() {
+            let mut y = get(b, i);
+            mat_vec_sub(&mut y, &self.blocks[3 * i + 2], &z);
+            b[i * B..(i + 1) * B].copy_from_slice(&y);
+            z = y;
+        }
+    }
+}
+
+/// `max(a, b)` that keeps a NaN of either (so a NaN growth fails the guard).
+#[inline(always)]
+fn nan_max(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b > a || b.is_nan() {
+        b
+    } else {
+        a
+    }
+}
+
+/// The 1-norm of a block (largest column sum of absolute values; NaN if any entry is NaN).
+#[inline(always)]
+fn norm1<const B: usize>(a: &Block<B>) -> f64 {
+    let mut s = [0.0f64; B];
+    for row in a {
+        for j in 0..B {
+            s[j] += row[j].abs();
+        }
+    }
+    s.iter().fold(0.0, |m, &x| nan_max(m, x))
+}
+
+/// `c -= a w` (axpy form: row `r` of `c` gets `a[r][k] w[k]` for `k = 0, 1, ...`).
+#[inline(always)]
+fn mul_sub<const B: usize>(c: &mut Block<B>, a: &Block<B>, w: &Block<B>) {
+    for r in 0..B {
+        let mut row = c[r];
+        for k in 0..B {
+            let l = a[r][k];
+            for j in 0..B {
+                row[j] -= l * w[k][j];
+            }
+        }
+        c[r] = row;
+    }
+}
+
+/// In-place LU with partial pivoting of one block (`dgetf2`: whole rows interchanged, unit
+/// lower multipliers below the diagonal); `Err((k, pivot))` for a zero or non-finite pivot.
+#[inline(always)]
+fn lu_in_place<const B: usize>(c: &mut Block<B>, piv: &mut [u8; B]) -> Result<(), (usize, f64)> {
+    for k in 0..B {
+        let mut p = k;
+        let mut best = c[k][k].abs();
+        for r in k + 1..B {
+            let a = c[r][k].abs();
+            if a > best {
+                best = a;
+                p = r;
+            }
+        }
+        piv[k] = p as u8;
+        let pv = c[p][k];
+        if pv == 0.0 || !pv.is_finite() {
+            return Err((k, pv));
+        }
+        if p != k {
+            c.swap(p, k);
+        }
+        let row_k = c[k];
+        let small = pv.abs() < f64::MIN_POSITIVE;
+        let inv = 1.0 / pv;
+        for r in k + 1..B {
+            let l = if small { c[r][k] / pv } else { c[r][k] * inv };
+            c[r][k] = l;
+            for j in k + 1..B {
+                c[r][j] -= l * row_k[j];
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `w = D^-1 w` for the packed LU of `D` (`B` right-hand sides, the rows of `w`).
+#[inline(always)]
+fn solve_rhs_block<const B: usize>(lu: &Block<B>, piv: &[u8; B], w: &mut Block<B>) {
+    for k in 0..B {
+        let p = piv[k] as usize;
+        if p != k {
+            w.swap(k, p);
+        }
+    }
+    for r in 1..B {
+        let mut row = w[r];
+        for k in 0..r {
+            let l = lu[r][k];
+            for j in 0..B {
+                row[j] -= l * w[k][j];
+            }
+        }
+        w[r] = row;
+    }
+    for r in (0..B).rev() {
+        let mut row = w[r];
+        for k in r + 1..B {
+            let u = lu[r][k];
+            for j in 0..B {
+                row[j] -= u * w[k][j];
+            }
+        }
+        let d = lu[r][r];
+        for x in &mut row {
+            *x /= d;
+        }
+        w[r] = row;
+    }
+}
+
+/// `y -= a x`.
+#[inline(always)]
+fn mat_vec_sub<const B: usize>(y: &mut [f64; B], a: &Block<B>, x: &[f64; B]) {
+    for r in 0..B {
+        let mut s = y[r];
+        for k in 0..B {
+            s -= a[r][k] * x[k];
+        }
+        y[r] = s;
+    }
+}
+
+/// `x = D^-1 x` for the packed LU of `D`.
+#[inline(always)]
+fn lu_solve_vec<const B: usize>(lu: &Block<B>, piv: &[u8; B], x: &mut [f64; B]) {
+    for k in 0..B {
+        let p = piv[k] as usize;
+        if p != k {
+            x.swap(k, p);
+        }
+    }
+    for r in 1..B {
+        let mut s = x[r];
+        for k in 0..r {
+            s -= lu[r][k] * x[k];
+        }
+        x[r] = s;
+    }
+    for r in (0..B).rev() {
+        let mut s = x[r];
+        for k in r + 1..B {
+            s -= lu[r][k] * x[k];
+        }
+        x[r] = s / lu[r][r];
+    }
+}
