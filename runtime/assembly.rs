@@ -9,8 +9,8 @@ use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
-use crate::block_tridiagonal::{BlockTridiagonalLu, Breakdown};
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
+use crate::block_tridiagonal::{Block, BlockTridiagonalLu};
 use crate::element_loop::{
     fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
 };
@@ -939,6 +939,9 @@ struct BlockPath {
     lu: BlockLu,
     /// Global (= padded) index of each free index.
     global_of: Vec<usize>,
+    /// First free index of each block row (`nb + 3` entries, the last three `nfree`): the free
+    /// indices of block row `i` are `free_start[i]..free_start[i + 1]`.
+    free_start: Vec<usize>,
     /// Positions of the fixed dofs' diagonal entries (set to 1 on a reset).
     fixed_diag: Vec<usize>,
     /// Positions of free x free entries of the block pattern outside the CSC pattern (zeroed
@@ -946,6 +949,8 @@ struct BlockPath {
     uncovered: Vec<usize>,
     /// Right-hand side / solution in the padded numbering.
     padded: Vec<f64>,
+    /// `D` in the padded numbering (1 at the fixed dofs).
+    pdiag: Vec<f64>,
     /// The storage must be reset (zero, identity at the fixed dofs) before the next load: a
     /// failed factorisation leaves values at positions that loads do not overwrite.
     reset: bool,
@@ -989,12 +994,18 @@ impl BlockPath {
             .filter_map(|g| lu.index(g, g))
             .collect();
         lu.clear();
+        let mut free_start = vec![0usize; nb + 3];
+        for i in 0..nb + 3 {
+            free_start[i] = d.global_of.partition_point(|&g| g < i * b);
+        }
         let mut bp = BlockPath {
             lu,
             global_of: d.global_of.clone(),
+            free_start,
             fixed_diag,
             uncovered,
             padded: vec![0.0; d.ndof],
+            pdiag: vec![1.0; d.ndof],
             reset: true,
         };
         bp.reset_storage();
@@ -1038,13 +1049,6 @@ impl BlockLu {
         self.values_mut().iter_mut().for_each(|x| *x = 0.0);
     }
 
-    fn factor(&mut self) -> std::result::Result<(), Breakdown> {
-        match self {
-            BlockLu::B4(lu) => lu.factor(),
-            BlockLu::B8(lu) => lu.factor(),
-        }
-    }
-
     fn solve(&self, b: &mut [f64]) {
         match self {
             BlockLu::B4(lu) => lu.solve(b),
@@ -1060,27 +1064,120 @@ impl BlockLu {
     }
 }
 
-/// Loads `D A D` from the CSC values into the blocks (one pass; `diag` = `D`).
+/// The equilibration factor `|a|^-1/2` of a diagonal entry `a` (1 for a zero or non-finite
+/// one).
 #[inline(always)]
-fn load_blocks<const B: usize>(
-    values: &mut [f64],
-    col_ptr: &[usize],
-    first_row: &[usize],
-    global_of: &[usize],
-    vals: &[f64],
-    diag: &[f64],
-) {
-    for (c, &gc) in global_of.iter().enumerate() {
-        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
-        let (r0, dc) = (first_row[c], diag[c]);
-        let rows = r0..r0 + (p1 - p0);
-        for ((v, &dr), &gr) in vals[p0..p1]
-            .iter()
-            .zip(&diag[rows.clone()])
-            .zip(&global_of[rows])
-        {
-            if let Some(k) = BlockTridiagonalLu::<B>::position(gr, gc) {
-                values[k] = dr * v * dc;
+fn diag_scale(a: f64) -> f64 {
+    let a = a.abs();
+    if a > 0.0 && a.is_finite() {
+        1.0 / a.sqrt()
+    } else {
+        1.0
+    }
+}
+
+/// Position in the values of each column's diagonal entry (`usize::MAX` if the pattern lacks
+/// it; rows of a column are contiguous from `first_row`).
+fn diagonal_positions(col_ptr: &[usize], row_idx: &[usize], first_row: &[usize]) -> Vec<usize> {
+    (0..first_row.len())
+        .map(|c| {
+            let p = col_ptr[c] + c.wrapping_sub(first_row[c]);
+            if c >= first_row[c] && p < col_ptr[c + 1] && row_idx[p] == c {
+                p
+            } else {
+                usize::MAX
+            }
+        })
+        .collect()
+}
+
+/// The equilibration factor of column `c` from the values and the diagonal positions.
+#[inline(always)]
+fn column_scale(vals: &[f64], diag_pos: &[usize], c: usize) -> f64 {
+    vals.get(diag_pos[c]).map_or(1.0, |&a| diag_scale(a))
+}
+
+/// What the block path's loader reads: the CSC pattern and values, the block numbering.
+struct LoadContext<'a> {
+    col_ptr: &'a [usize],
+    diag_pos: &'a [usize],
+    first_row: &'a [usize],
+    global_of: &'a [usize],
+    free_start: &'a [usize],
+    vals: &'a [f64],
+}
+
+impl LoadContext<'_> {
+    /// The loader of block row `i` ([`BlockTridiagonalLu::factor_loading`]). It reads the
+    /// CSC values in memory order, one block column at a time, so that the hardware
+    /// prefetcher streams them: call `i` copies block column `i + 1` (`U_i`, `D_{i+1}`,
+    /// `L_{i+2}`; call 0 also block column 0) unscaled into `blocks` (block rows `i..`, free
+    /// positions only), takes `D` of its columns from the diagonal entries just copied into
+    /// `D_{i+1}`, and then scales block row `i`, whose rows and columns all have their `D`
+    /// now, in cache: `(d_r a) d_c`, the order of the banded path, so both factor the same
+    /// `D A D` bit for bit. `pdiag` is `D` in the padded numbering (1 at the fixed dofs,
+    /// which keeps their identity rows).
+    #[inline(always)]
+    fn load_block_column<const B: usize>(
+        &self,
+        i: usize,
+        blocks: &mut [Block<B>],
+        pdiag: &mut [f64],
+    ) {
+        let fs = self.free_start;
+        let first = if i == 0 { 0 } else { i + 1 };
+        for bj in first..=i + 1 {
+            for c in fs[bj]..fs[bj + 1] {
+                let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
+                let r0 = self.first_row[c];
+                let jc = self.global_of[c] % B;
+                let rows = r0..r0 + (p1 - p0);
+                let vals = &self.vals[p0..p1];
+                let grows = &self.global_of[rows];
+                let (g0, g1) = (grows[0], grows[grows.len() - 1]);
+                if g1 - g0 + 1 == grows.len() {
+                    // No fixed dof among the rows: consecutive global rows, block by block.
+                    let mut t = 0;
+                    while t < vals.len() {
+                        let g = g0 + t;
+                        let (bi, r) = (g / B, g % B);
+                        let m = (B - r).min(vals.len() - t);
+                        // bi is bj - 1, bj or bj + 1 (checked at construction), and >= i.
+                        let blk = &mut blocks[3 * (bi - i) + bj + 1 - bi];
+                        for (row, &v) in blk[r..r + m].iter_mut().zip(&vals[t..t + m]) {
+                            row[jc] = v;
+                        }
+                        t += m;
+                    }
+                } else {
+                    for (&v, &gr) in vals.iter().zip(grows) {
+                        let bi = gr / B;
+                        blocks[3 * (bi - i) + bj + 1 - bi][gr % B][jc] = v;
+                    }
+                }
+            }
+            for c in fs[bj]..fs[bj + 1] {
+                let g = self.global_of[c];
+                let k = 3 * (bj - i) + 1;
+                pdiag[g] = if self.diag_pos[c] == usize::MAX {
+                    1.0
+                } else {
+                    diag_scale(blocks[k][g % B][g % B])
+                };
+            }
+        }
+        let nb = pdiag.len() / B;
+        let dg = |b: usize| -> [f64; B] { std::array::from_fn(|k| pdiag[b * B + k]) };
+        let rows = dg(i);
+        for (slot, blk) in blocks[..3].iter_mut().enumerate() {
+            let Some(bj) = (i + slot).checked_sub(1).filter(|&bj| bj < nb) else {
+                continue;
+            };
+            let cols = dg(bj);
+            for (row, &dr) in blk.iter_mut().zip(&rows) {
+                for (x, &dc) in row.iter_mut().zip(&cols) {
+                    *x = dr * *x * dc;
+                }
             }
         }
     }
@@ -1109,6 +1206,8 @@ pub struct SparseSystem {
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     first_row: Vec<usize>,
+    /// Position of each column's diagonal entry in `vals` (`usize::MAX` if absent).
+    diag_pos: Vec<usize>,
     /// Last row of each column (the banded LU's profile with `first_row`).
     last_row: Vec<usize>,
     scaled: Vec<f64>,
@@ -1170,6 +1269,7 @@ impl SparseSystem {
             col_ptr: d.col_ptr.clone(),
             row_idx: d.row_idx.clone(),
             first_row: d.first_row.clone(),
+            diag_pos: diagonal_positions(&d.col_ptr, &d.row_idx, &d.first_row),
             last_row,
             scaled: vec![0.0; d.nnz()],
             diag: vec![1.0; n],
@@ -1217,31 +1317,23 @@ impl SparseSystem {
                     .map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?,
             );
         }
-        let n = self.diag.len();
-        for c in 0..n {
-            self.diag[c] = 1.0;
-            // The diagonal's position (rows of a column are contiguous from first_row).
-            let p = self.col_ptr[c] + c.wrapping_sub(self.first_row[c]);
-            if c >= self.first_row[c] && p < self.col_ptr[c + 1] && self.row_idx[p] == c {
-                let a = self.vals[p].abs();
-                if a > 0.0 && a.is_finite() {
-                    self.diag[c] = 1.0 / a.sqrt();
-                }
+        // The block path computes D while it loads the blocks.
+        let block_ok = self.block.is_some() && self.factor_block();
+        if !block_ok {
+            for c in 0..self.diag.len() {
+                self.diag[c] = column_scale(&self.vals, &self.diag_pos, c);
             }
         }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        if self.block.is_some() {
-            if self.solve_block(rhs) {
-                self.factorizations += 1;
-                self.factors = Factors::Block;
-            } else {
+        if block_ok && self.solve_block(rhs) {
+            self.factorizations += 1;
+            self.factors = Factors::Block;
+        } else if self.block.is_some() || self.band.is_some() {
+            if self.block.is_some() {
                 self.block_fallbacks += 1;
-                self.factor_banded()?;
-                self.solve_banded(rhs);
             }
-        } else if self.band.is_some() {
             self.factor_banded()?;
             self.solve_banded(rhs);
         } else {
@@ -1256,38 +1348,54 @@ impl SparseSystem {
         Ok(())
     }
 
-    /// Loads `D A D` into the block LU, factorises and solves the scaled `rhs` in place;
-    /// `false` (`rhs` untouched) on a breakdown or a non-finite solution.
-    fn solve_block(&mut self, rhs: &mut [f64]) -> bool {
+    /// Loads `D A D` into the block LU block column by block column (computing `D` on the
+    /// way) and factorises it; `false` on a breakdown (`self.diag` then is not set).
+    fn factor_block(&mut self) -> bool {
         let Some(bp) = &mut self.block else {
             return false;
         };
         if bp.reset {
             bp.reset_storage();
         }
-        let args = (
-            &self.col_ptr[..],
-            &self.first_row[..],
-            &bp.global_of[..],
-            &self.vals[..],
-            &self.diag[..],
-        );
-        match &mut bp.lu {
+        if !bp.uncovered.is_empty() {
+            let v = bp.lu.values_mut();
+            for &k in &bp.uncovered {
+                v[k] = 0.0;
+            }
+        }
+        let ctx = LoadContext {
+            col_ptr: &self.col_ptr,
+            diag_pos: &self.diag_pos,
+            first_row: &self.first_row,
+            global_of: &bp.global_of,
+            free_start: &bp.free_start,
+            vals: &self.vals,
+        };
+        let pdiag = &mut bp.pdiag;
+        let r = match &mut bp.lu {
             BlockLu::B4(lu) => {
-                load_blocks::<4>(lu.values_mut(), args.0, args.1, args.2, args.3, args.4)
+                lu.factor_loading(|i, blk| ctx.load_block_column::<4>(i, blk, pdiag))
             }
             BlockLu::B8(lu) => {
-                load_blocks::<8>(lu.values_mut(), args.0, args.1, args.2, args.3, args.4)
+                lu.factor_loading(|i, blk| ctx.load_block_column::<8>(i, blk, pdiag))
             }
-        }
-        let v = bp.lu.values_mut();
-        for &k in &bp.uncovered {
-            v[k] = 0.0;
-        }
-        if bp.lu.factor().is_err() {
+        };
+        if r.is_err() {
             bp.reset = true;
             return false;
         }
+        for (d, &g) in self.diag.iter_mut().zip(&bp.global_of) {
+            *d = bp.pdiag[g];
+        }
+        true
+    }
+
+    /// Solves the scaled `rhs` in place with the block factors; `false` (`rhs` untouched) if
+    /// the solution is not finite.
+    fn solve_block(&mut self, rhs: &mut [f64]) -> bool {
+        let Some(bp) = &mut self.block else {
+            return false;
+        };
         for (&g, &r) in bp.global_of.iter().zip(rhs.iter()) {
             bp.padded[g] = r;
         }
@@ -1295,6 +1403,7 @@ impl SparseSystem {
         if bp.padded.iter().any(|x| !x.is_finite()) {
             // Zero the fixed entries again (the padded right-hand side must be zero there).
             bp.padded.iter_mut().for_each(|x| *x = 0.0);
+            bp.reset = true;
             return false;
         }
         for (&g, r) in bp.global_of.iter().zip(rhs.iter_mut()) {

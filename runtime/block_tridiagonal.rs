@@ -265,15 +265,29 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     /// exceeds [`GROWTH_LIMIT`]; the storage then holds a partial factorisation (load the
     /// whole matrix again before retrying).
     pub fn factor(&mut self) -> Result<(), Breakdown> {
+        self.factor_loading(|_, _| {})
+    }
+
+    /// [`BlockTridiagonalLu::factor`] that first calls `load(i, blocks)` for every block row
+    /// `i`, just before its elimination (in order `i = 0, 1, ...`), with `blocks` the storage
+    /// from block row `i` on (`[L_i, D_i, U_i, L_{i+1}, ...]`, holding what was stored there,
+    /// the factors of the previous factorisation included): the loader must have written
+    /// block row `i` completely when it returns, and may write later block rows ahead (a
+    /// loader that reads a column-major source in its order fills block column `i + 1` at
+    /// call `i`). Loading while the blocks are in cache saves a pass over the storage.
+    pub fn factor_loading(
+        &mut self,
+        load: impl FnMut(usize, &mut [Block<B>]),
+    ) -> Result<(), Breakdown> {
         self.factored = false;
         #[cfg(target_arch = "x86_64")]
         if use_avx2() {
             // SAFETY: the CPU has AVX2 (checked at run time just above).
-            let r = unsafe { self.factor_avx2() };
+            let r = unsafe { self.factor_avx2(load) };
             self.factored = r.is_ok();
             return r;
         }
-        let r = self.factor_portable();
+        let r = self.factor_portable(load);
         self.factored = r.is_ok();
         r
     }
@@ -302,12 +316,18 @@ impl<const B: usize> BlockTridiagonalLu<B> {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn factor_avx2(&mut self) -> Result<(), Breakdown> {
-        self.factor_body()
+    unsafe fn factor_avx2(
+        &mut self,
+        load: impl FnMut(usize, &mut [Block<B>]),
+    ) -> Result<(), Breakdown> {
+        self.factor_body(load)
     }
 
-    fn factor_portable(&mut self) -> Result<(), Breakdown> {
-        self.factor_body()
+    fn factor_portable(
+        &mut self,
+        load: impl FnMut(usize, &mut [Block<B>]),
+    ) -> Result<(), Breakdown> {
+        self.factor_body(load)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -321,19 +341,24 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     }
 
     #[inline(always)]
-    fn factor_body(&mut self) -> Result<(), Breakdown> {
+    fn factor_body(
+        &mut self,
+        mut load: impl FnMut(usize, &mut [Block<B>]),
+    ) -> Result<(), Breakdown> {
         let mut amax = 0.0f64;
         let mut fmax = 0.0f64;
         self.growth = 0.0;
         for i in 0..self.nb {
+            prefetch(self.blocks.get(3 * (i + PREFETCH_AHEAD)));
             let (done, rest) = self.blocks.split_at_mut(3 * i);
+            load(i, rest);
             let [lo, dg, up] = &mut rest[..3] else {
                 unreachable!("three blocks per block row")
             };
-            amax = nan_max(
-                amax,
-                nan_max(norm1(lo), nan_max(norm1(dg), norm1(up))),
-            );
+            // Column sums of |[L_i; D_i; U_i]| stacked (the unused L_0 and U_{n-1} are zero).
+            let (s0, s1, s2) = (col_abs_sums(lo), col_abs_sums(dg), col_abs_sums(up));
+            let sa: [f64; B] = std::array::from_fn(|j| s0[j] + s1[j] + s2[j]);
+            amax = nan_max(amax, lane_max(&sa));
             if i > 0 {
                 mul_sub(dg, lo, &done[3 * i - 1]);
             }
@@ -341,11 +366,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 index: i * B + k,
                 value,
             })?;
-            fmax = nan_max(fmax, norm1(dg));
+            let mut sf = col_abs_sums(dg);
             if i + 1 < self.nb {
                 solve_rhs_block(dg, &self.piv[i], up);
-                fmax = nan_max(fmax, norm1(up));
+                let su = col_abs_sums(up);
+                sf = std::array::from_fn(|j| sf[j] + su[j]);
             }
+            fmax = nan_max(fmax, lane_max(&sf));
             // amax >= 1 for an equilibrated matrix; a zero block row fails the pivot test.
             let growth = fmax / amax;
             self.growth = growth;
@@ -381,6 +408,25 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     }
 }
 
+/// Block rows ahead of the elimination whose storage is prefetched (the loader's stores
+/// then find their lines in cache instead of waiting for them).
+const PREFETCH_AHEAD: usize = 4;
+
+/// Prefetches the cache lines of a block row (`[L, D, U]` from `first`) into all levels.
+#[inline(always)]
+fn prefetch<const B: usize>(first: Option<&Block<B>>) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(first) = first {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = first as *const Block<B> as *const i8;
+        for k in (0..3 * B * B * 8).step_by(64) {
+            // SAFETY: a prefetch has no effect on memory; `p + k` is inside the storage's
+            // allocation (the block row starting at `first`, which `get` found).
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(k)) };
+        }
+    }
+}
+
 /// `max(a, b)` that keeps a NaN of either (so a NaN growth fails the guard).
 #[inline(always)]
 fn nan_max(a: f64, b: f64) -> f64 {
@@ -391,15 +437,27 @@ fn nan_max(a: f64, b: f64) -> f64 {
     }
 }
 
-/// The 1-norm of a block (largest column sum of absolute values; NaN if any entry is NaN).
+/// The column sums `sum_r |a[r][j]|` of a block (NaN propagates), in two interleaved
+/// partial sums (half the latency chain).
 #[inline(always)]
-fn norm1<const B: usize>(a: &Block<B>) -> f64 {
-    let mut s = [0.0f64; B];
-    for row in a {
+fn col_abs_sums<const B: usize>(a: &Block<B>) -> [f64; B] {
+    let (mut s, mut t) = ([0.0f64; B], [0.0f64; B]);
+    for r in (0..B).step_by(2) {
         for j in 0..B {
-            s[j] += row[j].abs();
+            s[j] += a[r][j].abs();
+        }
+        if r + 1 < B {
+            for j in 0..B {
+                t[j] += a[r + 1][j].abs();
+            }
         }
     }
+    std::array::from_fn(|j| s[j] + t[j])
+}
+
+/// The largest lane (NaN if any lane is NaN).
+#[inline(always)]
+fn lane_max<const B: usize>(s: &[f64; B]) -> f64 {
     s.iter().fold(0.0, |m, &x| nan_max(m, x))
 }
 
@@ -422,14 +480,18 @@ fn mul_sub<const B: usize>(c: &mut Block<B>, a: &Block<B>, w: &Block<B>) {
 /// lower multipliers below the diagonal); `Err((k, pivot))` for a zero or non-finite pivot.
 #[inline(always)]
 fn lu_in_place<const B: usize>(c: &mut Block<B>, piv: &mut [u8; B]) -> Result<(), (usize, f64)> {
+    // Fixed loop bounds with the triangle as a condition (constants after unrolling), the
+    // same arithmetic as the loops `k + 1..B`.
     for k in 0..B {
         let mut p = k;
         let mut best = c[k][k].abs();
-        for r in k + 1..B {
-            let a = c[r][k].abs();
-            if a > best {
-                best = a;
-                p = r;
+        for r in 0..B {
+            if r > k {
+                let a = c[r][k].abs();
+                if a > best {
+                    best = a;
+                    p = r;
+                }
             }
         }
         piv[k] = p as u8;
@@ -440,14 +502,25 @@ fn lu_in_place<const B: usize>(c: &mut Block<B>, piv: &mut [u8; B]) -> Result<()
         if p != k {
             c.swap(p, k);
         }
-        let row_k = c[k];
-        let small = pv.abs() < f64::MIN_POSITIVE;
+        // Row k with zeros at columns <= k: the update of the whole row then leaves the
+        // multipliers (columns < k) and column k unchanged (x - l 0 = x) and runs at the
+        // full, fixed width.
+        let mut u = c[k];
+        for j in 0..B {
+            if j <= k {
+                u[j] = 0.0;
+            }
+        }
         let inv = 1.0 / pv;
-        for r in k + 1..B {
-            let l = if small { c[r][k] / pv } else { c[r][k] * inv };
-            c[r][k] = l;
-            for j in k + 1..B {
-                c[r][j] -= l * row_k[j];
+        let small = pv.abs() < f64::MIN_POSITIVE;
+        for r in 0..B {
+            if r > k {
+                let l = if small { c[r][k] / pv } else { c[r][k] * inv };
+                let row = &mut c[r];
+                for j in 0..B {
+                    row[j] -= l * u[j];
+                }
+                row[k] = l;
             }
         }
     }
@@ -463,27 +536,35 @@ fn solve_rhs_block<const B: usize>(lu: &Block<B>, piv: &[u8; B], w: &mut Block<B
             w.swap(k, p);
         }
     }
-    for r in 1..B {
+    // Fixed loop bounds with the triangle as a condition: after full unrolling the
+    // conditions are constants (straight-line code); the arithmetic is that of the
+    // triangular loops.
+    for r in 0..B {
         let mut row = w[r];
-        for k in 0..r {
-            let l = lu[r][k];
-            for j in 0..B {
-                row[j] -= l * w[k][j];
+        for k in 0..B {
+            if k < r {
+                let l = lu[r][k];
+                for j in 0..B {
+                    row[j] -= l * w[k][j];
+                }
             }
         }
         w[r] = row;
     }
-    for r in (0..B).rev() {
+    for rr in 0..B {
+        let r = B - 1 - rr;
         let mut row = w[r];
-        for k in r + 1..B {
-            let u = lu[r][k];
-            for j in 0..B {
-                row[j] -= u * w[k][j];
+        for k in 0..B {
+            if k > r {
+                let u = lu[r][k];
+                for j in 0..B {
+                    row[j] -= u * w[k][j];
+                }
             }
         }
-        let d = lu[r][r];
+        let inv = 1.0 / lu[r][r];
         for x in &mut row {
-            *x /= d;
+            *x *= inv;
         }
         w[r] = row;
     }

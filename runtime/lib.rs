@@ -12,8 +12,8 @@
 
 pub mod assembly;
 pub mod banded;
-pub mod block_tridiagonal;
 pub mod basis;
+pub mod block_tridiagonal;
 pub mod compare;
 pub mod element_loop;
 pub mod error;

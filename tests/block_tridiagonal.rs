@@ -135,7 +135,10 @@ fn random_matrices<const B: usize>() {
             match check_random(&a, &mut lu, &mut rng, &what) {
                 Some((b, r)) => worst = (worst.0.max(b), worst.1.max(r)),
                 None => {
-                    assert!(!dominant, "{what}: block-dominant matrices never break down");
+                    assert!(
+                        !dominant,
+                        "{what}: block-dominant matrices never break down"
+                    );
                     breakdowns += 1;
                 }
             }
@@ -143,7 +146,10 @@ fn random_matrices<const B: usize>() {
         }
     }
     // Random unsymmetric blocks: the block LU succeeds for the large majority.
-    assert!(breakdowns * 5 <= general, "{breakdowns} of {general} broke down");
+    assert!(
+        breakdowns * 5 <= general,
+        "{breakdowns} of {general} broke down"
+    );
     eprintln!(
         "B {B}: worst backward error {:.2} eps, difference / bound {:.2e}, {breakdowns} of {general} general matrices broke down",
         worst.0, worst.1
@@ -419,7 +425,10 @@ fn block_breakdown_falls_back_to_the_banded_lu() {
     d.assemble(&q, &mut r, Some(&mut sys.vals), 1.0).unwrap();
     let mut x = vec![1.0; d.nfree()];
     sys.solve(&mut x).unwrap();
-    assert_eq!(sys.block_fallbacks, 1, "a regular tangent takes the block path");
+    assert_eq!(
+        sys.block_fallbacks, 1,
+        "a regular tangent takes the block path"
+    );
     let before = force_banded_lu(true);
     let mut band = SparseSystem::new(&d).unwrap();
     force_banded_lu(before);
