@@ -205,13 +205,14 @@ fn main() -> enbeam::Result<()> {
         );
 
         // The block LU alone on the same matrix (padded numbering, fixed dofs identity):
-        // load + scale from the CSC values (D computed as SparseSystem does), factor, solve,
-        // with the AVX2 kernels and the portable ones.
+        // load + scale from the CSC values in a separate pass (SparseSystem fuses it into the
+        // factorisation, `factor_loading`), factor, solve, with the AVX2 kernels and the
+        // portable ones.
         let nb = d.ndof / 8;
         let mut blk = BlockTridiagonalLu::<8>::new(nb);
         let mut bp = vec![0.0; d.ndof];
         println!();
-        println!("| block LU alone, 10^4 3D ({nf} free dofs, {nb} blocks, storage {:.1} MB), median | load + scale [s] | factor [s] | solve [s] | total [s] |", (3 * nb * 64) as f64 * 8e-6);
+        println!("| block LU alone, 10^4 3D ({nf} free dofs, {nb} blocks, storage {:.1} MB), median | load + scale, separate pass [s] | factor [s] | solve [s] | total [s] |", (3 * nb * 64) as f64 * 8e-6);
         println!("|---|---|---|---|---|");
         for portable in [false, true] {
             let before = force_portable_kernels(portable);
@@ -231,9 +232,9 @@ fn main() -> enbeam::Result<()> {
                     }
                     for c in 0..nf {
                         let gc = d.global_of[c];
-                        for k in d.col_ptr[c]..d.col_ptr[c + 1] {
-                            let r = d.row_idx[k];
-                            v[blk_index(d.global_of[r], gc)] = dgv[r] * vals[k] * dgv[c];
+                        let (p0, p1) = (d.col_ptr[c], d.col_ptr[c + 1]);
+                        for (&r, &a) in d.row_idx[p0..p1].iter().zip(&vals[p0..p1]) {
+                            v[blk_index(d.global_of[r], gc)] = dgv[r] * a * dgv[c];
                         }
                     }
                 }

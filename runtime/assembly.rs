@@ -1100,7 +1100,6 @@ fn column_scale(vals: &[f64], diag_pos: &[usize], c: usize) -> f64 {
 /// What the block path's loader reads: the CSC pattern and values, the block numbering.
 struct LoadContext<'a> {
     col_ptr: &'a [usize],
-    diag_pos: &'a [usize],
     first_row: &'a [usize],
     global_of: &'a [usize],
     free_start: &'a [usize],
@@ -1125,6 +1124,7 @@ impl LoadContext<'_> {
         pdiag: &mut [f64],
     ) {
         let fs = self.free_start;
+        let nb = pdiag.len() / B;
         let first = if i == 0 { 0 } else { i + 1 };
         for bj in first..=i + 1 {
             for c in fs[bj]..fs[bj + 1] {
@@ -1144,8 +1144,15 @@ impl LoadContext<'_> {
                         let m = (B - r).min(vals.len() - t);
                         // bi is bj - 1, bj or bj + 1 (checked at construction), and >= i.
                         let blk = &mut blocks[3 * (bi - i) + bj + 1 - bi];
-                        for (row, &v) in blk[r..r + m].iter_mut().zip(&vals[t..t + m]) {
-                            row[jc] = v;
+                        if let Ok(seg) = <&[f64; B]>::try_from(&vals[t..t + m]) {
+                            // A whole block column segment (the common case): fixed size.
+                            for (row, &v) in blk.iter_mut().zip(seg) {
+                                row[jc] = v;
+                            }
+                        } else {
+                            for (row, &v) in blk[r..r + m].iter_mut().zip(&vals[t..t + m]) {
+                                row[jc] = v;
+                            }
                         }
                         t += m;
                     }
@@ -1156,17 +1163,14 @@ impl LoadContext<'_> {
                     }
                 }
             }
-            for c in fs[bj]..fs[bj + 1] {
-                let g = self.global_of[c];
-                let k = 3 * (bj - i) + 1;
-                pdiag[g] = if self.diag_pos[c] == usize::MAX {
-                    1.0
-                } else {
-                    diag_scale(blocks[k][g % B][g % B])
-                };
+            if bj < nb {
+                // D of the whole block from the diagonal of D_bj just copied: the fixed dofs'
+                // 1 gives 1, a diagonal outside the pattern (zeroed) gives 1, as diag_scale.
+                let dblk = &blocks[3 * (bj - i) + 1];
+                let d: [f64; B] = std::array::from_fn(|j| diag_scale(dblk[j][j]));
+                pdiag[bj * B..(bj + 1) * B].copy_from_slice(&d);
             }
         }
-        let nb = pdiag.len() / B;
         let dg = |b: usize| -> [f64; B] { std::array::from_fn(|k| pdiag[b * B + k]) };
         let rows = dg(i);
         for (slot, blk) in blocks[..3].iter_mut().enumerate() {
@@ -1365,7 +1369,6 @@ impl SparseSystem {
         }
         let ctx = LoadContext {
             col_ptr: &self.col_ptr,
-            diag_pos: &self.diag_pos,
             first_row: &self.first_row,
             global_of: &bp.global_of,
             free_start: &bp.free_start,

@@ -47,16 +47,18 @@
 //! both cheap (in-cache, per block row):
 //!
 //! - a pivot of an in-block LU that is zero or not finite ([`Breakdown::Pivot`]);
-//! - pivot growth ([`Breakdown::Growth`]): `rho_i = max_{k <= i} |[D'_k, W_k]|_1 / max_{k <=
-//!   i} |[L_k, D_k, U_k]|_1` (block 1-norms, the largest column sum of a `B x B` block; the
-//!   factors of `D'_k` packed as LAPACK stores them, so the unit-lower multipliers, at most 1
-//!   each by partial pivoting, count too) above [`GROWTH_LIMIT`], or not a number (a NaN or an
-//!   infinity in a factor makes the sums non-finite).
+//! - pivot growth ([`Breakdown::Growth`]): `rho_i = max_{k <= i} f_k / max_{k <= i} a_k`
+//!   with `a_k` the largest column sum of `|[L_k; D_k; U_k]|` (the three blocks of block row
+//!   `k` stacked) and `f_k` that of `|[D'_k; W_k]|` (the factors of `D'_k` packed as LAPACK
+//!   stores them, so the unit-lower multipliers, at most 1 each by partial pivoting, count
+//!   too), above [`GROWTH_LIMIT`], or not a number (a NaN or an infinity in a factor makes the
+//!   sums non-finite).
 //!
 //! The bound: the backward error of the block LU is of order `B u rho` against `u` times a
 //! small constant for the banded LU with partial pivoting (the same order for `rho = O(1)`),
 //! so `rho <= 1e4` keeps it below `1e4 * 8 * 1.1e-16 = 9e-12` relative, three to four orders
-//! above the measured growth of the equilibrated tangents of stable states (1 to 3, see
+//! above the measured growth of the equilibrated tangents of stable states (1.0 to 3.5 for
+//! 1 to 1000 elements, 3D and planar, three kinds of supports, see
 //! `tests/block_tridiagonal.rs`) and still far below what Newton's method needs of a step. On
 //! a breakdown the caller ([`crate::assembly::SparseSystem`]) factorises the same matrix with
 //! the banded LU with partial pivoting (today's path, same answer); the storage then holds a
@@ -71,8 +73,17 @@
 //! Rust never contracts `a * b + c` into a fused multiply-add by itself: the vectorised code
 //! performs the same IEEE multiply and the same add per element, in the same order, as the
 //! portable one, so the factors and solutions are bit-identical on every x86-64 machine with
-//! or without AVX2. Vectorisation is across the columns of a block row (axpy form); no
-//! reduction is reordered. [`force_portable_kernels`] selects the portable copy (benchmarks).
+//! or without AVX2 (`tests/block_tridiagonal.rs` checks it). Vectorisation is across the
+//! columns of a block row (axpy form); no reduction is reordered. The triangular loops are
+//! written with fixed bounds and the triangle as a condition (constant after unrolling), and
+//! the in-block rank-1 update runs over the whole row with the pivot row's leading entries
+//! zeroed (`x - l 0 = x`, the same values). Measured (B = 8, in cache, same run): factor 300
+//! ns per block row with AVX2 against 345 ns portable, solve 82 against 84 ns; so the AVX2
+//! copy is kept. [`force_portable_kernels`] selects the portable copy (benchmarks).
+//!
+//! [`BlockTridiagonalLu::factor_loading`] lets the caller load each block row just before
+//! its elimination (the storage ahead is prefetched), so the matrix is read from the caller's
+//! format once and the blocks are factorised while in cache.
 //!
 //! # Why our own
 //!
@@ -376,7 +387,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             // amax >= 1 for an equilibrated matrix; a zero block row fails the pivot test.
             let growth = fmax / amax;
             self.growth = growth;
-            if !(growth <= GROWTH_LIMIT) {
+            if growth.is_nan() || growth > GROWTH_LIMIT {
                 return Err(Breakdown::Growth { block: i, growth });
             }
         }
