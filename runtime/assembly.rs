@@ -10,7 +10,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
-use crate::block_tridiagonal::{Block, BlockTridiagonalLu};
+use crate::block_tridiagonal::{Block, BlockLoader, BlockTridiagonalLu};
 use crate::element_loop::{
     fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
 };
@@ -1187,6 +1187,20 @@ impl LoadContext<'_> {
     }
 }
 
+/// The block path's [`BlockLoader`]: [`LoadContext::load_block_column`] inlined into the
+/// factorisation's kernels.
+struct Loader<'a, 'b> {
+    ctx: &'a LoadContext<'b>,
+    pdiag: &'a mut [f64],
+}
+
+impl<const B: usize> BlockLoader<B> for Loader<'_, '_> {
+    #[inline(always)]
+    fn load(&mut self, i: usize, blocks: &mut [Block<B>]) {
+        self.ctx.load_block_column::<B>(i, blocks, self.pdiag);
+    }
+}
+
 /// Which factors [`SparseSystem::solve_again`] can reuse.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Factors {
@@ -1376,12 +1390,8 @@ impl SparseSystem {
         };
         let pdiag = &mut bp.pdiag;
         let r = match &mut bp.lu {
-            BlockLu::B4(lu) => {
-                lu.factor_loading(|i, blk| ctx.load_block_column::<4>(i, blk, pdiag))
-            }
-            BlockLu::B8(lu) => {
-                lu.factor_loading(|i, blk| ctx.load_block_column::<8>(i, blk, pdiag))
-            }
+            BlockLu::B4(lu) => lu.factor_loading(&mut Loader { ctx: &ctx, pdiag }),
+            BlockLu::B8(lu) => lu.factor_loading(&mut Loader { ctx: &ctx, pdiag }),
         };
         if r.is_err() {
             bp.reset = true;

@@ -104,6 +104,22 @@ pub const GROWTH_LIMIT: f64 = 1e4;
 /// A `B x B` block, row-major: `blk[r][c]`.
 pub type Block<const B: usize> = [[f64; B]; B];
 
+/// What [`BlockTridiagonalLu::factor_loading`] calls before eliminating each block row. A
+/// type of the caller's whose `load` is `#[inline(always)]` is compiled into the kernels'
+/// AVX2 copy (a closure also works, through the blanket implementation, but stays a call).
+pub trait BlockLoader<const B: usize> {
+    /// Loads block row `i` (and possibly later ones) into `blocks`, the storage from block
+    /// row `i` on ([`BlockTridiagonalLu::factor_loading`]).
+    fn load(&mut self, i: usize, blocks: &mut [Block<B>]);
+}
+
+impl<const B: usize, F: FnMut(usize, &mut [Block<B>])> BlockLoader<B> for F {
+    #[inline(always)]
+    fn load(&mut self, i: usize, blocks: &mut [Block<B>]) {
+        self(i, blocks)
+    }
+}
+
 /// Why the block LU without interchanges across block rows stopped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Breakdown {
@@ -276,20 +292,17 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     /// exceeds [`GROWTH_LIMIT`]; the storage then holds a partial factorisation (load the
     /// whole matrix again before retrying).
     pub fn factor(&mut self) -> Result<(), Breakdown> {
-        self.factor_loading(|_, _| {})
+        self.factor_loading(&mut |_: usize, _: &mut [Block<B>]| {})
     }
 
-    /// [`BlockTridiagonalLu::factor`] that first calls `load(i, blocks)` for every block row
+    /// [`BlockTridiagonalLu::factor`] that first calls `load.load(i, blocks)` for every block row
     /// `i`, just before its elimination (in order `i = 0, 1, ...`), with `blocks` the storage
     /// from block row `i` on (`[L_i, D_i, U_i, L_{i+1}, ...]`, holding what was stored there,
     /// the factors of the previous factorisation included): the loader must have written
     /// block row `i` completely when it returns, and may write later block rows ahead (a
     /// loader that reads a column-major source in its order fills block column `i + 1` at
     /// call `i`). Loading while the blocks are in cache saves a pass over the storage.
-    pub fn factor_loading(
-        &mut self,
-        load: impl FnMut(usize, &mut [Block<B>]),
-    ) -> Result<(), Breakdown> {
+    pub fn factor_loading(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         self.factored = false;
         #[cfg(target_arch = "x86_64")]
         if use_avx2() {
@@ -327,17 +340,11 @@ impl<const B: usize> BlockTridiagonalLu<B> {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn factor_avx2(
-        &mut self,
-        load: impl FnMut(usize, &mut [Block<B>]),
-    ) -> Result<(), Breakdown> {
+    unsafe fn factor_avx2(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         self.factor_body(load)
     }
 
-    fn factor_portable(
-        &mut self,
-        load: impl FnMut(usize, &mut [Block<B>]),
-    ) -> Result<(), Breakdown> {
+    fn factor_portable(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         self.factor_body(load)
     }
 
@@ -352,17 +359,14 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     }
 
     #[inline(always)]
-    fn factor_body(
-        &mut self,
-        mut load: impl FnMut(usize, &mut [Block<B>]),
-    ) -> Result<(), Breakdown> {
+    fn factor_body(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         let mut amax = 0.0f64;
         let mut fmax = 0.0f64;
         self.growth = 0.0;
         for i in 0..self.nb {
             prefetch(self.blocks.get(3 * (i + PREFETCH_AHEAD)));
             let (done, rest) = self.blocks.split_at_mut(3 * i);
-            load(i, rest);
+            load.load(i, rest);
             let [lo, dg, up] = &mut rest[..3] else {
                 unreachable!("three blocks per block row")
             };
