@@ -1336,19 +1336,24 @@ impl SparseSystem {
             );
         }
         // The block path computes D while it loads the blocks.
-        let block_ok = self.block.is_some() && self.factor_block();
-        if !block_ok {
-            for c in 0..self.diag.len() {
-                self.diag[c] = column_scale(&self.vals, &self.diag_pos, c);
+        if self.block.is_some() && self.factor_block() {
+            match self.solve_block(rhs) {
+                Some(true) => {
+                    self.factorizations += 1;
+                    self.factors = Factors::Block;
+                    return Ok(());
+                }
+                Some(false) => return Err(Error::Linear("singular tangent (non-finite solution): is the beam restrained against rigid motion?".into())),
+                None => {} // rhs untouched: the banded LU below
             }
+        }
+        for c in 0..self.diag.len() {
+            self.diag[c] = column_scale(&self.vals, &self.diag_pos, c);
         }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        if block_ok && self.solve_block(rhs) {
-            self.factorizations += 1;
-            self.factors = Factors::Block;
-        } else if self.block.is_some() || self.band.is_some() {
+        if self.block.is_some() || self.band.is_some() {
             if self.block.is_some() {
                 self.block_fallbacks += 1;
             }
@@ -1403,26 +1408,28 @@ impl SparseSystem {
         true
     }
 
-    /// Solves the scaled `rhs` in place with the block factors; `false` (`rhs` untouched) if
-    /// the solution is not finite.
-    fn solve_block(&mut self, rhs: &mut [f64]) -> bool {
-        let Some(bp) = &mut self.block else {
-            return false;
-        };
-        for (&g, &r) in bp.global_of.iter().zip(rhs.iter()) {
-            bp.padded[g] = r;
+    /// Solves `A x = rhs` in place with the block factors (`D` applied on the way into and
+    /// out of the padded numbering): `Some(true)` done; `None` (`rhs` untouched) if the
+    /// padded solution is not finite (a case for the banded LU); `Some(false)` if only the
+    /// unscaled one is not (overflow).
+    fn solve_block(&mut self, rhs: &mut [f64]) -> Option<bool> {
+        let bp = self.block.as_mut()?;
+        for ((&g, &r), &d) in bp.global_of.iter().zip(rhs.iter()).zip(&self.diag) {
+            bp.padded[g] = r * d;
         }
         bp.lu.solve(&mut bp.padded);
         if bp.padded.iter().any(|x| !x.is_finite()) {
             // Zero the fixed entries again (the padded right-hand side must be zero there).
             bp.padded.iter_mut().for_each(|x| *x = 0.0);
             bp.reset = true;
-            return false;
+            return None;
         }
-        for (&g, r) in bp.global_of.iter().zip(rhs.iter_mut()) {
-            *r = bp.padded[g];
+        let mut finite = true;
+        for ((&g, r), &d) in bp.global_of.iter().zip(rhs.iter_mut()).zip(&self.diag) {
+            *r = bp.padded[g] * d;
+            finite &= r.is_finite();
         }
-        true
+        Some(finite)
     }
 
     /// Loads `D A D` into the banded LU (allocated here on the block path's first fallback)
@@ -1465,27 +1472,22 @@ impl SparseSystem {
     /// system whose last factorisation failed factorise again). For iterative refinement
     /// with an unchanged matrix.
     pub fn solve_again(&mut self, rhs: &mut [f64]) -> Result<()> {
-        if self.factors == Factors::None {
-            return self.solve(rhs);
+        match self.factors {
+            Factors::None => return self.solve(rhs),
+            Factors::Block => {
+                return match self.solve_block(rhs) {
+                    Some(true) => Ok(()),
+                    _ => Err(Error::Linear(
+                        "singular tangent (non-finite solution)".into(),
+                    )),
+                };
+            }
+            Factors::Banded => {}
         }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        match (self.factors, &mut self.block) {
-            (Factors::Block, Some(bp)) => {
-                for (&g, &r) in bp.global_of.iter().zip(rhs.iter()) {
-                    bp.padded[g] = r;
-                }
-                bp.lu.solve(&mut bp.padded);
-                for (&g, r) in bp.global_of.iter().zip(rhs.iter_mut()) {
-                    *r = bp.padded[g];
-                }
-                if bp.padded.iter().any(|x| !x.is_finite()) {
-                    bp.padded.iter_mut().for_each(|x| *x = 0.0);
-                }
-            }
-            _ => self.solve_banded(rhs),
-        }
+        self.solve_banded(rhs);
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
