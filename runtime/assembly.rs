@@ -10,6 +10,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
+use crate::block_tridiagonal::{Block, BlockLoader, BlockTridiagonalLu};
 use crate::element_loop::{
     fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
 };
@@ -905,6 +906,7 @@ pub const BAND_STORAGE_RATIO: usize = 4;
 
 thread_local! {
     static FORCE_SPARSE_LU: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static FORCE_BANDED_LU: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
 /// Makes every [`SparseSystem::new`] on the calling thread use faer's sparse LU (`true`) or
@@ -915,43 +917,358 @@ pub fn force_sparse_lu(on: bool) -> bool {
     FORCE_SPARSE_LU.with(|f| f.replace(on))
 }
 
-/// The free x free sparse matrix and its LU, equilibrated. Banded LU with partial pivoting
-/// ([`crate::banded`], storage reused across factorisations) when the pattern's band is
-/// narrow (always for the 1D meshes), else faer's sparse LU with its `SymbolicLu` computed
-/// once and reused.
+/// Makes every [`SparseSystem::new`] on the calling thread use the plain banded LU (`true`)
+/// where it would use the block-tridiagonal LU (`false`, the default); returns the previous
+/// setting. [`force_sparse_lu`] takes precedence. For tests and benchmarks that compare the
+/// two paths.
+pub fn force_banded_lu(on: bool) -> bool {
+    FORCE_BANDED_LU.with(|f| f.replace(on))
+}
+
+/// The block-tridiagonal LU of one block size.
+enum BlockLu {
+    /// Planar Hermite (`nf = 2`).
+    B4(BlockTridiagonalLu<4>),
+    /// 3D Hermite (`nf = 4`).
+    B8(BlockTridiagonalLu<8>),
+}
+
+/// The block-tridiagonal path of [`SparseSystem`]: the LU in the padded numbering (block
+/// row `i` = global dofs `i B .. (i + 1) B`, fixed dofs identity rows and columns).
+struct BlockPath {
+    lu: BlockLu,
+    /// Global (= padded) index of each free index.
+    global_of: Vec<usize>,
+    /// First free index of each block row (`nb + 3` entries, the last three `nfree`): the free
+    /// indices of block row `i` are `free_start[i]..free_start[i + 1]`.
+    free_start: Vec<usize>,
+    /// Positions of the fixed dofs' diagonal entries (set to 1 on a reset).
+    fixed_diag: Vec<usize>,
+    /// Positions of free x free entries of the block pattern outside the CSC pattern (zeroed
+    /// at every load; none for Hermite meshes).
+    uncovered: Vec<usize>,
+    /// Right-hand side / solution in the padded numbering.
+    padded: Vec<f64>,
+    /// `D` in the padded numbering (1 at the fixed dofs).
+    pdiag: Vec<f64>,
+    /// The storage must be reset (zero, identity at the fixed dofs) before the next load: a
+    /// failed factorisation leaves values at positions that loads do not overwrite.
+    reset: bool,
+}
+
+impl BlockPath {
+    /// The block path for `d`, or `None` if `d` is not Hermite with `nf` 2 or 4 or its free
+    /// pattern leaves the block-tridiagonal pattern of blocks `2 nf`.
+    fn new(d: &Discretization) -> Option<BlockPath> {
+        if d.space.kind != BasisKind::Hermite || !(d.nf == 2 || d.nf == 4) {
+            return None;
+        }
+        let b = 2 * d.nf;
+        if d.ndof % b != 0 || d.global_of.iter().any(|&g| g >= d.ndof) {
+            return None;
+        }
+        let nb = d.ndof / b;
+        let mut lu = if b == 4 {
+            BlockLu::B4(BlockTridiagonalLu::new(nb))
+        } else {
+            BlockLu::B8(BlockTridiagonalLu::new(nb))
+        };
+        let n = d.nfree();
+        let len = 3 * nb * b * b;
+        let mut covered = vec![false; len];
+        for c in 0..n {
+            for &r in &d.row_idx[d.col_ptr[c]..d.col_ptr[c + 1]] {
+                match lu.index(d.global_of[r], d.global_of[c]) {
+                    Some(k) => covered[k] = true,
+                    None => return None,
+                }
+            }
+        }
+        let free = |g: usize| d.free_of[g] != usize::MAX;
+        let uncovered = (0..len)
+            .filter(|&k| !covered[k])
+            .filter(|&k| lu.entry_of(k).is_some_and(|(r, c)| free(r) && free(c)))
+            .collect();
+        let fixed_diag = (0..d.ndof)
+            .filter(|&g| !free(g))
+            .filter_map(|g| lu.index(g, g))
+            .collect();
+        lu.clear();
+        let mut free_start = vec![0usize; nb + 3];
+        for i in 0..nb + 3 {
+            free_start[i] = d.global_of.partition_point(|&g| g < i * b);
+        }
+        let mut bp = BlockPath {
+            lu,
+            global_of: d.global_of.clone(),
+            free_start,
+            fixed_diag,
+            uncovered,
+            padded: vec![0.0; d.ndof],
+            pdiag: vec![1.0; d.ndof],
+            reset: true,
+        };
+        bp.reset_storage();
+        Some(bp)
+    }
+
+    /// Zero everywhere, 1 on the fixed dofs' diagonal.
+    fn reset_storage(&mut self) {
+        let v = self.lu.values_mut();
+        v.iter_mut().for_each(|x| *x = 0.0);
+        for &k in &self.fixed_diag {
+            v[k] = 1.0;
+        }
+        self.reset = false;
+    }
+}
+
+impl BlockLu {
+    fn index(&self, row: usize, col: usize) -> Option<usize> {
+        match self {
+            BlockLu::B4(lu) => lu.index(row, col),
+            BlockLu::B8(lu) => lu.index(row, col),
+        }
+    }
+
+    fn entry_of(&self, k: usize) -> Option<(usize, usize)> {
+        match self {
+            BlockLu::B4(lu) => lu.entry_of(k),
+            BlockLu::B8(lu) => lu.entry_of(k),
+        }
+    }
+
+    fn values_mut(&mut self) -> &mut [f64] {
+        match self {
+            BlockLu::B4(lu) => lu.values_mut(),
+            BlockLu::B8(lu) => lu.values_mut(),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.values_mut().iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    fn solve(&self, b: &mut [f64]) {
+        match self {
+            BlockLu::B4(lu) => lu.solve(b),
+            BlockLu::B8(lu) => lu.solve(b),
+        }
+    }
+
+    fn growth(&self) -> f64 {
+        match self {
+            BlockLu::B4(lu) => lu.growth(),
+            BlockLu::B8(lu) => lu.growth(),
+        }
+    }
+}
+
+/// The equilibration factor `|a|^-1/2` of a diagonal entry `a` (1 for a zero or non-finite
+/// one).
+#[inline(always)]
+fn diag_scale(a: f64) -> f64 {
+    let a = a.abs();
+    if a > 0.0 && a.is_finite() {
+        1.0 / a.sqrt()
+    } else {
+        1.0
+    }
+}
+
+/// Position in the values of each column's diagonal entry (`usize::MAX` if the pattern lacks
+/// it; rows of a column are contiguous from `first_row`).
+fn diagonal_positions(col_ptr: &[usize], row_idx: &[usize], first_row: &[usize]) -> Vec<usize> {
+    (0..first_row.len())
+        .map(|c| {
+            let p = col_ptr[c] + c.wrapping_sub(first_row[c]);
+            if c >= first_row[c] && p < col_ptr[c + 1] && row_idx[p] == c {
+                p
+            } else {
+                usize::MAX
+            }
+        })
+        .collect()
+}
+
+/// The equilibration factor of column `c` from the values and the diagonal positions.
+#[inline(always)]
+fn column_scale(vals: &[f64], diag_pos: &[usize], c: usize) -> f64 {
+    vals.get(diag_pos[c]).map_or(1.0, |&a| diag_scale(a))
+}
+
+/// What the block path's loader reads: the CSC pattern and values, the block numbering.
+struct LoadContext<'a> {
+    col_ptr: &'a [usize],
+    first_row: &'a [usize],
+    global_of: &'a [usize],
+    free_start: &'a [usize],
+    vals: &'a [f64],
+}
+
+impl LoadContext<'_> {
+    /// The loader of block row `i` ([`BlockTridiagonalLu::factor_loading`]). It reads the
+    /// CSC values in memory order, one block column at a time, so that the hardware
+    /// prefetcher streams them: call `i` copies block column `i + 1` (`U_i`, `D_{i+1}`,
+    /// `L_{i+2}`; call 0 also block column 0) unscaled into `blocks` (block rows `i..`, free
+    /// positions only), takes `D` of its columns from the diagonal entries just copied into
+    /// `D_{i+1}`, and then scales block row `i`, whose rows and columns all have their `D`
+    /// now, in cache: `(d_r a) d_c`, the order of the banded path, so both factor the same
+    /// `D A D` bit for bit. `pdiag` is `D` in the padded numbering (1 at the fixed dofs,
+    /// which keeps their identity rows).
+    #[inline(always)]
+    fn load_block_column<const B: usize>(
+        &self,
+        i: usize,
+        blocks: &mut [Block<B>],
+        pdiag: &mut [f64],
+    ) {
+        let fs = self.free_start;
+        let nb = pdiag.len() / B;
+        let first = if i == 0 { 0 } else { i + 1 };
+        for bj in first..=i + 1 {
+            for c in fs[bj]..fs[bj + 1] {
+                let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
+                let r0 = self.first_row[c];
+                let jc = self.global_of[c] % B;
+                let rows = r0..r0 + (p1 - p0);
+                let vals = &self.vals[p0..p1];
+                let grows = &self.global_of[rows];
+                let (g0, g1) = (grows[0], grows[grows.len() - 1]);
+                if g1 - g0 + 1 == grows.len() {
+                    // No fixed dof among the rows: consecutive global rows, block by block.
+                    let mut t = 0;
+                    while t < vals.len() {
+                        let g = g0 + t;
+                        let (bi, r) = (g / B, g % B);
+                        let m = (B - r).min(vals.len() - t);
+                        // bi is bj - 1, bj or bj + 1 (checked at construction), and >= i.
+                        let blk = &mut blocks[3 * (bi - i) + bj + 1 - bi];
+                        if let Ok(seg) = <&[f64; B]>::try_from(&vals[t..t + m]) {
+                            // A whole block column segment (the common case): fixed size.
+                            for (row, &v) in blk.iter_mut().zip(seg) {
+                                row[jc] = v;
+                            }
+                        } else {
+                            for (row, &v) in blk[r..r + m].iter_mut().zip(&vals[t..t + m]) {
+                                row[jc] = v;
+                            }
+                        }
+                        t += m;
+                    }
+                } else {
+                    for (&v, &gr) in vals.iter().zip(grows) {
+                        let bi = gr / B;
+                        blocks[3 * (bi - i) + bj + 1 - bi][gr % B][jc] = v;
+                    }
+                }
+            }
+            if bj < nb {
+                // D of the whole block from the diagonal of D_bj just copied: the fixed dofs'
+                // 1 gives 1, a diagonal outside the pattern (zeroed) gives 1, as diag_scale.
+                let dblk = &blocks[3 * (bj - i) + 1];
+                let d: [f64; B] = std::array::from_fn(|j| diag_scale(dblk[j][j]));
+                pdiag[bj * B..(bj + 1) * B].copy_from_slice(&d);
+            }
+        }
+        let dg = |b: usize| -> [f64; B] { std::array::from_fn(|k| pdiag[b * B + k]) };
+        let rows = dg(i);
+        for (slot, blk) in blocks[..3].iter_mut().enumerate() {
+            let Some(bj) = (i + slot).checked_sub(1).filter(|&bj| bj < nb) else {
+                continue;
+            };
+            let cols = dg(bj);
+            for (row, &dr) in blk.iter_mut().zip(&rows) {
+                for (x, &dc) in row.iter_mut().zip(&cols) {
+                    *x = dr * *x * dc;
+                }
+            }
+        }
+    }
+}
+
+/// The block path's [`BlockLoader`]: [`LoadContext::load_block_column`] inlined into the
+/// factorisation's kernels.
+struct Loader<'a, 'b> {
+    ctx: &'a LoadContext<'b>,
+    pdiag: &'a mut [f64],
+}
+
+impl<const B: usize> BlockLoader<B> for Loader<'_, '_> {
+    #[inline(always)]
+    fn load(&mut self, i: usize, blocks: &mut [Block<B>]) {
+        self.ctx.load_block_column::<B>(i, blocks, self.pdiag);
+    }
+}
+
+/// Which factors [`SparseSystem::solve_again`] can reuse.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Factors {
+    /// None (not factorised yet, or the last factorisation failed).
+    None,
+    /// The block-tridiagonal LU's.
+    Block,
+    /// The banded LU's.
+    Banded,
+}
+
+/// The free x free sparse matrix and its LU, equilibrated. Three paths, chosen at
+/// construction: the block-tridiagonal LU ([`crate::block_tridiagonal`]) for Hermite meshes
+/// (`nf` 2 or 4, free pattern inside the block-tridiagonal pattern of blocks `2 nf`), with the
+/// banded LU as fallback when the block LU breaks down (indefinite tangents); the banded LU
+/// with partial pivoting ([`crate::banded`]) when the pattern's band is narrow (the other 1D
+/// meshes); else faer's sparse LU with its `SymbolicLu` computed once and reused. Storage is
+/// reused across factorisations.
 pub struct SparseSystem {
     sym: SymbolicSparseColMat<usize>,
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     first_row: Vec<usize>,
+    /// Position of each column's diagonal entry in `vals` (`usize::MAX` if absent).
+    diag_pos: Vec<usize>,
+    /// Last row of each column (the banded LU's profile with `first_row`).
+    last_row: Vec<usize>,
     scaled: Vec<f64>,
     diag: Vec<f64>,
     lu_sym: Option<SymbolicLu<usize>>,
     band: Option<BandedLu>,
+    block: Option<BlockPath>,
+    factors: Factors,
     /// Values on the pattern.
     pub vals: Vec<f64>,
-    /// Number of numeric factorisations so far.
+    /// Number of numeric factorisations so far (a block LU that broke down and the banded LU
+    /// that replaced it count once).
     pub factorizations: usize,
+    /// Number of block-tridiagonal factorisations that broke down (or gave a non-finite
+    /// solution) and were replaced by the banded LU.
+    pub block_fallbacks: usize,
 }
 
 impl SparseSystem {
-    /// The system for a discretisation's pattern (values zero): banded LU if its storage is
-    /// at most [`BAND_STORAGE_RATIO`] times the non-zeros (and [`force_sparse_lu`] is off on
-    /// this thread), faer's sparse LU otherwise.
+    /// The system for a discretisation's pattern (values zero): faer's sparse LU if
+    /// [`force_sparse_lu`] is on on this thread; else the block-tridiagonal LU if the
+    /// discretisation qualifies (Hermite, `nf` 2 or 4, free pattern block tridiagonal) and
+    /// [`force_banded_lu`] is off; else the banded LU if its storage is at most
+    /// [`BAND_STORAGE_RATIO`] times the non-zeros; faer's sparse LU otherwise.
     pub fn new(d: &Discretization) -> Result<SparseSystem> {
         let mut s = SparseSystem::with_sparse_lu(d)?;
         if FORCE_SPARSE_LU.with(|f| f.get()) {
             return Ok(s);
         }
-        let n = d.nfree();
-        let last: Vec<usize> = (0..n)
-            .map(|c| (d.first_row[c] + (d.col_ptr[c + 1] - d.col_ptr[c])).saturating_sub(1))
-            .collect();
-        if let Some((kl, ku)) = BandedLu::bandwidths(&d.first_row, &last) {
-            if n * (2 * kl + ku + 1) <= BAND_STORAGE_RATIO * d.nnz().max(1) {
-                s.band = Some(BandedLu::from_profile(&d.first_row, &last));
+        let Some((kl, ku)) = BandedLu::bandwidths(&s.first_row, &s.last_row) else {
+            return Ok(s);
+        };
+        if !FORCE_BANDED_LU.with(|f| f.get()) {
+            if let Some(bp) = BlockPath::new(d) {
+                // The banded LU (the fallback) is allocated at the first breakdown.
+                s.block = Some(bp);
                 s.scaled = vec![];
+                return Ok(s);
             }
+        }
+        if d.nfree() * (2 * kl + ku + 1) <= BAND_STORAGE_RATIO * d.nnz().max(1) {
+            s.band = Some(BandedLu::from_profile(&s.first_row, &s.last_row));
+            s.scaled = vec![];
         }
         Ok(s)
     }
@@ -962,23 +1279,43 @@ impl SparseSystem {
         let n = d.nfree();
         let sym =
             SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
+        let last_row = (0..n)
+            .map(|c| (d.first_row[c] + (d.col_ptr[c + 1] - d.col_ptr[c])).saturating_sub(1))
+            .collect();
         Ok(SparseSystem {
             sym,
             col_ptr: d.col_ptr.clone(),
             row_idx: d.row_idx.clone(),
             first_row: d.first_row.clone(),
+            diag_pos: diagonal_positions(&d.col_ptr, &d.row_idx, &d.first_row),
+            last_row,
             scaled: vec![0.0; d.nnz()],
             diag: vec![1.0; n],
             lu_sym: None,
             band: None,
+            block: None,
+            factors: Factors::None,
             vals: vec![0.0; d.nnz()],
             factorizations: 0,
+            block_fallbacks: 0,
         })
     }
 
-    /// Whether the banded LU is used (else faer's sparse LU).
+    /// Whether a band solver is used: the block-tridiagonal LU (with the banded LU as its
+    /// fallback) or the banded LU (else faer's sparse LU).
     pub fn is_banded(&self) -> bool {
-        self.band.is_some()
+        self.band.is_some() || self.block.is_some()
+    }
+
+    /// Whether the block-tridiagonal LU is used (with the banded LU as fallback).
+    pub fn is_block_tridiagonal(&self) -> bool {
+        self.block.is_some()
+    }
+
+    /// Pivot growth of the last block-tridiagonal factorisation (`None` off that path), see
+    /// [`crate::block_tridiagonal`] "Stability guard".
+    pub fn block_growth(&self) -> Option<f64> {
+        self.block.as_ref().map(|b| b.lu.growth())
     }
 
     /// Sets all values to zero.
@@ -991,46 +1328,37 @@ impl SparseSystem {
     /// moments, Hermite slopes scaled by h), and the scaling keeps LU's round-off at the
     /// level of the conditioning of the problem rather than of its units.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
-        if self.band.is_none() && self.lu_sym.is_none() {
+        self.factors = Factors::None;
+        if self.band.is_none() && self.block.is_none() && self.lu_sym.is_none() {
             self.lu_sym = Some(
                 SymbolicLu::try_new(self.sym.as_ref())
                     .map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?,
             );
         }
-        let n = self.diag.len();
-        for c in 0..n {
-            self.diag[c] = 1.0;
-            // The diagonal's position (rows of a column are contiguous from first_row).
-            let p = self.col_ptr[c] + c.wrapping_sub(self.first_row[c]);
-            if c >= self.first_row[c] && p < self.col_ptr[c + 1] && self.row_idx[p] == c {
-                let a = self.vals[p].abs();
-                if a > 0.0 && a.is_finite() {
-                    self.diag[c] = 1.0 / a.sqrt();
+        // The block path computes D while it loads the blocks.
+        if self.block.is_some() && self.factor_block() {
+            match self.solve_block(rhs) {
+                Some(true) => {
+                    self.factorizations += 1;
+                    self.factors = Factors::Block;
+                    return Ok(());
                 }
+                Some(false) => return Err(Error::Linear("singular tangent (non-finite solution): is the beam restrained against rigid motion?".into())),
+                None => {} // rhs untouched: the banded LU below
             }
+        }
+        for c in 0..self.diag.len() {
+            self.diag[c] = column_scale(&self.vals, &self.diag_pos, c);
         }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        if let Some(band) = &mut self.band {
-            // The pattern's rows of column c are first_row[c].. (contiguous).
-            for c in 0..n {
-                let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
-                let (r0, dc) = (self.first_row[c], self.diag[c]);
-                let rows = &self.diag[r0..r0 + (p1 - p0)];
-                let col = self.vals[p0..p1]
-                    .iter()
-                    .zip(rows)
-                    .map(|(v, dr)| dr * v * dc);
-                band.set_column(c, r0, col);
+        if self.block.is_some() || self.band.is_some() {
+            if self.block.is_some() {
+                self.block_fallbacks += 1;
             }
-            band.factor().map_err(|e| {
-                Error::Linear(format!(
-                    "singular tangent ({e}): is the beam restrained against rigid motion?"
-                ))
-            })?;
-            self.factorizations += 1;
-            band.solve(rhs);
+            self.factor_banded()?;
+            self.solve_banded(rhs);
         } else {
             self.solve_sparse(rhs)?;
         }
@@ -1043,20 +1371,123 @@ impl SparseSystem {
         Ok(())
     }
 
-    /// Solves `A x = rhs` in place with the factors of the last [`SparseSystem::solve`]
-    /// (banded path; the sparse path, which keeps no factors, factorises again). For
-    /// iterative refinement with an unchanged matrix.
-    pub fn solve_again(&mut self, rhs: &mut [f64]) -> Result<()> {
-        let Some(band) = &self.band else {
-            return self.solve(rhs);
+    /// Loads `D A D` into the block LU block column by block column (computing `D` on the
+    /// way) and factorises it; `false` on a breakdown (`self.diag` then is not set).
+    fn factor_block(&mut self) -> bool {
+        let Some(bp) = &mut self.block else {
+            return false;
         };
-        if self.factorizations == 0 {
-            return self.solve(rhs);
+        if bp.reset {
+            bp.reset_storage();
+        }
+        if !bp.uncovered.is_empty() {
+            let v = bp.lu.values_mut();
+            for &k in &bp.uncovered {
+                v[k] = 0.0;
+            }
+        }
+        let ctx = LoadContext {
+            col_ptr: &self.col_ptr,
+            first_row: &self.first_row,
+            global_of: &bp.global_of,
+            free_start: &bp.free_start,
+            vals: &self.vals,
+        };
+        let pdiag = &mut bp.pdiag;
+        let r = match &mut bp.lu {
+            BlockLu::B4(lu) => lu.factor_loading(&mut Loader { ctx: &ctx, pdiag }),
+            BlockLu::B8(lu) => lu.factor_loading(&mut Loader { ctx: &ctx, pdiag }),
+        };
+        if r.is_err() {
+            bp.reset = true;
+            return false;
+        }
+        for (d, &g) in self.diag.iter_mut().zip(&bp.global_of) {
+            *d = bp.pdiag[g];
+        }
+        true
+    }
+
+    /// Solves `A x = rhs` in place with the block factors (`D` applied on the way into and
+    /// out of the padded numbering): `Some(true)` done; `None` (`rhs` untouched) if the
+    /// padded solution is not finite (a case for the banded LU); `Some(false)` if only the
+    /// unscaled one is not (overflow).
+    fn solve_block(&mut self, rhs: &mut [f64]) -> Option<bool> {
+        let bp = self.block.as_mut()?;
+        for ((&g, &r), &d) in bp.global_of.iter().zip(rhs.iter()).zip(&self.diag) {
+            bp.padded[g] = r * d;
+        }
+        bp.lu.solve(&mut bp.padded);
+        if bp.padded.iter().any(|x| !x.is_finite()) {
+            // Zero the fixed entries again (the padded right-hand side must be zero there).
+            bp.padded.iter_mut().for_each(|x| *x = 0.0);
+            bp.reset = true;
+            return None;
+        }
+        let mut finite = true;
+        for ((&g, r), &d) in bp.global_of.iter().zip(rhs.iter_mut()).zip(&self.diag) {
+            *r = bp.padded[g] * d;
+            finite &= r.is_finite();
+        }
+        Some(finite)
+    }
+
+    /// Loads `D A D` into the banded LU (allocated here on the block path's first fallback)
+    /// and factorises it.
+    fn factor_banded(&mut self) -> Result<()> {
+        let band = self
+            .band
+            .get_or_insert_with(|| BandedLu::from_profile(&self.first_row, &self.last_row));
+        let n = self.diag.len();
+        // The pattern's rows of column c are first_row[c].. (contiguous).
+        for c in 0..n {
+            let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
+            let (r0, dc) = (self.first_row[c], self.diag[c]);
+            let rows = &self.diag[r0..r0 + (p1 - p0)];
+            let col = self.vals[p0..p1]
+                .iter()
+                .zip(rows)
+                .map(|(v, dr)| dr * v * dc);
+            band.set_column(c, r0, col);
+        }
+        band.factor().map_err(|e| {
+            Error::Linear(format!(
+                "singular tangent ({e}): is the beam restrained against rigid motion?"
+            ))
+        })?;
+        self.factorizations += 1;
+        self.factors = Factors::Banded;
+        Ok(())
+    }
+
+    /// Solves with the banded factors (scaled right-hand side, in place).
+    fn solve_banded(&self, rhs: &mut [f64]) {
+        if let Some(band) = &self.band {
+            band.solve(rhs);
+        }
+    }
+
+    /// Solves `A x = rhs` in place with the factors of the last [`SparseSystem::solve`]
+    /// (block-tridiagonal and banded paths; the sparse path, which keeps no factors, and a
+    /// system whose last factorisation failed factorise again). For iterative refinement
+    /// with an unchanged matrix.
+    pub fn solve_again(&mut self, rhs: &mut [f64]) -> Result<()> {
+        match self.factors {
+            Factors::None => return self.solve(rhs),
+            Factors::Block => {
+                return match self.solve_block(rhs) {
+                    Some(true) => Ok(()),
+                    _ => Err(Error::Linear(
+                        "singular tangent (non-finite solution)".into(),
+                    )),
+                };
+            }
+            Factors::Banded => {}
         }
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }
-        band.solve(rhs);
+        self.solve_banded(rhs);
         for (r, d) in rhs.iter_mut().zip(&self.diag) {
             *r *= d;
         }

@@ -13,6 +13,7 @@
 pub mod assembly;
 pub mod banded;
 pub mod basis;
+pub mod block_tridiagonal;
 pub mod compare;
 pub mod element_loop;
 pub mod error;
