@@ -974,30 +974,40 @@ impl BlockPath {
             BlockLu::B8(BlockTridiagonalLu::new(nb))
         };
         let n = d.nfree();
-        let len = 3 * nb * b * b;
-        let mut covered = vec![false; len];
+        let free = |g: usize| d.free_of[g] != usize::MAX;
+        // free_start[i] = number of free dofs of global index < i b: the free dofs of block
+        // rows i..j are the free indices free_start[i]..free_start[j] (global_of ascends).
+        let mut free_start = vec![0usize; nb + 3];
+        for (i, f) in free_start.iter_mut().enumerate() {
+            *f = d.global_of.partition_point(|&g| g < i * b);
+        }
+        // Column c (global g, block column bc) may hold rows of block rows bc - 1..=bc + 1
+        // only, i.e. the free rows lo..hi; the pattern's rows of c are contiguous (r0..r1), so
+        // the check is O(1) a column, and the free rows of that band outside the pattern (none
+        // on a Hermite mesh, where the two nodes of an element couple fully) are listed to be
+        // zeroed at every load.
+        let mut uncovered = vec![];
         for c in 0..n {
-            for &r in &d.row_idx[d.col_ptr[c]..d.col_ptr[c + 1]] {
-                match lu.index(d.global_of[r], d.global_of[c]) {
-                    Some(k) => covered[k] = true,
-                    None => return None,
-                }
+            let g = d.global_of[c];
+            let bc = g / b;
+            let (lo, hi) = (
+                free_start[bc.saturating_sub(1)],
+                free_start[(bc + 2).min(nb)],
+            );
+            let r0 = d.first_row[c];
+            let r1 = r0 + (d.col_ptr[c + 1] - d.col_ptr[c]);
+            if r0 < lo || r1 > hi {
+                return None;
+            }
+            for r in (lo..r0).chain(r1..hi) {
+                uncovered.push(lu.index(d.global_of[r], g)?);
             }
         }
-        let free = |g: usize| d.free_of[g] != usize::MAX;
-        let uncovered = (0..len)
-            .filter(|&k| !covered[k])
-            .filter(|&k| lu.entry_of(k).is_some_and(|(r, c)| free(r) && free(c)))
-            .collect();
         let fixed_diag = (0..d.ndof)
             .filter(|&g| !free(g))
             .filter_map(|g| lu.index(g, g))
             .collect();
         lu.clear();
-        let mut free_start = vec![0usize; nb + 3];
-        for i in 0..nb + 3 {
-            free_start[i] = d.global_of.partition_point(|&g| g < i * b);
-        }
         let mut bp = BlockPath {
             lu,
             global_of: d.global_of.clone(),
@@ -1028,13 +1038,6 @@ impl BlockLu {
         match self {
             BlockLu::B4(lu) => lu.index(row, col),
             BlockLu::B8(lu) => lu.index(row, col),
-        }
-    }
-
-    fn entry_of(&self, k: usize) -> Option<(usize, usize)> {
-        match self {
-            BlockLu::B4(lu) => lu.entry_of(k),
-            BlockLu::B8(lu) => lu.entry_of(k),
         }
     }
 
@@ -1220,9 +1223,11 @@ enum Factors {
 /// meshes); else faer's sparse LU with its `SymbolicLu` computed once and reused. Storage is
 /// reused across factorisations.
 pub struct SparseSystem {
-    sym: SymbolicSparseColMat<usize>,
+    /// faer's symbolic pattern, built at the first solve of the sparse path (the band paths
+    /// never need it: building it and its copies of the pattern cost 5 % of a default-scene
+    /// solve, most of it first-touch page faults).
+    sym: Option<SymbolicSparseColMat<usize>>,
     col_ptr: Vec<usize>,
-    row_idx: Vec<usize>,
     first_row: Vec<usize>,
     /// Position of each column's diagonal entry in `vals` (`usize::MAX` if absent).
     diag_pos: Vec<usize>,
@@ -1262,13 +1267,11 @@ impl SparseSystem {
             if let Some(bp) = BlockPath::new(d) {
                 // The banded LU (the fallback) is allocated at the first breakdown.
                 s.block = Some(bp);
-                s.scaled = vec![];
                 return Ok(s);
             }
         }
         if d.nfree() * (2 * kl + ku + 1) <= BAND_STORAGE_RATIO * d.nnz().max(1) {
             s.band = Some(BandedLu::from_profile(&s.first_row, &s.last_row));
-            s.scaled = vec![];
         }
         Ok(s)
     }
@@ -1277,19 +1280,16 @@ impl SparseSystem {
     /// [`SparseSystem::new`]; for comparisons and tests).
     pub fn with_sparse_lu(d: &Discretization) -> Result<SparseSystem> {
         let n = d.nfree();
-        let sym =
-            SymbolicSparseColMat::new_checked(n, n, d.col_ptr.clone(), None, d.row_idx.clone());
         let last_row = (0..n)
             .map(|c| (d.first_row[c] + (d.col_ptr[c + 1] - d.col_ptr[c])).saturating_sub(1))
             .collect();
         Ok(SparseSystem {
-            sym,
+            sym: None,
             col_ptr: d.col_ptr.clone(),
-            row_idx: d.row_idx.clone(),
             first_row: d.first_row.clone(),
             diag_pos: diagonal_positions(&d.col_ptr, &d.row_idx, &d.first_row),
             last_row,
-            scaled: vec![0.0; d.nnz()],
+            scaled: vec![],
             diag: vec![1.0; n],
             lu_sym: None,
             band: None,
@@ -1330,10 +1330,20 @@ impl SparseSystem {
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
         self.factors = Factors::None;
         if self.band.is_none() && self.block.is_none() && self.lu_sym.is_none() {
+            let n = self.diag.len();
+            // The rows of column c are first_row[c].. (contiguous).
+            let row_idx: Vec<usize> = (0..n)
+                .flat_map(|c| {
+                    self.first_row[c]..self.first_row[c] + (self.col_ptr[c + 1] - self.col_ptr[c])
+                })
+                .collect();
+            let sym = SymbolicSparseColMat::new_checked(n, n, self.col_ptr.clone(), None, row_idx);
             self.lu_sym = Some(
-                SymbolicLu::try_new(self.sym.as_ref())
+                SymbolicLu::try_new(sym.as_ref())
                     .map_err(|e| Error::Linear(format!("symbolic LU: {e:?}")))?,
             );
+            self.sym = Some(sym);
+            self.scaled = vec![0.0; self.vals.len()];
         }
         // The block path computes D while it loads the blocks.
         if self.block.is_some() && self.factor_block() {
@@ -1503,18 +1513,22 @@ impl SparseSystem {
     fn solve_sparse(&mut self, rhs: &mut [f64]) -> Result<()> {
         let n = self.diag.len();
         for c in 0..n {
-            for p in self.col_ptr[c]..self.col_ptr[c + 1] {
-                self.scaled[p] = self.diag[self.row_idx[p]] * self.vals[p] * self.diag[c];
+            let (p0, r0) = (self.col_ptr[c], self.first_row[c]);
+            for p in p0..self.col_ptr[c + 1] {
+                self.scaled[p] = self.diag[r0 + p - p0] * self.vals[p] * self.diag[c];
             }
         }
-        let mat = SparseColMatRef::new(self.sym.as_ref(), &self.scaled);
-        let lu = Lu::try_new_with_symbolic(self.lu_sym.clone().expect("set above"), mat).map_err(
-            |e| {
-                Error::Linear(format!(
-                    "singular tangent ({e:?}): is the beam restrained against rigid motion?"
-                ))
-            },
-        )?;
+        let (Some(sym), Some(lu_sym)) = (&self.sym, &self.lu_sym) else {
+            return Err(Error::Linear(
+                "sparse LU used before its symbolic analysis".into(),
+            ));
+        };
+        let mat = SparseColMatRef::new(sym.as_ref(), &self.scaled);
+        let lu = Lu::try_new_with_symbolic(lu_sym.clone(), mat).map_err(|e| {
+            Error::Linear(format!(
+                "singular tangent ({e:?}): is the beam restrained against rigid motion?"
+            ))
+        })?;
         self.factorizations += 1;
         use faer::linalg::solvers::SolveCore;
         let n = rhs.len();
