@@ -251,63 +251,56 @@ pub fn force_baseline_simd(on: bool) -> bool {
     FORCE_BASELINE.with(|f| f.replace(on))
 }
 
-/// The monomorphised element loop (see the module doc), in its AVX2 copy when the CPU has
-/// AVX2 ([`assemble_avx2`]).
-fn assemble<
-    const NJ: usize,
-    const NT: usize,
-    const NL: usize,
-    const NF: usize,
-    const NB: usize,
-    K: FixedKernel<NJ, NT>,
->(
-    d: &Discretization,
-    q: &[f64],
-    r: &mut [f64],
-    vals: Option<&mut [f64]>,
-    kscale: f64,
-) -> Result<()> {
-    #[cfg(target_arch = "x86_64")]
-    if use_avx2() {
-        // SAFETY: `use_avx2` checked that the CPU supports AVX2.
-        return unsafe { assemble_avx2::<NJ, NT, NL, NF, NB, K>(d, q, r, vals, kscale) };
-    }
-    assemble_body::<NJ, NT, NL, NF, NB, K>(d, q, r, vals, kscale)
+/// Defines `$name`, which runs `$body` in its AVX2 copy `$avx` when the CPU has AVX2
+/// ([`use_avx2`]) and in the baseline copy otherwise, and `$avx` itself: `$body` (an
+/// `#[inline(always)]` function) inlined into a function compiled with AVX2 enabled.
+///
+/// Why: the contractions of the element loops are `4 x 4` block updates (`NL = 4`): one
+/// 256-bit register a row with AVX2 against two 128-bit ones with the x86-64 baseline (SSE2)
+/// the crate is compiled for; the rest of the program stays baseline, so the binary runs on
+/// any x86-64 CPU. `fma` is deliberately not enabled: without it every vector lane does the
+/// same IEEE multiply and add as the scalar code (Rust never contracts `a * b + c` and does
+/// not reassociate the sums), so both copies give bit-identical results
+/// (tests/element_loop.rs checks it).
+macro_rules! multiversioned {
+    (
+        $(#[$meta:meta])*
+        fn $name:ident / $avx:ident => $body:ident
+        [$($generics:tt)*] [$($targs:tt)*]
+        ($($arg:ident: $aty:ty),* $(,)?) -> $ret:ty
+    ) => {
+        $(#[$meta])*
+        #[allow(clippy::too_many_arguments)]
+        fn $name<$($generics)*>($($arg: $aty),*) -> $ret {
+            #[cfg(target_arch = "x86_64")]
+            if use_avx2() {
+                // SAFETY: `use_avx2` checked that the CPU supports AVX2.
+                return unsafe { $avx::<$($targs)*>($($arg),*) };
+            }
+            $body::<$($targs)*>($($arg),*)
+        }
+
+        /// The body compiled with AVX2 enabled ([`multiversioned`]).
+        ///
+        /// # Safety
+        ///
+        /// The CPU must support AVX2 ([`use_avx2`]).
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $avx<$($generics)*>($($arg: $aty),*) -> $ret {
+            $body::<$($targs)*>($($arg),*)
+        }
+    };
 }
 
-/// [`assemble_body`] compiled with AVX2 enabled.
-///
-/// # Safety
-///
-/// The CPU must support AVX2 ([`use_avx2`]).
-///
-/// # Why
-///
-/// The contraction of the tangent into the element matrix is rank-1 updates of `4 x 4`
-/// blocks (`NL = 4`): one 256-bit register a row with AVX2 against two 128-bit ones with the
-/// x86-64 baseline (SSE2) the crate is compiled for. The body is inlined here and compiled
-/// for AVX2; the rest of the program stays baseline, so the binary runs on any x86-64 CPU.
-/// `fma` is deliberately not enabled: without it every vector lane does the same IEEE
-/// multiply and add as the scalar code (Rust never contracts `a * b + c` and does not
-/// reassociate the sums), so both copies give bit-identical results (tests/element_loop.rs
-/// checks it).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn assemble_avx2<
-    const NJ: usize,
-    const NT: usize,
-    const NL: usize,
-    const NF: usize,
-    const NB: usize,
-    K: FixedKernel<NJ, NT>,
->(
-    d: &Discretization,
-    q: &[f64],
-    r: &mut [f64],
-    vals: Option<&mut [f64]>,
-    kscale: f64,
-) -> Result<()> {
-    assemble_body::<NJ, NT, NL, NF, NB, K>(d, q, r, vals, kscale)
+multiversioned! {
+    /// The monomorphised element loop (see the module doc), in its AVX2 copy when the CPU
+    /// has AVX2.
+    fn assemble / assemble_avx2 => assemble_body
+    [const NJ: usize, const NT: usize, const NL: usize, const NF: usize, const NB: usize, K: FixedKernel<NJ, NT>]
+    [NJ, NT, NL, NF, NB, K]
+    (d: &Discretization, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, kscale: f64) -> Result<()>
 }
 
 /// The element loop's body. `NB = NF * NF` field blocks.
@@ -784,64 +777,12 @@ fn add_pattern<
     ));
 }
 
-/// The monomorphised inertia loop, in its AVX2 copy when the CPU has AVX2 (as
-/// [`assemble_avx2`]).
-#[allow(clippy::too_many_arguments)]
-fn assemble_inertia<
-    const NI: usize,
-    const NM: usize,
-    const NG: usize,
-    const NS: usize,
-    const NL: usize,
-    const NF: usize,
-    const NB: usize,
-    K: FixedInertia<NI, NM, NG, NS>,
->(
-    d: &Discretization,
-    qd: &[f64],
-    qv: &[f64],
-    qa: &[f64],
-    r: &mut [f64],
-    vals: Option<&mut [f64]>,
-    co: InertiaCoeffs,
-) -> Result<()> {
-    #[cfg(target_arch = "x86_64")]
-    if use_avx2() {
-        // SAFETY: `use_avx2` checked that the CPU supports AVX2.
-        return unsafe {
-            assemble_inertia_avx2::<NI, NM, NG, NS, NL, NF, NB, K>(d, qd, qv, qa, r, vals, co)
-        };
-    }
-    assemble_inertia_body::<NI, NM, NG, NS, NL, NF, NB, K>(d, qd, qv, qa, r, vals, co)
-}
-
-/// [`assemble_inertia_body`] compiled with AVX2 enabled (why: [`assemble_avx2`]).
-///
-/// # Safety
-///
-/// The CPU must support AVX2 ([`use_avx2`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn assemble_inertia_avx2<
-    const NI: usize,
-    const NM: usize,
-    const NG: usize,
-    const NS: usize,
-    const NL: usize,
-    const NF: usize,
-    const NB: usize,
-    K: FixedInertia<NI, NM, NG, NS>,
->(
-    d: &Discretization,
-    qd: &[f64],
-    qv: &[f64],
-    qa: &[f64],
-    r: &mut [f64],
-    vals: Option<&mut [f64]>,
-    co: InertiaCoeffs,
-) -> Result<()> {
-    assemble_inertia_body::<NI, NM, NG, NS, NL, NF, NB, K>(d, qd, qv, qa, r, vals, co)
+multiversioned! {
+    /// The monomorphised inertia loop, in its AVX2 copy when the CPU has AVX2.
+    fn assemble_inertia / assemble_inertia_avx2 => assemble_inertia_body
+    [const NI: usize, const NM: usize, const NG: usize, const NS: usize, const NL: usize, const NF: usize, const NB: usize, K: FixedInertia<NI, NM, NG, NS>]
+    [NI, NM, NG, NS, NL, NF, NB, K]
+    (d: &Discretization, qd: &[f64], qv: &[f64], qa: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, co: InertiaCoeffs) -> Result<()>
 }
 
 /// The inertia loop's body: the generic one of [`Discretization::assemble_inertia`] with
