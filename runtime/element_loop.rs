@@ -377,15 +377,18 @@ fn assemble_body<
                     admissible(rod_chart, d.point_s(e, iq), p, at(v1_jet), at(w1_jet))?;
                 }
             }
+            // Deferred, the kernel writes the point's tangent straight into `tq` (the
+            // weight is in the table's products, `kscale` applied once per block).
+            let tp: &mut [f64; NT] = if deferred { &mut tq[iq] } else { &mut t };
             if want_k {
-                K::stress_tangent(&qj, &c, &mut n, &mut t);
+                K::stress_tangent(&qj, &c, &mut n, tp);
             } else {
                 K::stress(&qj, &c, &mut n);
             }
             // Any NaN or infinity among the outputs makes this sum NaN.
             let mut probe = n.iter().fold(0.0, |acc, x| acc + x * 0.0);
             if want_k {
-                probe += t.iter().fold(0.0, |acc, x| acc + x * 0.0);
+                probe += tp.iter().fold(0.0, |acc, x| acc + x * 0.0);
             }
             if probe.is_nan() {
                 return Err(Error::Inadmissible {
@@ -399,22 +402,15 @@ fn assemble_body<
                     re[f][a] += nj * bas[dd][a];
                 }
             }
-            if want_k {
-                if deferred {
-                    let wk = wt * kscale;
-                    for (x, &v) in tq[iq].iter_mut().zip(&t) {
-                        *x = wk * v;
-                    }
-                } else {
-                    add_pattern::<NL, NF, NB, NJ, NT>(
-                        &mut kb,
-                        &bas,
-                        &K::JETS,
-                        &K::PATTERN,
-                        &t,
-                        wt * kscale,
-                    );
-                }
+            if want_k && !deferred {
+                add_pattern::<NL, NF, NB, NJ, NT>(
+                    &mut kb,
+                    &bas,
+                    &K::JETS,
+                    &K::PATTERN,
+                    &t,
+                    wt * kscale,
+                );
             }
         }
         if want_k && deferred {
@@ -425,6 +421,7 @@ fn assemble_body<
                 &K::JETS,
                 &K::PATTERN,
                 &tq,
+                kscale,
             );
         }
         for a in 0..NL {
@@ -653,8 +650,9 @@ macro_rules! for_each_nonzero {
 /// key above it) contract point by point ([`add_pattern`]).
 const NQ_MAX: usize = 8;
 
-/// `products[3 dj + dk][q][a][b] = b_dj,a(x_q) b_dk,b(x_q)`: the basis products of a table
-/// (rows `[w, values, first, second derivatives]` of `NL` functions each) at each point.
+/// `products[3 dj + dk][q][a][b] = w_q b_dj,a(x_q) b_dk,b(x_q)`: the weighted basis products
+/// of a table (rows `[w, values, first, second derivatives]` of `NL` functions each) at each
+/// point.
 #[inline(always)]
 fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; NL]; NQ_MAX]; 9]) {
     for (iq, row) in table.chunks_exact(1 + 3 * NL).take(NQ_MAX).enumerate() {
@@ -663,7 +661,7 @@ fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; N
                 let p = &mut products[3 * dj + dk][iq];
                 for a in 0..NL {
                     for b in 0..NL {
-                        p[a][b] = row[1 + dj * NL + a] * row[1 + dk * NL + b];
+                        p[a][b] = row[0] * row[1 + dj * NL + a] * row[1 + dk * NL + b];
                     }
                 }
             }
@@ -671,10 +669,11 @@ fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; N
     }
 }
 
-/// Adds `sum_q tq[q][i] (b_dj (x) b_dk)(x_q)` for each non-zero `(j, k)` of `pat` into the
-/// blocks `kb` (jet `j` = `(fj, dj)` of `jets`, block `fj * NF + fk`): the element's tangent
-/// contraction after its point loop, with `tq` the weighted tangent values of its `nq`
-/// points and `products` its table's basis products ([`basis_products`]).
+/// Adds `scale sum_q tq[q][i] w_q (b_dj (x) b_dk)(x_q)` for each non-zero `(j, k)` of `pat`
+/// into the blocks `kb` (jet `j` = `(fj, dj)` of `jets`, block `fj * NF + fk`): the element's
+/// tangent contraction after its point loop, with `tq` the tangent values of its `nq` points
+/// and `products` its table's weighted basis products ([`basis_products`]). The usual `nq =
+/// 4` (Hermite's default rule) gets its own copy, with the point loop unrolled.
 ///
 /// Point by point ([`add_pattern`]) each non-zero forms its `NL x NL` outer product at every
 /// point and adds it to its block. Here the outer products are the table's, shared by every
@@ -695,8 +694,10 @@ fn contract_element<
     jets: &[(usize, usize); NJ],
     pat: &[(u8, u8); NP],
     tq: &[[f64; NP]; NQ_MAX],
+    scale: f64,
 ) {
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn one<const NL: usize, const NF: usize, const NB: usize, const NJ: usize, const NP: usize>(
         i: usize,
         kb: &mut [[[f64; NL]; NL]; NB],
@@ -705,6 +706,7 @@ fn contract_element<
         jets: &[(usize, usize); NJ],
         pat: &[(u8, u8); NP],
         tq: &[[f64; NP]; NQ_MAX],
+        scale: f64,
     ) {
         let (j, k) = pat[i];
         let (fj, dj) = jets[j as usize];
@@ -722,13 +724,19 @@ fn contract_element<
         let blk = &mut kb[fj * NF + fk];
         for a in 0..NL {
             for b in 0..NL {
-                blk[a][b] += acc[a][b];
+                blk[a][b] += scale * acc[a][b];
             }
         }
     }
-    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
-        i, kb, products, nq, jets, pat, tq
-    ));
+    if nq == 4 {
+        for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
+            i, kb, products, 4, jets, pat, tq, scale
+        ));
+    } else {
+        for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
+            i, kb, products, nq, jets, pat, tq, scale
+        ));
+    }
 }
 
 /// Adds `w v_i (b_dj (x) b_dk)` for the non-zeros `(j, k)` of `pat` into the blocks `kb`
@@ -908,15 +916,11 @@ fn assemble_inertia_body<
                 }
             }
             if want_k && deferred {
-                let scale = |out: &mut [f64], v: &[f64], c: f64| {
-                    for (o, &x) in out.iter_mut().zip(v) {
-                        *o = wt * c * x;
-                    }
-                };
-                scale(&mut mq[iq], &m, co.cm);
-                scale(&mut gq[iq], &g, co.cg);
-                scale(&mut sq[iq], &st, co.ck);
-                pq[iq][0] = wt * polar * co.cm;
+                // The weight is in the products, the coefficients applied per block.
+                mq[iq] = m;
+                gq[iq] = g;
+                sq[iq] = st;
+                pq[iq][0] = polar;
             } else if want_k {
                 if co.cm != 0.0 {
                     add_pattern::<NL, NF, NB, NI, NM>(
@@ -968,6 +972,7 @@ fn assemble_inertia_body<
                     &K::IJETS,
                     &K::MASS,
                     &mq,
+                    co.cm,
                 );
             }
             if co.cg != 0.0 {
@@ -978,6 +983,7 @@ fn assemble_inertia_body<
                     &K::IJETS,
                     &K::GYRO,
                     &gq,
+                    co.cg,
                 );
             }
             if co.ck != 0.0 {
@@ -988,6 +994,7 @@ fn assemble_inertia_body<
                     &K::IJETS,
                     &K::STIFF,
                     &sq,
+                    co.ck,
                 );
             }
             if torsion_extra && co.cm != 0.0 {
@@ -1000,6 +1007,7 @@ fn assemble_inertia_body<
                     &[(3, 0)],
                     &[(0, 0)],
                     &pq,
+                    co.cm,
                 );
             }
         }
