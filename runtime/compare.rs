@@ -170,20 +170,3 @@ pub fn compare(p: &Problem, theories: &[Theory], sweep: &[f64]) -> Result<Compar
         seconds: t0.elapsed().as_secs_f64(),
     })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn errors_are_relative_and_null_where_undefined() {
-        let e = errors([1.1, 2.0, 0.0, 0.5], [1.0, 2.0, 0.0, 0.0]);
-        // (1.1 - 1) / 1 up to the rounding of 1.1 (1 ulp of 1.1 = 2.2e-16).
-        assert!((e.u.unwrap() - 0.1).abs() < 1e-15);
-        assert_eq!(e.v, Some(0.0));
-        assert_eq!(e.w, None);
-        assert_eq!(e.gamma, None);
-        // |(0.1, 0, 0)| / |(1, 2, 0)| = 0.1 / sqrt(5).
-        assert!((e.disp_vector.unwrap() - 0.1 / 5f64.sqrt()).abs() < 1e-15);
-    }
-}

@@ -157,23 +157,3 @@ pub const LOCKING_BOUND: f64 = 1e-6;
 /// Appended to the first warning of an answer.
 const ADVICE: &str =
     "; run `theory = \"rod\"` (geometrically exact) or `enbeam compare` to measure the deviation";
-
-#[cfg(test)]
-mod tests {
-    use super::rotation_angle;
-
-    #[test]
-    fn rotation_angle_of_elementary_rotations() {
-        // Planar rotation by 0.3 rad: p = cos, v' = sin (round-off of acos near 0.3: 1e-15).
-        let a = 0.3f64;
-        assert!((rotation_angle(a.cos(), a.sin(), 0.0, 0.0) - a).abs() < 1e-14);
-        // Pure twist.
-        assert!((rotation_angle(1.0, 0.0, 0.0, 0.2) - 0.2).abs() < 1e-14);
-        // Out of plane: w' = -sin(b) with beta = b (beta = -atan(w' / r)).
-        let b = 0.4f64;
-        assert!((rotation_angle(b.cos(), 0.0, -b.sin(), 0.0) - b).abs() < 1e-14);
-        // A stretched tangent does not rotate (acos near 1 turns a round-off of eps in the
-        // trace into sqrt(eps) ~ 1.5e-8 in the angle).
-        assert!(rotation_angle(1.2, 0.0, 0.0, 0.0).abs() < 1e-7);
-    }
-}

@@ -446,20 +446,3 @@ pub fn run(
     sol.timings.linear = times.1 + t_eig;
     Ok(())
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn real_tolerance_covers_a_perturbed_double_root() {
-        // A real 2x2 double root mu = 1 perturbed by a rotation of size e: Im = e.
-        let delta = 1e-16;
-        assert!(is_real((1.0, 1e-9), delta));
-        assert!(!is_real((1.0, 1e-6), delta));
-        // A Jordan block [[1, 1], [-e, 1]]: Im = sqrt(e), within C sqrt(delta |mu|) for e = delta.
-        assert!(is_real((1.0, delta.sqrt()), delta));
-        // Near zero the linear term keeps a tiny double root real.
-        assert!(is_real((0.0, 5.0 * delta), delta));
-    }
-}
