@@ -672,8 +672,9 @@ fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; N
 /// Adds `scale sum_q tq[q][i] w_q (b_dj (x) b_dk)(x_q)` for each non-zero `(j, k)` of `pat`
 /// into the blocks `kb` (jet `j` = `(fj, dj)` of `jets`, block `fj * NF + fk`): the element's
 /// tangent contraction after its point loop, with `tq` the tangent values of its `nq` points
-/// and `products` its table's weighted basis products ([`basis_products`]). The usual `nq =
-/// 4` (Hermite's default rule) gets its own copy, with the point loop unrolled.
+/// and `products` its table's weighted basis products ([`basis_products`]). (A copy for the
+/// usual `nq = 4` with the point loop unrolled saved 2.6 % of the assembly's instructions and
+/// cost 14 s of CPU of the library's build: not kept.)
 ///
 /// Point by point ([`add_pattern`]) each non-zero forms its `NL x NL` outer product at every
 /// point and adds it to its block. Here the outer products are the table's, shared by every
@@ -728,15 +729,9 @@ fn contract_element<
             }
         }
     }
-    if nq == 4 {
-        for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
-            i, kb, products, 4, jets, pat, tq, scale
-        ));
-    } else {
-        for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
-            i, kb, products, nq, jets, pat, tq, scale
-        ));
-    }
+    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
+        i, kb, products, nq, jets, pat, tq, scale
+    ));
 }
 
 /// Adds `w v_i (b_dj (x) b_dk)` for the non-zeros `(j, k)` of `pat` into the blocks `kb`
