@@ -1,12 +1,12 @@
 //! Criterion benches: residual + tangent assembly and one Newton iteration (assembly plus
-//! equilibrated LU, banded for these meshes, and solve) against the number of elements
-//! (planar enhanced, Hermite), and the linear solve alone, banded LU against faer's sparse
-//! LU (3D). `cargo bench --bench solver`; `examples/scaling.rs` runs the same to 10^6
-//! elements and prints the log-log slope; `examples/linear_solve.rs` prints the banded /
-//! sparse table of docs/BENCHMARKS.md.
+//! equilibrated LU, block-tridiagonal for these meshes, and solve) against the number of
+//! elements (planar enhanced, Hermite), and the linear solve alone, block-tridiagonal LU
+//! against the banded LU and faer's sparse LU (3D). `cargo bench --bench solver`;
+//! `examples/scaling.rs` runs the same to 10^6 elements and prints the log-log slope;
+//! `examples/linear_solve.rs` prints the block / banded / sparse table of docs/BENCHMARKS.md.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use enbeam::assembly::{Discretization, SparseSystem};
+use enbeam::assembly::{force_banded_lu, Discretization, SparseSystem};
 use enbeam::problem::find_kernel;
 use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Theory};
 
@@ -67,8 +67,15 @@ fn bench(c: &mut Criterion) {
         let d = Discretization::new(&p, find_kernel(&p.variant_name().unwrap()).unwrap()).unwrap();
         let q = vec![1e-3; d.ndof];
         let mut r = vec![0.0; d.ndof];
+        let banded = {
+            let old = force_banded_lu(true);
+            let s = SparseSystem::new(&d).unwrap();
+            force_banded_lu(old);
+            s
+        };
         for (name, mut sys) in [
-            ("banded", SparseSystem::new(&d).unwrap()),
+            ("block", SparseSystem::new(&d).unwrap()),
+            ("banded", banded),
             ("sparse", SparseSystem::with_sparse_lu(&d).unwrap()),
         ] {
             d.assemble(&q, &mut r, Some(&mut sys.vals), 1.0).unwrap();
