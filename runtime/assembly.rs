@@ -968,7 +968,7 @@ impl BlockPath {
             return None;
         }
         let nb = d.ndof / b;
-        let mut lu = if b == 4 {
+        let lu = if b == 4 {
             BlockLu::B4(BlockTridiagonalLu::new(nb))
         } else {
             BlockLu::B8(BlockTridiagonalLu::new(nb))
@@ -1007,7 +1007,6 @@ impl BlockPath {
             .filter(|&g| !free(g))
             .filter_map(|g| lu.index(g, g))
             .collect();
-        lu.clear();
         let mut bp = BlockPath {
             lu,
             global_of: d.global_of.clone(),
@@ -1046,10 +1045,6 @@ impl BlockLu {
             BlockLu::B4(lu) => lu.values_mut(),
             BlockLu::B8(lu) => lu.values_mut(),
         }
-    }
-
-    fn clear(&mut self) {
-        self.values_mut().iter_mut().for_each(|x| *x = 0.0);
     }
 
     fn solve(&self, b: &mut [f64]) {

@@ -298,6 +298,33 @@ fn refine_dd(
     t.1 += tl.elapsed().as_secs_f64();
 }
 
+/// The correction `-K^-1 r` of the floor phase: a new factorisation (`solve`) or the last
+/// factors (`solve_again`, the chord map), timed into `t.1`, then refined with the
+/// double-double residual ([`refine_dd`]) where the problem exposes its pattern.
+fn floor_correction(
+    sys: &mut SparseSystem,
+    prob: &dyn NewtonProblem,
+    r: &[f64],
+    again: bool,
+    refine: usize,
+    t: &mut (f64, f64),
+) -> std::result::Result<Vec<f64>, String> {
+    let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
+    let tl = Instant::now();
+    let solved = if again {
+        sys.solve_again(&mut d)
+    } else {
+        sys.solve(&mut d)
+    };
+    t.1 += tl.elapsed().as_secs_f64();
+    solved.map_err(|e| e.to_string())?;
+    if let Some(pat) = prob.pattern() {
+        let b: Vec<f64> = r.iter().map(|v| -v).collect();
+        refine_dd(sys, pat, &b, &mut d, refine, t);
+    }
+    Ok(d)
+}
+
 /// The iteration at the round-off floor ([`FloorAcceleration`]): from `x` at the floor
 /// (residual `r`, its tangent in `sys.vals`; `first`: its correction already solved with
 /// those factors), Anderson-accelerated chord (or Newton) steps until the next correction
@@ -328,21 +355,13 @@ fn floor_phase(
             }
             d
         }
-        None => {
-            let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
-            let tl = Instant::now();
-            let solved = sys.solve(&mut d);
-            t.1 += tl.elapsed().as_secs_f64();
-            if let Err(e) = solved {
-                rep.failure = Some(e.to_string());
+        None => match floor_correction(sys, prob, r, false, acc.refine, t) {
+            Ok(d) => d,
+            Err(e) => {
+                rep.failure = Some(e);
                 return FloorEnd::Done;
             }
-            if let Some(pat) = prob.pattern() {
-                let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                refine_dd(sys, pat, &b, &mut d, acc.refine, t);
-            }
-            d
-        }
+        },
     };
     let mut dfs: std::collections::VecDeque<Vec<f64>> = Default::default();
     let mut dxs: std::collections::VecDeque<Vec<f64>> = Default::default();
@@ -408,22 +427,13 @@ fn floor_phase(
         if rel > 10.0 * bound {
             break;
         }
-        let mut fnew: Vec<f64> = r.iter().map(|v| -v).collect();
-        let tl = Instant::now();
-        let solved = if acc.chord {
-            sys.solve_again(&mut fnew)
-        } else {
-            sys.solve(&mut fnew)
+        let fnew = match floor_correction(sys, prob, r, acc.chord, acc.refine, t) {
+            Ok(d) => d,
+            Err(e) => {
+                rep.failure = Some(e);
+                return FloorEnd::Done;
+            }
         };
-        t.1 += tl.elapsed().as_secs_f64();
-        if let Err(e) = solved {
-            rep.failure = Some(e.to_string());
-            return FloorEnd::Done;
-        }
-        if let Some(pat) = prob.pattern() {
-            let b: Vec<f64> = r.iter().map(|v| -v).collect();
-            refine_dd(sys, pat, &b, &mut fnew, acc.refine, t);
-        }
         let fnew_norm = norm(&fnew);
         if fnew_norm >= fnorm && combined {
             // The combined step did not decrease the correction: restart the history.
