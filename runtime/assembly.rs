@@ -947,6 +947,10 @@ struct BlockPath {
     /// Positions of free x free entries of the block pattern outside the CSC pattern (zeroed
     /// at every load; none for Hermite meshes).
     uncovered: Vec<usize>,
+    /// Per block column `bj`: all its columns are free, and each holds exactly the rows of
+    /// block rows `bj - 1 ..= bj + 1` (those within the matrix), all free, in order (the
+    /// interior of a Hermite mesh); the loader copies such columns segment by segment.
+    regular: Vec<bool>,
     /// Right-hand side / solution in the padded numbering.
     padded: Vec<f64>,
     /// `D` in the padded numbering (1 at the fixed dofs).
@@ -1003,6 +1007,17 @@ impl BlockPath {
                 uncovered.push(lu.index(d.global_of[r], g)?);
             }
         }
+        let full = |k: usize| free_start[k + 1] - free_start[k] == b;
+        let regular = (0..nb)
+            .map(|bj| {
+                let (lo, hi) = (bj.saturating_sub(1), (bj + 1).min(nb - 1));
+                (lo..=hi).all(full)
+                    && (free_start[bj]..free_start[bj + 1]).all(|c| {
+                        d.first_row[c] == free_start[lo]
+                            && d.col_ptr[c + 1] - d.col_ptr[c] == (hi - lo + 1) * b
+                    })
+            })
+            .collect();
         let fixed_diag = (0..d.ndof)
             .filter(|&g| !free(g))
             .filter_map(|g| lu.index(g, g))
@@ -1013,6 +1028,7 @@ impl BlockPath {
             free_start,
             fixed_diag,
             uncovered,
+            regular,
             padded: vec![0.0; d.ndof],
             pdiag: vec![1.0; d.ndof],
             reset: true,
@@ -1101,19 +1117,38 @@ struct LoadContext<'a> {
     first_row: &'a [usize],
     global_of: &'a [usize],
     free_start: &'a [usize],
+    /// Position of each column's diagonal entry in `vals` (`usize::MAX` if absent).
+    diag_pos: &'a [usize],
+    /// Whether each block column is regular ([`BlockPath::regular`]).
+    regular: &'a [bool],
     vals: &'a [f64],
 }
 
 impl LoadContext<'_> {
+    /// `D` of the columns of block column `bj` into `pdiag` (the padded numbering; the fixed
+    /// dofs keep their 1), from the CSC diagonal entries, as [`column_scale`]: the same
+    /// factors as the banded path.
+    #[inline(always)]
+    fn scale_block_column<const B: usize>(&self, bj: usize, pdiag: &mut [f64]) {
+        if bj * B >= pdiag.len() {
+            return;
+        }
+        let fs = self.free_start;
+        for c in fs[bj]..fs[bj + 1] {
+            pdiag[self.global_of[c]] = column_scale(self.vals, self.diag_pos, c);
+        }
+    }
+
     /// The loader of block row `i` ([`BlockTridiagonalLu::factor_loading`]). It reads the
     /// CSC values in memory order, one block column at a time, so that the hardware
     /// prefetcher streams them: call `i` copies block column `i + 1` (`U_i`, `D_{i+1}`,
-    /// `L_{i+2}`; call 0 also block column 0) unscaled into `blocks` (block rows `i..`, free
-    /// positions only), takes `D` of its columns from the diagonal entries just copied into
-    /// `D_{i+1}`, and then scales block row `i`, whose rows and columns all have their `D`
-    /// now, in cache: `(d_r a) d_c`, the order of the banded path, so both factor the same
-    /// `D A D` bit for bit. `pdiag` is `D` in the padded numbering (1 at the fixed dofs,
-    /// which keeps their identity rows).
+    /// `L_{i+2}`; call 0 also block column 0) into `blocks` (block rows `i..`, free positions
+    /// only), scaled on the way: `(d_r a) d_c`, the order of the banded path, so both factor
+    /// the same `D A D` bit for bit. `D` of the rows of block row `i + 2` (the diagonal entries
+    /// of block column `i + 2`, the next call's, whose cache lines the prefetcher brings
+    /// anyway) is read first. `pdiag` is `D` in the padded numbering (1 at the fixed dofs,
+    /// which keeps their identity rows). A regular block column ([`BlockPath::regular`]) is
+    /// copied with fixed-size segments and no index arithmetic per value.
     #[inline(always)]
     fn load_block_column<const B: usize>(
         &self,
@@ -1124,61 +1159,46 @@ impl LoadContext<'_> {
         let fs = self.free_start;
         let nb = pdiag.len() / B;
         let first = if i == 0 { 0 } else { i + 1 };
-        for bj in first..=i + 1 {
+        if i == 0 {
+            self.scale_block_column::<B>(0, pdiag);
+            self.scale_block_column::<B>(1, pdiag);
+        }
+        self.scale_block_column::<B>(i + 2, pdiag);
+        for bj in first..=(i + 1).min(nb.saturating_sub(1)) {
+            let dc: [f64; B] = std::array::from_fn(|k| pdiag[bj * B + k]);
+            if self.regular[bj] {
+                // Block rows lo..=bj+1 (within the matrix), all rows free and in order: the
+                // values of each column are B-long segments, one per block row.
+                let lo = bj.saturating_sub(1);
+                let hi = (bj + 1).min(nb - 1);
+                let c0 = fs[bj];
+                for bi in lo..=hi {
+                    let dr: [f64; B] = std::array::from_fn(|k| pdiag[bi * B + k]);
+                    // bi >= i: bi is bj - 1 >= i, bj or bj + 1.
+                    let blk = &mut blocks[3 * (bi - i) + bj + 1 - bi];
+                    for (jc, &dcj) in dc.iter().enumerate() {
+                        let p0 = self.col_ptr[c0 + jc] + (bi - lo) * B;
+                        let Ok(seg) = <&[f64; B]>::try_from(&self.vals[p0..p0 + B]) else {
+                            unreachable!("B values per segment")
+                        };
+                        for (r, row) in blk.iter_mut().enumerate() {
+                            row[jc] = dr[r] * seg[r] * dcj;
+                        }
+                    }
+                }
+                continue;
+            }
             for c in fs[bj]..fs[bj + 1] {
                 let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
                 let r0 = self.first_row[c];
                 let jc = self.global_of[c] % B;
-                let rows = r0..r0 + (p1 - p0);
+                let dcj = dc[jc];
                 let vals = &self.vals[p0..p1];
-                let grows = &self.global_of[rows];
-                let (g0, g1) = (grows[0], grows[grows.len() - 1]);
-                if g1 - g0 + 1 == grows.len() {
-                    // No fixed dof among the rows: consecutive global rows, block by block.
-                    let mut t = 0;
-                    while t < vals.len() {
-                        let g = g0 + t;
-                        let (bi, r) = (g / B, g % B);
-                        let m = (B - r).min(vals.len() - t);
-                        // bi is bj - 1, bj or bj + 1 (checked at construction), and >= i.
-                        let blk = &mut blocks[3 * (bi - i) + bj + 1 - bi];
-                        if let Ok(seg) = <&[f64; B]>::try_from(&vals[t..t + m]) {
-                            // A whole block column segment (the common case): fixed size.
-                            for (row, &v) in blk.iter_mut().zip(seg) {
-                                row[jc] = v;
-                            }
-                        } else {
-                            for (row, &v) in blk[r..r + m].iter_mut().zip(&vals[t..t + m]) {
-                                row[jc] = v;
-                            }
-                        }
-                        t += m;
-                    }
-                } else {
-                    for (&v, &gr) in vals.iter().zip(grows) {
-                        let bi = gr / B;
-                        blocks[3 * (bi - i) + bj + 1 - bi][gr % B][jc] = v;
-                    }
-                }
-            }
-            if bj < nb {
-                // D of the whole block from the diagonal of D_bj just copied: the fixed dofs'
-                // 1 gives 1, a diagonal outside the pattern (zeroed) gives 1, as diag_scale.
-                let dblk = &blocks[3 * (bj - i) + 1];
-                let d: [f64; B] = std::array::from_fn(|j| diag_scale(dblk[j][j]));
-                pdiag[bj * B..(bj + 1) * B].copy_from_slice(&d);
-            }
-        }
-        let dg = |b: usize| -> [f64; B] { std::array::from_fn(|k| pdiag[b * B + k]) };
-        let rows = dg(i);
-        for (slot, blk) in blocks[..3].iter_mut().enumerate() {
-            let Some(bj) = (i + slot).checked_sub(1).filter(|&bj| bj < nb) else {
-                continue;
-            };
-            let cols = dg(bj);
-            for (row, &dr) in blk.iter_mut().zip(&rows) {
-                for (x, &dc) in row.iter_mut().zip(&cols) {
-                    *x = dr * *x * dc;
+                let grows = &self.global_of[r0..r0 + (p1 - p0)];
+                for (&v, &gr) in vals.iter().zip(grows) {
+                    // bi = gr / B is bj - 1, bj or bj + 1 (checked at construction), >= i.
+                    let bi = gr / B;
+                    blocks[3 * (bi - i) + bj + 1 - bi][gr % B][jc] = pdiag[gr] * v * dcj;
                 }
             }
         }
@@ -1396,6 +1416,8 @@ impl SparseSystem {
             first_row: &self.first_row,
             global_of: &bp.global_of,
             free_start: &bp.free_start,
+            diag_pos: &self.diag_pos,
+            regular: &bp.regular,
             vals: &self.vals,
         };
         let pdiag = &mut bp.pdiag;
