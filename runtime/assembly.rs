@@ -951,6 +951,8 @@ struct BlockPath {
     /// block rows `bj - 1 ..= bj + 1` (those within the matrix), all free, in order (the
     /// interior of a Hermite mesh); the loader copies such columns segment by segment.
     regular: Vec<bool>,
+    /// Whether `D` of each block column has been read in the current factorisation.
+    d_done: Vec<bool>,
     /// Right-hand side / solution in the padded numbering.
     padded: Vec<f64>,
     /// `D` in the padded numbering (1 at the fixed dofs).
@@ -1029,6 +1031,7 @@ impl BlockPath {
             fixed_diag,
             uncovered,
             regular,
+            d_done: vec![false; nb],
             padded: vec![0.0; d.ndof],
             pdiag: vec![1.0; d.ndof],
             reset: true,
@@ -1139,67 +1142,64 @@ impl LoadContext<'_> {
         }
     }
 
-    /// The loader of block row `i` ([`BlockTridiagonalLu::factor_loading`]). It reads the
-    /// CSC values in memory order, one block column at a time, so that the hardware
-    /// prefetcher streams them: call `i` copies block column `i + 1` (`U_i`, `D_{i+1}`,
-    /// `L_{i+2}`; call 0 also block column 0) into `blocks` (block rows `i..`, free positions
-    /// only), scaled on the way: `(d_r a) d_c`, the order of the banded path, so both factor
-    /// the same `D A D` bit for bit. `D` of the rows of block row `i + 2` (the diagonal entries
-    /// of block column `i + 2`, the next call's, whose cache lines the prefetcher brings
-    /// anyway) is read first. `pdiag` is `D` in the padded numbering (1 at the fixed dofs,
-    /// which keeps their identity rows). A regular block column ([`BlockPath::regular`]) is
-    /// copied with fixed-size segments and no index arithmetic per value.
+    /// Loads block column `bj` ([`BlockTridiagonalLu::factor_loading`]: `U_{bj-1}`,
+    /// `D_bj`, `L_{bj+1}`, free positions only) into `blocks` (the whole storage), scaled on
+    /// the way: `(d_r a) d_c`, the order of the banded path, so both factor the same `D A D`
+    /// bit for bit. `D` of block columns `bj - 1 ..= bj + 1` (the rows and columns involved) is
+    /// read from the CSC diagonal entries first, once per factorisation (`d_done`). `pdiag`
+    /// is `D` in the padded numbering (1 at the fixed dofs, which keeps their identity rows).
+    /// A regular block column ([`BlockPath::regular`]) is copied with fixed-size segments and
+    /// no index arithmetic per value. The factorisation calls this for the block columns in
+    /// two streams, ascending from the top and descending from the bottom, each in the CSC's
+    /// memory order within a column, so that the hardware prefetcher streams them.
     #[inline(always)]
     fn load_block_column<const B: usize>(
         &self,
-        i: usize,
+        bj: usize,
         blocks: &mut [Block<B>],
         pdiag: &mut [f64],
+        d_done: &mut [bool],
     ) {
         let fs = self.free_start;
         let nb = pdiag.len() / B;
-        let first = if i == 0 { 0 } else { i + 1 };
-        if i == 0 {
-            self.scale_block_column::<B>(0, pdiag);
-            self.scale_block_column::<B>(1, pdiag);
+        let (lo, hi) = (bj.saturating_sub(1), (bj + 1).min(nb - 1));
+        for k in lo..=hi {
+            if !d_done[k] {
+                self.scale_block_column::<B>(k, pdiag);
+                d_done[k] = true;
+            }
         }
-        self.scale_block_column::<B>(i + 2, pdiag);
-        for bj in first..=(i + 1).min(nb.saturating_sub(1)) {
-            let dc: [f64; B] = std::array::from_fn(|k| pdiag[bj * B + k]);
-            if self.regular[bj] {
-                // Block rows lo..=bj+1 (within the matrix), all rows free and in order: the
-                // values of each column are B-long segments, one per block row.
-                let lo = bj.saturating_sub(1);
-                let hi = (bj + 1).min(nb - 1);
-                let c0 = fs[bj];
-                for bi in lo..=hi {
-                    let dr: [f64; B] = std::array::from_fn(|k| pdiag[bi * B + k]);
-                    // bi >= i: bi is bj - 1 >= i, bj or bj + 1.
-                    let blk = &mut blocks[3 * (bi - i) + bj + 1 - bi];
-                    for (jc, &dcj) in dc.iter().enumerate() {
-                        let p0 = self.col_ptr[c0 + jc] + (bi - lo) * B;
-                        let Ok(seg) = <&[f64; B]>::try_from(&self.vals[p0..p0 + B]) else {
-                            unreachable!("B values per segment")
-                        };
-                        for (r, row) in blk.iter_mut().enumerate() {
-                            row[jc] = dr[r] * seg[r] * dcj;
-                        }
+        let dc: [f64; B] = std::array::from_fn(|k| pdiag[bj * B + k]);
+        if self.regular[bj] {
+            // Block rows lo..=hi, all rows free and in order: the values of each column are
+            // B-long segments, one per block row.
+            let c0 = fs[bj];
+            for bi in lo..=hi {
+                let dr: [f64; B] = std::array::from_fn(|k| pdiag[bi * B + k]);
+                let blk = &mut blocks[3 * bi + bj + 1 - bi];
+                for (jc, &dcj) in dc.iter().enumerate() {
+                    let p0 = self.col_ptr[c0 + jc] + (bi - lo) * B;
+                    let Ok(seg) = <&[f64; B]>::try_from(&self.vals[p0..p0 + B]) else {
+                        unreachable!("B values per segment")
+                    };
+                    for (r, row) in blk.iter_mut().enumerate() {
+                        row[jc] = dr[r] * seg[r] * dcj;
                     }
                 }
-                continue;
             }
-            for c in fs[bj]..fs[bj + 1] {
-                let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
-                let r0 = self.first_row[c];
-                let jc = self.global_of[c] % B;
-                let dcj = dc[jc];
-                let vals = &self.vals[p0..p1];
-                let grows = &self.global_of[r0..r0 + (p1 - p0)];
-                for (&v, &gr) in vals.iter().zip(grows) {
-                    // bi = gr / B is bj - 1, bj or bj + 1 (checked at construction), >= i.
-                    let bi = gr / B;
-                    blocks[3 * (bi - i) + bj + 1 - bi][gr % B][jc] = pdiag[gr] * v * dcj;
-                }
+            return;
+        }
+        for c in fs[bj]..fs[bj + 1] {
+            let (p0, p1) = (self.col_ptr[c], self.col_ptr[c + 1]);
+            let r0 = self.first_row[c];
+            let jc = self.global_of[c] % B;
+            let dcj = dc[jc];
+            let vals = &self.vals[p0..p1];
+            let grows = &self.global_of[r0..r0 + (p1 - p0)];
+            for (&v, &gr) in vals.iter().zip(grows) {
+                // bi = gr / B is bj - 1, bj or bj + 1 (checked at construction).
+                let bi = gr / B;
+                blocks[3 * bi + bj + 1 - bi][gr % B][jc] = pdiag[gr] * v * dcj;
             }
         }
     }
@@ -1210,12 +1210,15 @@ impl LoadContext<'_> {
 struct Loader<'a, 'b> {
     ctx: &'a LoadContext<'b>,
     pdiag: &'a mut [f64],
+    /// Whether `D` of each block column is in `pdiag` for this factorisation.
+    d_done: &'a mut [bool],
 }
 
 impl<const B: usize> BlockLoader<B> for Loader<'_, '_> {
     #[inline(always)]
-    fn load(&mut self, i: usize, blocks: &mut [Block<B>]) {
-        self.ctx.load_block_column::<B>(i, blocks, self.pdiag);
+    fn load(&mut self, bj: usize, blocks: &mut [Block<B>]) {
+        self.ctx
+            .load_block_column::<B>(bj, blocks, self.pdiag, self.d_done);
     }
 }
 
@@ -1421,9 +1424,19 @@ impl SparseSystem {
             vals: &self.vals,
         };
         let pdiag = &mut bp.pdiag;
+        let d_done = &mut bp.d_done;
+        d_done.iter_mut().for_each(|x| *x = false);
         let r = match &mut bp.lu {
-            BlockLu::B4(lu) => lu.factor_loading(&mut Loader { ctx: &ctx, pdiag }),
-            BlockLu::B8(lu) => lu.factor_loading(&mut Loader { ctx: &ctx, pdiag }),
+            BlockLu::B4(lu) => lu.factor_loading(&mut Loader {
+                ctx: &ctx,
+                pdiag,
+                d_done,
+            }),
+            BlockLu::B8(lu) => lu.factor_loading(&mut Loader {
+                ctx: &ctx,
+                pdiag,
+                d_done,
+            }),
         };
         if r.is_err() {
             bp.reset = true;

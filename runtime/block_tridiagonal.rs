@@ -19,18 +19,31 @@
 //!
 //! # Algorithm
 //!
-//! Block LU without interchanges across block rows, `A = L~ U~` with `L~` block lower
-//! bidiagonal (diagonal `D'_i`, sub-diagonal `L_i`) and `U~` unit block upper bidiagonal
-//! (super-diagonal `W_i`):
+//! Block LU without interchanges across block rows, factorised from both ends towards the
+//! middle block row `m = (nb - 1) / 2` (the "twisted" or burn-at-both-ends factorisation of
+//! tridiagonal solvers, here by blocks). The top front is the block LU of the leading rows,
+//! the bottom front the block UL of the trailing ones, and the middle row takes both Schur
+//! complements:
 //!
 //! ```text
-//! D'_0 = D_0;   W_i = D'_i^-1 U_i;   D'_i = D_i - L_i W_{i-1}
+//! top, i < m:     D'_0 = D_0;        D'_i = D_i - L_i W_{i-1};    W_i = D'_i^-1 U_i
+//! bottom, j > m:  D'_{nb-1} = D_{nb-1};  D'_j = D_j - U_j V_{j+1};  V_j = D'_j^-1 L_j
+//! middle:         D'_m = D_m - L_m W_{m-1} - U_m V_{m+1}
 //! ```
 //!
+//! The two fronts are independent until the middle, and each step of one is a chain of
+//! dependent operations (the in-block LU's pivot, then its eliminations, then the triangular
+//! solves) that keeps the core waiting on latencies; the kernels run both fronts' steps
+//! interleaved (`N = 2` lanes), so that the core overlaps the two chains. Measured (B = 8, in
+//! cache, `examples/block_lu_kernel.rs`, same run): factor 340 -> 280 ns per block row, solve
+//! 82 -> 56 ns, against the single front from the top.
+//!
 //! Each `D'_i` is factorised in place by LU with partial pivoting inside the block (LAPACK
-//! `dgetf2`), `W_i` overwrites `U_i` (`B` right-hand sides, row-oriented so that each step is
-//! a `B`-long axpy). Solve: forward `z_i = D'_i^-1 (b_i - L_i z_{i-1})`, backward `x_i = z_i -
-//! W_i x_{i+1}`. Cost per block row: `2 B^3` (product) `+ 2 B^3` (`W_i`) `+ 2 B^3 / 3` (LU)
+//! `dgetf2`), `W_i` overwrites `U_i` and `V_j` overwrites `L_j` (`B` right-hand sides,
+//! row-oriented so that each step is a `B`-long axpy). Solve, from both ends: forward `z_i =
+//! D'_i^-1 (b_i - L_i z_{i-1})` (top), `y_j = D'_j^-1 (b_j - U_j y_{j+1})` (bottom), `x_m =
+//! D'_m^-1 (b_m - L_m z_{m-1} - U_m y_{m+1})`, then outwards `x_i = z_i - W_i x_{i+1}` and
+//! `x_j = y_j - V_j x_{j-1}`. Cost per block row: `2 B^3` (product) `+ 2 B^3` (`W_i`) `+ 2 B^3 / 3` (LU)
 //! flops, 2.4 kflop for `B = 8`; 3 `B^2` storage per block row and no fill (the banded LU stores
 //! `2 kl + ku + 1 = 46` values per row in 3D, 5.75 `B^2` per block row). Everything is
 //! allocated at construction: [`BlockTridiagonalLu::factor`] and
@@ -43,13 +56,15 @@
 //! Numerical Algorithms*, 2nd ed., Sec. 13.3: `|A - L~ U~| <= c_B u (|A| + |L~| |U~|)`), i.e.
 //! for the tangents of stable equilibria, but it can break down or lose accuracy for
 //! indefinite ones (stability analyses past a critical point), where a leading principal
-//! block `D'_i` can be singular or nearly so while the whole matrix is regular. Two checks,
+//! block `D'_i` (of the leading or the trailing rows) can be singular or nearly so while the
+//! whole matrix is regular. Two checks,
 //! both cheap (in-cache, per block row):
 //!
 //! - a pivot of an in-block LU that is zero or not finite ([`Breakdown::Pivot`]);
-//! - pivot growth ([`Breakdown::Growth`]): `rho_i = max_{k <= i} f_k / max_{k <= i} a_k`
-//!   with `a_k` the largest column sum of `|[L_k; D_k; U_k]|` (the three blocks of block row
-//!   `k` stacked) and `f_k` that of `|[D'_k; W_k]|` (the factors of `D'_k` packed as LAPACK
+//! - pivot growth ([`Breakdown::Growth`]): `rho = max_k f_k / max_k a_k` over the block
+//!   rows `k` factorised so far, with `a_k` the largest column sum of `|[L_k; D_k; U_k]|`
+//!   (the three blocks of block row `k` stacked) and `f_k` that of `|[D'_k; W_k]|` (`V_k` on
+//!   the bottom front, `D'_m` alone in the middle; the factors of `D'_k` packed as LAPACK
 //!   stores them, so the unit-lower multipliers, at most 1 each by partial pivoting, count
 //!   too), above [`GROWTH_LIMIT`], or not a number (a NaN or an infinity in a factor makes the
 //!   sums non-finite).
@@ -104,19 +119,19 @@ pub const GROWTH_LIMIT: f64 = 1e4;
 /// A `B x B` block, row-major: `blk[r][c]`.
 pub type Block<const B: usize> = [[f64; B]; B];
 
-/// What [`BlockTridiagonalLu::factor_loading`] calls before eliminating each block row. A
+/// What [`BlockTridiagonalLu::factor_loading`] calls to load each block column. A
 /// type of the caller's whose `load` is `#[inline(always)]` is compiled into the kernels'
 /// AVX2 copy (a closure also works, through the blanket implementation, but stays a call).
 pub trait BlockLoader<const B: usize> {
-    /// Loads block row `i` (and possibly later ones) into `blocks`, the storage from block
-    /// row `i` on ([`BlockTridiagonalLu::factor_loading`]).
-    fn load(&mut self, i: usize, blocks: &mut [Block<B>]);
+    /// Loads block column `bj` (`U_{bj-1}`, `D_bj`, `L_{bj+1}`, those within the matrix)
+    /// into `blocks`, the whole storage ([`BlockTridiagonalLu::factor_loading`]).
+    fn load(&mut self, bj: usize, blocks: &mut [Block<B>]);
 }
 
 impl<const B: usize, F: FnMut(usize, &mut [Block<B>])> BlockLoader<B> for F {
     #[inline(always)]
-    fn load(&mut self, i: usize, blocks: &mut [Block<B>]) {
-        self(i, blocks)
+    fn load(&mut self, bj: usize, blocks: &mut [Block<B>]) {
+        self(bj, blocks)
     }
 }
 
@@ -295,13 +310,14 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         self.factor_loading(&mut |_: usize, _: &mut [Block<B>]| {})
     }
 
-    /// [`BlockTridiagonalLu::factor`] that first calls `load.load(i, blocks)` for every block row
-    /// `i`, just before its elimination (in order `i = 0, 1, ...`), with `blocks` the storage
-    /// from block row `i` on (`[L_i, D_i, U_i, L_{i+1}, ...]`, holding what was stored there,
-    /// the factors of the previous factorisation included): the loader must have written
-    /// block row `i` completely when it returns, and may write later block rows ahead (a
-    /// loader that reads a column-major source in its order fills block column `i + 1` at
-    /// call `i`). Loading while the blocks are in cache saves a pass over the storage.
+    /// [`BlockTridiagonalLu::factor`] that calls `load.load(bj, blocks)` once for every block
+    /// column `bj`, with `blocks` the whole storage (holding what was stored there, the
+    /// factors of the previous factorisation included), just before the first elimination
+    /// that needs it: the loader must write block column `bj` (`U_{bj-1}`, `D_bj`,
+    /// `L_{bj+1}`) and nothing that another call writes. The columns come in two streams,
+    /// `0, 1, ...` and `nb - 1, nb - 2, ...`, interleaved as the two fronts of the
+    /// factorisation advance (module doc, "Algorithm"). Loading while the blocks are in
+    /// cache saves a pass over the storage.
     pub fn factor_loading(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         self.factored = false;
         #[cfg(target_arch = "x86_64")]
@@ -360,66 +376,211 @@ impl<const B: usize> BlockTridiagonalLu<B> {
 
     #[inline(always)]
     fn factor_body(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
-        let mut amax = 0.0f64;
-        let mut fmax = 0.0f64;
+        let nb = self.nb;
         self.growth = 0.0;
-        for i in 0..self.nb {
-            prefetch(self.blocks.get(3 * (i + PREFETCH_AHEAD)));
-            let (done, rest) = self.blocks.split_at_mut(3 * i);
-            load.load(i, rest);
-            let [lo, dg, up] = &mut rest[..3] else {
+        if nb == 0 {
+            return Ok(());
+        }
+        let mid = (nb - 1) / 2;
+        let mut g = GrowthMonitor::default();
+        // Block columns 0..lo are loaded (from the top), hi..nb (from the bottom).
+        let (mut lo, mut hi) = (0usize, nb);
+        let blocks = &mut self.blocks[..];
+        // Step t: top block row t (while t < mid) and bottom block row nb - 1 - t (> mid).
+        for t in 0..nb - 1 - mid {
+            let top = t < mid;
+            let j = nb - 1 - t;
+            prefetch(blocks.get(3 * (t + PREFETCH_AHEAD)));
+            prefetch(
+                j.checked_sub(PREFETCH_AHEAD)
+                    .and_then(|r| blocks.get(3 * r)),
+            );
+            // Top row t needs block columns ..= t + 1, bottom row j those >= j - 1.
+            while top && lo <= t + 1 && lo < hi {
+                load.load(lo, blocks);
+                lo += 1;
+            }
+            while hi > j - 1 && hi > lo {
+                hi -= 1;
+                load.load(hi, blocks);
+            }
+            // Top rows are below j - 1 >= mid: split at row j.
+            let (upper, lower) = blocks.split_at_mut(3 * j);
+            let (brow, bnext) = lower.split_at_mut(3);
+            let [bl, bd, bu] = brow else {
                 unreachable!("three blocks per block row")
             };
-            // Column sums of |[L_i; D_i; U_i]| stacked (the unused L_0 and U_{n-1} are zero).
-            let (s0, s1, s2) = (col_abs_sums(lo), col_abs_sums(dg), col_abs_sums(up));
-            let sa: [f64; B] = std::array::from_fn(|j| s0[j] + s1[j] + s2[j]);
-            amax = nan_max(amax, lane_max(&sa));
-            if i > 0 {
-                mul_sub(dg, lo, &done[3 * i - 1]);
+            let (ptop, pbot) = self.piv.split_at_mut(j);
+            g.row_of_a(bl, bd, bu);
+            if top {
+                let (done, rest) = upper.split_at_mut(3 * t);
+                let [tl, td, tu] = &mut rest[..3] else {
+                    unreachable!("three blocks per block row")
+                };
+                g.row_of_a(tl, td, tu);
+                if t > 0 {
+                    // D'_t = D_t - L_t W_{t-1}; D''_j = D_j - U_j V_{j+1}.
+                    mul_sub(
+                        [&mut *td, &mut *bd],
+                        [tl, bu],
+                        [&done[3 * t - 1], &bnext[0]],
+                    );
+                }
+                let pt = &mut ptop[t];
+                let pb = &mut pbot[0];
+                lu_in_place([&mut *td, &mut *bd], [&mut *pt, &mut *pb]).map_err(
+                    |(lane, k, value)| Breakdown::Pivot {
+                        index: [t, j][lane] * B + k,
+                        value,
+                    },
+                )?;
+                // W_t = D'_t^-1 U_t; V_j = D''_j^-1 L_j.
+                solve_rhs_block([td, bd], [pt, pb], [&mut *tu, &mut *bl]);
+                g.factors(td, tu, t)?;
+                g.factors(bd, bl, j)?;
+            } else {
+                if t > 0 {
+                    mul_sub([&mut *bd], [bu], [&bnext[0]]);
+                }
+                let pb = &mut pbot[0];
+                lu_in_place([&mut *bd], [&mut *pb]).map_err(|(_, k, value)| Breakdown::Pivot {
+                    index: j * B + k,
+                    value,
+                })?;
+                solve_rhs_block([bd], [pb], [&mut *bl]);
+                g.factors(bd, bl, j)?;
             }
-            lu_in_place(dg, &mut self.piv[i]).map_err(|(k, value)| Breakdown::Pivot {
-                index: i * B + k,
-                value,
-            })?;
-            let mut sf = col_abs_sums(dg);
-            if i + 1 < self.nb {
-                solve_rhs_block(dg, &self.piv[i], up);
-                let su = col_abs_sums(up);
-                sf = std::array::from_fn(|j| sf[j] + su[j]);
-            }
-            fmax = nan_max(fmax, lane_max(&sf));
-            // amax >= 1 for an equilibrated matrix; a zero block row fails the pivot test.
-            let growth = fmax / amax;
-            self.growth = growth;
-            if growth.is_nan() || growth > GROWTH_LIMIT {
-                return Err(Breakdown::Growth { block: i, growth });
-            }
+            self.growth = g.growth();
         }
-        Ok(())
+        // The middle block row: D*_mid = D_mid - L_mid W_{mid-1} - U_mid V_{mid+1}.
+        while lo < hi {
+            load.load(lo, blocks);
+            lo += 1;
+        }
+        let (upper, lower) = blocks.split_at_mut(3 * mid);
+        let (mrow, mnext) = lower.split_at_mut(3);
+        let [ml, md, mu] = mrow else {
+            unreachable!("three blocks per block row")
+        };
+        g.row_of_a(ml, md, mu);
+        if mid > 0 {
+            mul_sub([&mut *md], [ml], [&upper[3 * mid - 1]]);
+        }
+        if mid + 1 < nb {
+            mul_sub([&mut *md], [mu], [&mnext[0]]);
+        }
+        let pm = &mut self.piv[mid];
+        lu_in_place([&mut *md], [&mut *pm]).map_err(|(_, k, value)| Breakdown::Pivot {
+            index: mid * B + k,
+            value,
+        })?;
+        let r = g.factors(md, &[[0.0; B]; B], mid);
+        self.growth = g.growth();
+        r
     }
 
     #[inline(always)]
     fn solve_body(&self, b: &mut [f64]) {
         let nb = self.nb;
+        if nb == 0 {
+            return;
+        }
+        let mid = (nb - 1) / 2;
+        let blk = &self.blocks;
         let get = |b: &[f64], i: usize| -> [f64; B] { std::array::from_fn(|k| b[i * B + k]) };
-        // Forward: z_i = D'_i^-1 (b_i - L_i z_{i-1}).
-        let mut z = [0.0; B];
-        for i in 0..nb {
-            let mut y = get(b, i);
-            if i > 0 {
-                mat_vec_sub(&mut y, &self.blocks[3 * i], &z);
+        // Forward, from both ends: z_t = D'_t^-1 (b_t - L_t z_{t-1}) for t < mid,
+        // y_j = D''_j^-1 (b_j - U_j y_{j+1}) for j > mid.
+        let (mut zt, mut zb) = ([0.0; B], [0.0; B]);
+        for t in 0..nb - 1 - mid {
+            let j = nb - 1 - t;
+            let mut yb = get(b, j);
+            if t > 0 {
+                mat_vec_sub(&mut yb, &blk[3 * j + 2], &zb);
             }
-            lu_solve_vec(&self.blocks[3 * i + 1], &self.piv[i], &mut y);
-            b[i * B..(i + 1) * B].copy_from_slice(&y);
-            z = y;
+            if t < mid {
+                let mut yt = get(b, t);
+                if t > 0 {
+                    mat_vec_sub(&mut yt, &blk[3 * t], &zt);
+                }
+                lu_solve_vec(&blk[3 * t + 1], &self.piv[t], &mut yt);
+                b[t * B..(t + 1) * B].copy_from_slice(&yt);
+                zt = yt;
+            }
+            lu_solve_vec(&blk[3 * j + 1], &self.piv[j], &mut yb);
+            b[j * B..(j + 1) * B].copy_from_slice(&yb);
+            zb = yb;
         }
-        // Backward: x_i = z_i - W_i x_{i+1} (z holds x_{nb-1} here).
-        for i in (0..nb.saturating_sub(1)).rev() {
-            let mut y = get(b, i);
-            mat_vec_sub(&mut y, &self.blocks[3 * i + 2], &z);
-            b[i * B..(i + 1) * B].copy_from_slice(&y);
-            z = y;
+        // The middle: x_mid = D*_mid^-1 (b_mid - L_mid z_{mid-1} - U_mid y_{mid+1}).
+        let mut xm = get(b, mid);
+        if mid > 0 {
+            mat_vec_sub(&mut xm, &blk[3 * mid], &zt);
         }
+        if mid + 1 < nb {
+            mat_vec_sub(&mut xm, &blk[3 * mid + 2], &zb);
+        }
+        lu_solve_vec(&blk[3 * mid + 1], &self.piv[mid], &mut xm);
+        b[mid * B..(mid + 1) * B].copy_from_slice(&xm);
+        // Backward, outwards: x_t = z_t - W_t x_{t+1}, x_j = y_j - V_j x_{j-1}.
+        let (mut xt, mut xb) = (xm, xm);
+        for s in 1..nb - mid {
+            let j = mid + s;
+            let mut y = get(b, j);
+            mat_vec_sub(&mut y, &blk[3 * j], &xb);
+            b[j * B..(j + 1) * B].copy_from_slice(&y);
+            xb = y;
+            if s <= mid {
+                let t = mid - s;
+                let mut y = get(b, t);
+                mat_vec_sub(&mut y, &blk[3 * t + 2], &xt);
+                b[t * B..(t + 1) * B].copy_from_slice(&y);
+                xt = y;
+            }
+        }
+    }
+}
+
+/// The pivot growth of a factorisation so far (module doc, "Stability guard"): the largest
+/// column sum of the block rows of `A` and of the factors, over the block rows processed.
+#[derive(Default)]
+struct GrowthMonitor {
+    amax: f64,
+    fmax: f64,
+}
+
+impl GrowthMonitor {
+    /// Column sums of `|[L; D; U]|` of a block row of `A` (the unused `L_0` and `U_{n-1}`
+    /// are zero).
+    #[inline(always)]
+    fn row_of_a<const B: usize>(&mut self, l: &Block<B>, d: &Block<B>, u: &Block<B>) {
+        let (s0, s1, s2) = (col_abs_sums(l), col_abs_sums(d), col_abs_sums(u));
+        let sa: [f64; B] = std::array::from_fn(|j| s0[j] + s1[j] + s2[j]);
+        self.amax = nan_max(self.amax, lane_max(&sa));
+    }
+
+    /// Column sums of `|[D'; W]|` (the packed LU of the diagonal block and its off-diagonal
+    /// factor) of block row `block`; the growth breakdown if the growth exceeds the limit.
+    #[inline(always)]
+    fn factors<const B: usize>(
+        &mut self,
+        d: &Block<B>,
+        w: &Block<B>,
+        block: usize,
+    ) -> Result<(), Breakdown> {
+        let (sd, sw) = (col_abs_sums(d), col_abs_sums(w));
+        let sf: [f64; B] = std::array::from_fn(|j| sd[j] + sw[j]);
+        self.fmax = nan_max(self.fmax, lane_max(&sf));
+        let growth = self.growth();
+        if growth.is_nan() || growth > GROWTH_LIMIT {
+            return Err(Breakdown::Growth { block, growth });
+        }
+        Ok(())
+    }
+
+    /// `fmax / amax` (`amax >= 1` for an equilibrated matrix; a zero block row fails the
+    /// pivot test first).
+    #[inline(always)]
+    fn growth(&self) -> f64 {
+        self.fmax / self.amax
     }
 }
 
@@ -476,112 +637,140 @@ fn lane_max<const B: usize>(s: &[f64; B]) -> f64 {
     s.iter().fold(0.0, |m, &x| nan_max(m, x))
 }
 
-/// `c -= a w` (axpy form: row `r` of `c` gets `a[r][k] w[k]` for `k = 0, 1, ...`).
+/// `c_l -= a_l w_l` for each lane `l` (axpy form: row `r` of `c_l` gets `a_l[r][k] w_l[k]`
+/// for `k = 0, 1, ...`). The lanes are independent; they are interleaved row by row so that
+/// the core overlaps their latency chains.
 #[inline(always)]
-fn mul_sub<const B: usize>(c: &mut Block<B>, a: &Block<B>, w: &Block<B>) {
+fn mul_sub<const B: usize, const N: usize>(
+    c: [&mut Block<B>; N],
+    a: [&Block<B>; N],
+    w: [&Block<B>; N],
+) {
     for r in 0..B {
-        let mut row = c[r];
-        for k in 0..B {
-            let l = a[r][k];
-            for j in 0..B {
-                row[j] -= l * w[k][j];
+        for l in 0..N {
+            let mut row = c[l][r];
+            for k in 0..B {
+                let x = a[l][r][k];
+                for j in 0..B {
+                    row[j] -= x * w[l][k][j];
+                }
             }
+            c[l][r] = row;
         }
-        c[r] = row;
     }
 }
 
-/// In-place LU with partial pivoting of one block (`dgetf2`: whole rows interchanged, unit
-/// lower multipliers below the diagonal); `Err((k, pivot))` for a zero or non-finite pivot.
+/// In-place LU with partial pivoting of each lane's block (`dgetf2`: whole rows interchanged,
+/// unit lower multipliers below the diagonal), the lanes interleaved step by step (two
+/// independent latency chains); `Err((lane, k, pivot))` for a zero or non-finite pivot.
 #[inline(always)]
-fn lu_in_place<const B: usize>(c: &mut Block<B>, piv: &mut [u8; B]) -> Result<(), (usize, f64)> {
+fn lu_in_place<const B: usize, const N: usize>(
+    c: [&mut Block<B>; N],
+    piv: [&mut [u8; B]; N],
+) -> Result<(), (usize, usize, f64)> {
     // Fixed loop bounds with the triangle as a condition (constants after unrolling), the
     // same arithmetic as the loops `k + 1..B`.
     for k in 0..B {
-        let mut p = k;
-        let mut best = c[k][k].abs();
-        for r in 0..B {
-            if r > k {
-                let a = c[r][k].abs();
-                if a > best {
-                    best = a;
-                    p = r;
+        for l in 0..N {
+            let c = &mut *c[l];
+            let mut p = k;
+            let mut best = c[k][k].abs();
+            for r in 0..B {
+                if r > k {
+                    let a = c[r][k].abs();
+                    if a > best {
+                        best = a;
+                        p = r;
+                    }
                 }
             }
-        }
-        piv[k] = p as u8;
-        let pv = c[p][k];
-        if pv == 0.0 || !pv.is_finite() {
-            return Err((k, pv));
-        }
-        if p != k {
-            c.swap(p, k);
-        }
-        // Row k with zeros at columns <= k: the update of the whole row then leaves the
-        // multipliers (columns < k) and column k unchanged (x - l 0 = x) and runs at the
-        // full, fixed width.
-        let mut u = c[k];
-        for j in 0..B {
-            if j <= k {
-                u[j] = 0.0;
+            piv[l][k] = p as u8;
+            let pv = c[p][k];
+            if pv == 0.0 || !pv.is_finite() {
+                return Err((l, k, pv));
             }
-        }
-        let inv = 1.0 / pv;
-        let small = pv.abs() < f64::MIN_POSITIVE;
-        for r in 0..B {
-            if r > k {
-                let l = if small { c[r][k] / pv } else { c[r][k] * inv };
-                let row = &mut c[r];
-                for j in 0..B {
-                    row[j] -= l * u[j];
+            if p != k {
+                c.swap(p, k);
+            }
+            // Row k with zeros at columns <= k: the update of the whole row then leaves the
+            // multipliers (columns < k) and column k unchanged (x - l 0 = x) and runs at the
+            // full, fixed width.
+            let mut u = c[k];
+            for j in 0..B {
+                if j <= k {
+                    u[j] = 0.0;
                 }
-                row[k] = l;
+            }
+            let inv = 1.0 / pv;
+            let small = pv.abs() < f64::MIN_POSITIVE;
+            for r in 0..B {
+                if r > k {
+                    let m = if small { c[r][k] / pv } else { c[r][k] * inv };
+                    let row = &mut c[r];
+                    for j in 0..B {
+                        row[j] -= m * u[j];
+                    }
+                    row[k] = m;
+                }
             }
         }
     }
     Ok(())
 }
 
-/// `w = D^-1 w` for the packed LU of `D` (`B` right-hand sides, the rows of `w`).
+/// `w_l = D_l^-1 w_l` for the packed LU of each lane's `D_l` (`B` right-hand sides, the rows
+/// of `w_l`), the lanes interleaved row by row.
 #[inline(always)]
-fn solve_rhs_block<const B: usize>(lu: &Block<B>, piv: &[u8; B], w: &mut Block<B>) {
-    for k in 0..B {
-        let p = piv[k] as usize;
-        if p != k {
-            w.swap(k, p);
+fn solve_rhs_block<const B: usize, const N: usize>(
+    lu: [&Block<B>; N],
+    piv: [&[u8; B]; N],
+    w: [&mut Block<B>; N],
+) {
+    for l in 0..N {
+        for k in 0..B {
+            let p = piv[l][k] as usize;
+            if p != k {
+                w[l].swap(k, p);
+            }
         }
     }
     // Fixed loop bounds with the triangle as a condition: after full unrolling the
     // conditions are constants (straight-line code); the arithmetic is that of the
     // triangular loops.
     for r in 0..B {
-        let mut row = w[r];
-        for k in 0..B {
-            if k < r {
-                let l = lu[r][k];
-                for j in 0..B {
-                    row[j] -= l * w[k][j];
+        for l in 0..N {
+            let w = &mut *w[l];
+            let mut row = w[r];
+            for k in 0..B {
+                if k < r {
+                    let x = lu[l][r][k];
+                    for j in 0..B {
+                        row[j] -= x * w[k][j];
+                    }
                 }
             }
+            w[r] = row;
         }
-        w[r] = row;
     }
     for rr in 0..B {
         let r = B - 1 - rr;
-        let mut row = w[r];
-        for k in 0..B {
-            if k > r {
-                let u = lu[r][k];
-                for j in 0..B {
-                    row[j] -= u * w[k][j];
+        for l in 0..N {
+            let w = &mut *w[l];
+            let mut row = w[r];
+            for k in 0..B {
+                if k > r {
+                    let u = lu[l][r][k];
+                    for j in 0..B {
+                        row[j] -= u * w[k][j];
+                    }
                 }
             }
+            let inv = 1.0 / lu[l][r][r];
+            for x in &mut row {
+                *x *= inv;
+            }
+            w[r] = row;
         }
-        let inv = 1.0 / lu[r][r];
-        for x in &mut row {
-            *x *= inv;
-        }
-        w[r] = row;
     }
 }
 

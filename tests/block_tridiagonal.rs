@@ -192,31 +192,33 @@ fn avx2_and_portable_kernels_are_bit_identical() {
 
 #[test]
 fn breakdowns_and_singular_blocks_are_errors_not_panics() {
-    // A zero leading diagonal block with a regular whole matrix [[0, I], [I, I]].
+    // The factorisation runs from both ends towards the middle block row (here: block row 1
+    // first, then block row 0). A zero last diagonal block with a regular whole matrix
+    // [[I, I], [I, 0]]: the bottom front meets the zero pivot first.
     let mut lu = BlockTridiagonalLu::<4>::new(2);
     for k in 0..4 {
+        lu.set(k, k, 1.0);
         lu.set(k, 4 + k, 1.0);
         lu.set(4 + k, k, 1.0);
-        lu.set(4 + k, 4 + k, 1.0);
     }
     assert!(matches!(
         lu.factor(),
         Err(Breakdown::Pivot {
-            index: 0,
+            index: 4,
             value: 0.0
         })
     ));
-    // A tiny leading block: the growth guard.
+    // A tiny last block: the growth guard (V_1 = D_1^-1 L_1 of order 1e9).
     for k in 0..4 {
-        lu.set(k, k, 1e-9);
+        lu.set(4 + k, 4 + k, 1e-9);
         for j in 0..4 {
-            lu.set(k, 4 + j, 1.0);
             lu.set(4 + k, j, 1.0);
-            lu.set(4 + k, 4 + j, if j == k { 1.0 } else { 0.0 });
+            lu.set(k, 4 + j, 1.0);
+            lu.set(k, j, if j == k { 1.0 } else { 0.0 });
         }
     }
     match lu.factor() {
-        Err(Breakdown::Growth { block: 0, growth }) => assert!(growth > GROWTH_LIMIT),
+        Err(Breakdown::Growth { block: 1, growth }) => assert!(growth > GROWTH_LIMIT),
         other => panic!("expected a growth breakdown, got {other:?}"),
     }
     // All zero, and a NaN.

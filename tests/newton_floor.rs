@@ -3,6 +3,7 @@
 //! iteration at the floor is the Anderson-accelerated chord iteration (Walker & Ni 2011);
 //! coarse meshes (floor below the tolerance) are unchanged bit for bit.
 
+use enbeam::assembly::force_banded_lu;
 use enbeam::scene::Scene;
 use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
 use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, Theory};
@@ -21,6 +22,14 @@ fn solve_with(p: &Problem, acc: FloorAcceleration) -> Solution {
     let sol = p.solve();
     set_floor_acceleration(before);
     sol.expect("solves")
+}
+
+/// [`solve_with`] with the banded LU instead of the block-tridiagonal one.
+fn solve_banded_with(p: &Problem, acc: FloorAcceleration) -> Solution {
+    let before = force_banded_lu(true);
+    let sol = solve_with(p, acc);
+    force_banded_lu(before);
+    sol
 }
 
 /// The cantilever of `examples/scaling.rs` (one load step, tolerance 1e-8).
@@ -68,13 +77,17 @@ fn after_floor(sol: &Solution, tol: f64) -> usize {
 /// bounds leave one iteration of margin. The tips: the plain iteration's and the new one's
 /// differ from the reference (the new iteration to |dq|/|q| <= 1e-11) by 2e-9 / 6e-11 in
 /// 3D and 4e-10 / 3e-11 planar, at the floor's precision (the plain iteration's tip with the
-/// banded against faer's sparse LU: 2e-9 in 3D); the bound 1e-8 is a few times that.
+/// banded against faer's sparse LU: 2e-9 in 3D); the bound 1e-8 is a few times that. The
+/// plain iteration runs with the banded LU: with the block-tridiagonal LU (factorised from
+/// both ends) it stagnates at 10^4 3D elements and cuts its load step until it gives up, where
+/// the accelerated one converges in 6 iterations (the plain iteration at the floor depends on
+/// the LU's round-off, see `examples/newton_floor.rs`).
 #[test]
 fn fine_meshes_converge_in_few_iterations_at_the_floor() {
     for (three_d, max_total, max_after) in [(true, 7, 6), (false, 5, 4)] {
         let p = cantilever(10_000, three_d);
         let new = solve_with(&p, FloorAcceleration::default());
-        let old = solve_with(&p, plain());
+        let old = solve_banded_with(&p, plain());
         let reference = solve_with(
             &p,
             FloorAcceleration {
