@@ -72,13 +72,30 @@ pub fn assess(sol: &Solution, p: &Problem) -> Validity {
         let step = pts.len() / 10_000;
         pts = pts.into_iter().step_by(step).collect();
     }
+    // The axial force as `Solution::resultants_at(s).axial` computes it (the stress of the
+    // jet `u1`, 0 for a kernel without it), from the derivatives already at hand and with the
+    // buffers and the jet's index found once (this runs after every solve).
+    let disc = &sol.disc;
+    let info = disc.kernel.info();
+    let axial_jet = info.jets.iter().position(|j| *j == "u1");
+    let mut jets = vec![0.0; disc.jet_fields().len()];
+    let mut stress = vec![0.0; jets.len()];
     for s in pts {
         let d = sol.derivatives_at(s);
         let rot = rotation_angle(1.0 + d[0][1], d[1][1], d[2][1], d[3][0]);
         if rot.is_finite() {
             max_rot = max_rot.max(rot);
         }
-        let n = sol.resultants_at(s).axial;
+        let n = match axial_jet {
+            Some(i) => {
+                for (q, &(f, k)) in jets.iter_mut().zip(disc.jet_fields()) {
+                    *q = d[f][k];
+                }
+                disc.kernel.stress(&jets, &disc.consts, &mut stress);
+                stress[i]
+            }
+            None => 0.0,
+        };
         if n.is_finite() {
             max_axial = max_axial.max(n.abs());
         }
