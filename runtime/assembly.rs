@@ -264,7 +264,12 @@ impl Discretization {
         let mut col_ptr = Vec::with_capacity(nfree + 1);
         let mut first_row = Vec::with_capacity(nfree);
         col_ptr.push(0usize);
-        let mut row_idx = vec![];
+        let mut row_idx = Vec::with_capacity(
+            global_of
+                .iter()
+                .map(|&g| free_before[hi[g]] - free_before[lo[g]])
+                .sum(),
+        );
         for &g in &global_of {
             let (r0, r1) = (free_before[lo[g]], free_before[hi[g]]);
             first_row.push(r0);
@@ -419,9 +424,14 @@ impl Discretization {
 
     /// Field values and derivatives `[field][order]` at `s` from global coefficients `q`.
     pub fn fields_at(&self, q: &[f64], s: f64) -> [[f64; 3]; 4] {
-        let mut lb = LocalBasis::default();
+        self.fields_at_with(q, s, &mut LocalBasis::default())
+    }
+
+    /// [`Discretization::fields_at`] with the caller's basis buffer (no allocation once it
+    /// has its size; for loops over many points).
+    pub fn fields_at_with(&self, q: &[f64], s: f64, lb: &mut LocalBasis) -> [[f64; 3]; 4] {
         let e = self.space.element_of(s);
-        self.space.eval(e, s, &mut lb);
+        self.space.eval(e, s, lb);
         let first = self.space.first(e);
         let mut out = [[0.0; 3]; 4];
         for (f, o) in out.iter_mut().enumerate().take(self.nf) {
@@ -851,7 +861,14 @@ impl Discretization {
         ];
         let nq = self.quad.0.len() + 3;
         let (xs, ws) = gauss_legendre(nq);
-        for e in 0..self.space.n_elements() {
+        // Without a distributed load (the loop adds only non-zero loads) the integration
+        // would leave `f` zero: skipped.
+        let distributed = p.load_fn.is_some() || dist.iter().take(nf).any(|&l| l != 0.0);
+        for e in 0..if distributed {
+            self.space.n_elements()
+        } else {
+            0
+        } {
             let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
             let first = self.space.first(e);
             for (x, wq) in xs.iter().zip(&ws) {
@@ -1034,9 +1051,13 @@ impl BlockPath {
             d_done: vec![false; nb],
             padded: vec![0.0; d.ndof],
             pdiag: vec![1.0; d.ndof],
-            reset: true,
+            reset: false,
         };
-        bp.reset_storage();
+        // The storage is fresh (zero): only the fixed dofs' diagonal is set.
+        let v = bp.lu.values_mut();
+        for &k in &bp.fixed_diag {
+            v[k] = 1.0;
+        }
         Some(bp)
     }
 

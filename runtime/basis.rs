@@ -15,6 +15,21 @@ use crate::mesh::Mesh;
 /// assert!((integral - 0.4).abs() < 1e-14);
 /// ```
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    // Every discretisation asks for its rule (and the load integration for one 3 points
+    // finer); the Newton iteration below runs up to 100 sweeps a point when the correction
+    // hovers at round-off, so the rules up to CACHED points are computed once per process
+    // (the same function, so the same bits).
+    const CACHED: usize = 16;
+    static RULES: [std::sync::OnceLock<(Vec<f64>, Vec<f64>)>; CACHED + 1] =
+        [const { std::sync::OnceLock::new() }; CACHED + 1];
+    match RULES.get(n) {
+        Some(rule) => rule.get_or_init(|| compute_gauss_legendre(n)).clone(),
+        None => compute_gauss_legendre(n),
+    }
+}
+
+/// [`gauss_legendre`] computed: Newton on `P_n` from Tricomi's initial guesses.
+fn compute_gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut xs = vec![0.0; n];
     let mut ws = vec![0.0; n];
     for i in 0..n {

@@ -44,6 +44,12 @@ pub struct Validity {
 /// The rotation angle of `R = R1(gamma) R2(beta) R3(alpha)` (the section frame of the
 /// Euler-angle chart) for the jets `p = 1 + u'`, `v'`, `w'`, `gamma`.
 pub fn rotation_angle(p: f64, v1: f64, w1: f64, gamma: f64) -> f64 {
+    rotation_cosine(p, v1, w1, gamma).acos()
+}
+
+/// `cos` of [`rotation_angle`], `(tr R - 1) / 2` clamped to `[-1, 1]` (NaN where the angle is):
+/// the largest angle over many points is the `acos` of their smallest cosine (one `acos`).
+fn rotation_cosine(p: f64, v1: f64, w1: f64, gamma: f64) -> f64 {
     let r = (p * p + v1 * v1).sqrt();
     let one_e = (r * r + w1 * w1).sqrt();
     if !(r > 0.0 && one_e > 0.0) {
@@ -55,7 +61,7 @@ pub fn rotation_angle(p: f64, v1: f64, w1: f64, gamma: f64) -> f64 {
     // tr(R1 R2 R3) = ca cb + (cg ca + sg sb sa) + cg cb, with sb = -w1 / (1 + e).
     let sb = -w1 / one_e;
     let tr = ca * cb + (cg * ca + sg * sb * sa) + cg * cb;
-    ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos()
+    ((tr - 1.0) / 2.0).clamp(-1.0, 1.0)
 }
 
 /// The validity measures and warnings of `sol`, a solution of `p`.
@@ -80,11 +86,14 @@ pub fn assess(sol: &Solution, p: &Problem) -> Validity {
     let axial_jet = info.jets.iter().position(|j| *j == "u1");
     let mut jets = vec![0.0; disc.jet_fields().len()];
     let mut stress = vec![0.0; jets.len()];
+    // acos decreases: the largest angle is that of the smallest cosine.
+    let mut min_cos = f64::INFINITY;
+    let mut lb = crate::basis::LocalBasis::default();
     for s in pts {
-        let d = sol.derivatives_at(s);
-        let rot = rotation_angle(1.0 + d[0][1], d[1][1], d[2][1], d[3][0]);
-        if rot.is_finite() {
-            max_rot = max_rot.max(rot);
+        let d = disc.fields_at_with(&sol.q, s, &mut lb);
+        let c = rotation_cosine(1.0 + d[0][1], d[1][1], d[2][1], d[3][0]);
+        if c.is_finite() {
+            min_cos = min_cos.min(c);
         }
         let n = match axial_jet {
             Some(i) => {
@@ -99,6 +108,9 @@ pub fn assess(sol: &Solution, p: &Problem) -> Validity {
         if n.is_finite() {
             max_axial = max_axial.max(n.abs());
         }
+    }
+    if min_cos.is_finite() {
+        max_rot = min_cos.acos();
     }
     let tip = sol.tip();
     let mut disp = crate::solve::norm(&tip[..3]);
