@@ -1357,6 +1357,13 @@ impl SparseSystem {
         self.block.as_ref().map(|b| b.lu.growth())
     }
 
+    /// Whether [`SparseSystem::solve_again`] has factors to reuse (the block-tridiagonal or
+    /// the banded LU's, from a successful [`SparseSystem::solve`] since the last failure;
+    /// the sparse path keeps none).
+    pub fn has_factors(&self) -> bool {
+        self.factors != Factors::None
+    }
+
     /// Sets all values to zero.
     pub fn clear(&mut self) {
         self.vals.iter_mut().for_each(|x| *x = 0.0);

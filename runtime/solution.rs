@@ -27,6 +27,10 @@ pub struct StepReport {
     /// the tangent where the phase started, no new tangent; [`crate::solve::newton`]);
     /// included in `iterations`.
     pub accelerated: usize,
+    /// Iterations of the chord finish: once Newton converges fast, the last iterations of a
+    /// step reuse the factors of the last tangent (a residual-only assembly and a solve
+    /// each, no new tangent; [`crate::solve::newton`]); included in `iterations`.
+    pub chord: usize,
 }
 
 /// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.

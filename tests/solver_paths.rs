@@ -1,8 +1,10 @@
 //! The solver's shortcuts against the long way: the linear theory without load steps or
 //! Newton (against the Hermite-exact cantilever and the naive theory's small-load limit),
-//! the residual-only check of a predicted-converged step (same answer as the full Newton
-//! step), and the refusal of a mesh whose residual is round-off through and through.
+//! the residual-only check of a predicted-converged step and the chord finish of a load step
+//! (same answers as full Newton steps), and the refusal of a mesh whose residual is round-off
+//! through and through.
 
+use enbeam::solve::newton::set_chord_finish;
 use enbeam::{Analysis, End, Problem, Section, Theory};
 
 fn sec() -> Section {
@@ -42,21 +44,18 @@ fn linear_theory_is_one_factorisation_and_exact() {
     }
 }
 
-#[test]
-fn residual_only_check_gives_the_newton_answer() {
-    // The default scene's enhanced solve takes its last step with a residual-only check; the
-    // answer must be the one of a tolerance so tight that every step is a full Newton step
-    // with the tangent (1e-14 is below the prediction threshold of any step here). Both meet
-    // their tolerance, so the tips agree to the looser one's residual, 1e-10 relative, times
-    // the tangent's condition in the tip's direction (measured agreement 1e-13).
+/// The default scene solved with the chord finish on or off, and the same scene at a
+/// tolerance so tight that every step is a full Newton step with the tangent (1e-14 is below
+/// the prediction threshold of any step here, and below what a chord step is allowed to stop
+/// at).
+fn default_scene_with(chord: bool) -> (enbeam::Solution, enbeam::Solution) {
     let scene =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/default.toml"))
             .unwrap();
     let p = enbeam::scene::Scene::parse(&scene).unwrap().problem;
+    let before = set_chord_finish(chord);
     let sol = p.solve().unwrap();
-    assert!(sol.converged);
-    let checks: usize = sol.steps.iter().map(|s| s.residual_only_checks).sum();
-    assert!(checks >= 1, "no residual-only check: {:?}", sol.steps);
+    set_chord_finish(before);
     let tight = Problem {
         analysis: Analysis::Static {
             steps: 2,
@@ -65,12 +64,43 @@ fn residual_only_check_gives_the_newton_answer() {
         },
         ..p.clone()
     };
-    let ref_sol = tight.solve().unwrap();
+    (sol, tight.solve().unwrap())
+}
+
+/// Both meet their tolerance, so the tips agree to the looser one's residual, 1e-10
+/// relative, times the tangent's condition in the tip's direction (measured agreement 1e-13).
+fn assert_same_tip(sol: &enbeam::Solution, ref_sol: &enbeam::Solution) {
     let (a, b) = (sol.tip(), ref_sol.tip());
     let m = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for k in 0..4 {
         assert!((a[k] - b[k]).abs() <= 1e-9 * m, "{a:?} vs {b:?}");
     }
+}
+
+#[test]
+fn residual_only_check_gives_the_newton_answer() {
+    // Without the chord finish, the default scene's enhanced solve takes its last step with
+    // a residual-only check.
+    let (sol, ref_sol) = default_scene_with(false);
+    assert!(sol.converged);
+    let checks: usize = sol.steps.iter().map(|s| s.residual_only_checks).sum();
+    assert!(checks >= 1, "no residual-only check: {:?}", sol.steps);
+    assert_eq!(sol.steps.iter().map(|s| s.chord).sum::<usize>(), 0);
+    assert_same_tip(&sol, &ref_sol);
+}
+
+#[test]
+fn chord_finish_gives_the_newton_answer() {
+    // With it (the default), each load step ends with chord steps (the factors of the last
+    // tangent, residual-only assemblies): measured one per step, 1.5e-6 -> 6e-12, with the
+    // same iteration count as Newton (5).
+    let (sol, ref_sol) = default_scene_with(true);
+    assert!(sol.converged);
+    for s in &sol.steps {
+        assert!(s.chord >= 1, "no chord step: {s:?}");
+    }
+    assert!(sol.newton_iterations() <= 5, "{:?}", sol.steps);
+    assert_same_tip(&sol, &ref_sol);
 }
 
 #[test]

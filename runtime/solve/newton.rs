@@ -34,6 +34,21 @@
 //!   `iterations` and in `accelerated`.
 //!
 //! Coarse meshes (floor below the tolerance) and the dynamics (no pattern) are unchanged.
+//!
+//! Chord finish ([`set_chord_finish`], on by default; meshes whose floor is at most
+//! [`REFINE_ALL_FLOOR`], before the residual reaches the floor). Once an iteration is in
+//! Newton's fast phase (relative residual at most [`CHORD_RESIDUAL`], increment at most
+//! [`CHORD_INCREMENT`] of the state), its full step is checked with the residual alone; if
+//! that reduced the residual by [`CHORD_CONTRACTION`] or more, the rest of the step reuses
+//! the factors of the tangent just used: chord steps `x <- x - K^-1 R(x)` (a residual-only
+//! assembly and a back substitution each, no tangent and no factorisation), at most two,
+//! while each reduces the residual by [`CHORD_CONTRACTION`] and their predicted rate
+//! `2 rel_t / rel` (the quadratic term's share) lets two reach the tolerance. A chord step
+//! converges on `rel <= tolerance` only (its increment, converging linearly, is no measure
+//! of the error); otherwise Newton takes over from the last state with a new tangent.
+//! Counted in `iterations` and in `chord`. Measured on the default scene: each load step's
+//! last Newton iteration (tangent, factorisation, residual check) becomes one chord step
+//! (1.5e-6 -> 6e-12), the same 5 iterations, the tip within 3e-11 of Newton's per component.
 
 use std::time::Instant;
 
@@ -476,6 +491,132 @@ fn floor_phase(
     }
 }
 
+thread_local! {
+    static CHORD_FINISH: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
+}
+
+/// Turns the chord finish of [`newton`] on (the default) or off on the calling thread (for
+/// comparisons); returns the previous setting.
+pub fn set_chord_finish(on: bool) -> bool {
+    CHORD_FINISH.with(|f| f.replace(on))
+}
+
+/// The chord finish is tried from an iteration whose relative residual is at most this ...
+pub const CHORD_RESIDUAL: f64 = 1e-2;
+/// ... and whose Newton increment `|dx| / |x|` is at most this (the tangent then changes by
+/// about as little over the rest of the step).
+pub const CHORD_INCREMENT: f64 = 1e-2;
+/// A chord step must reduce the relative residual at least by this factor, else Newton
+/// takes over (a new tangent at the last state).
+pub const CHORD_CONTRACTION: f64 = 0.1;
+
+/// How the chord finish ended.
+enum ChordEnd {
+    /// Not taken: the trial state (residual only) did not decrease the residual by
+    /// [`CHORD_CONTRACTION`]; nothing changed but the time spent.
+    Declined,
+    /// Converged: the report says so.
+    Converged,
+    /// Accepted states but no convergence: Newton continues from `x` (residual `r`, relative
+    /// `rel`), whose tangent is not assembled.
+    Newton(f64),
+}
+
+/// The chord finish of a Newton step (module doc): the full step `x + dx` (`dx` from the
+/// factors of the tangent at `x`, relative residual `rel`) checked with the residual alone;
+/// if it reduced the residual by [`CHORD_CONTRACTION`] (else nothing is taken) and the chord iteration with those factors is predicted to reach the
+/// tolerance in at most two more steps (contraction `2 rel_t / rel`, the chord's rate when
+/// the quadratic term dominates), `x <- x - K(x_0)^-1 R(x)` with residual-only assemblies
+/// while each reduces the residual by [`CHORD_CONTRACTION`].
+#[allow(clippy::too_many_arguments)]
+fn chord_finish(
+    sys: &mut SparseSystem,
+    prob: &mut dyn NewtonProblem,
+    x: &mut Vec<f64>,
+    r: &mut Vec<f64>,
+    dx: &[f64],
+    rel: f64,
+    scale0: f64,
+    (tol, bound): (f64, f64),
+    t: &mut (f64, f64),
+    rep: &mut StepReport,
+) -> ChordEnd {
+    let n = x.len();
+    let mut xt: Vec<f64> = x.iter().zip(dx).map(|(a, b)| a + b).collect();
+    let mut rt = vec![0.0; n];
+    let ta = Instant::now();
+    let res = prob.eval(&xt, &mut rt, None);
+    t.0 += ta.elapsed().as_secs_f64();
+    let Ok(sc) = res else {
+        return ChordEnd::Declined;
+    };
+    let relt = norm(&rt) / sc.max(scale0);
+    // Only a step of the fast phase (a residual at least CHORD_CONTRACTION times smaller):
+    // elsewhere (damped or stagnating iterations) the line search decides.
+    if !(relt.is_finite() && (relt <= CHORD_CONTRACTION * rel || relt <= tol)) {
+        return ChordEnd::Declined;
+    }
+    // Accepts the trial; whether it meets [`newton`]'s criterion. `newton_step`: the step is
+    // Newton's own (the factors of the tangent at its start), whose increment criterion at
+    // the floor (`inc <= 1e-8` after quadratic convergence) leaves an error of order eps;
+    // after a chord step, converging linearly, the same increment can leave `rate / (1 -
+    // rate)` of itself (1e-9 at rate 0.1), so chord steps end on the tolerance alone.
+    let accept = |x: &mut Vec<f64>,
+                  xt: &mut Vec<f64>,
+                  r: &mut Vec<f64>,
+                  rt: &mut Vec<f64>,
+                  step: f64,
+                  rel: f64,
+                  newton_step: bool,
+                  rep: &mut StepReport| {
+        let inc = step / norm(x).max(norm(xt)).max(1e-300);
+        std::mem::swap(x, xt);
+        std::mem::swap(r, rt);
+        rep.iterations += 1;
+        rep.increments.push(inc);
+        rep.residuals.push(rel);
+        rel <= tol || (newton_step && rel <= bound && inc <= 1e-8)
+    };
+    if accept(x, &mut xt, r, &mut rt, norm(dx), relt, true, rep) {
+        rep.converged = true;
+        return ChordEnd::Converged;
+    }
+    let rate = 2.0 * relt / rel;
+    if relt * rate * rate > tol {
+        return ChordEnd::Newton(relt);
+    }
+    let mut cur = relt;
+    for _ in 0..2 {
+        let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
+        let tl = Instant::now();
+        let solved = sys.solve_again(&mut d);
+        t.1 += tl.elapsed().as_secs_f64();
+        if solved.is_err() {
+            return ChordEnd::Newton(cur);
+        }
+        for i in 0..n {
+            xt[i] = x[i] + d[i];
+        }
+        let ta = Instant::now();
+        let res = prob.eval(&xt, &mut rt, None);
+        t.0 += ta.elapsed().as_secs_f64();
+        let Ok(sc) = res else {
+            return ChordEnd::Newton(cur);
+        };
+        let relc = norm(&rt) / sc.max(scale0);
+        if !(relc.is_finite() && relc <= CHORD_CONTRACTION * cur) && relc > tol {
+            return ChordEnd::Newton(cur);
+        }
+        rep.chord += 1;
+        if accept(x, &mut xt, r, &mut rt, norm(&d), relc, false, rep) {
+            rep.converged = true;
+            return ChordEnd::Converged;
+        }
+        cur = relc;
+    }
+    ChordEnd::Newton(cur)
+}
+
 /// Runs Newton from `x`; on success `x` holds the solution. Time spent is added to `t`.
 pub fn newton(
     sys: &mut SparseSystem,
@@ -514,6 +655,7 @@ pub fn newton(
     let mut full_steps = 0usize;
     let mut next_dx: Option<Vec<f64>> = None;
     let accel = floor_acceleration();
+    let chord = CHORD_FINISH.with(|f| f.get());
     let mut phases = 0usize;
     while rep.iterations < set.max_iter {
         if rel <= set.tol {
@@ -578,6 +720,34 @@ pub fn newton(
                     rep.residuals.push(relt);
                     rep.converged = true;
                     return rep;
+                }
+            }
+        }
+        if !predicted
+            && chord
+            && set.floor <= REFINE_ALL_FLOOR
+            && rel > set.tol.max(set.floor)
+            && rel <= CHORD_RESIDUAL
+            && dxnorm <= CHORD_INCREMENT * xnorm
+            && sys.has_factors()
+        {
+            let bounds = (set.tol, set.tol.max(set.floor));
+            match chord_finish(sys, prob, x, &mut r, &dx, rel, scale0, bounds, t, &mut rep) {
+                ChordEnd::Converged => return rep,
+                ChordEnd::Declined => {}
+                ChordEnd::Newton(relc) => {
+                    // Newton from the last accepted state: its tangent.
+                    let ta = Instant::now();
+                    sys.clear();
+                    let res = prob.eval(x, &mut r, Some(&mut sys.vals));
+                    t.0 += ta.elapsed().as_secs_f64();
+                    if let Err(e) = res {
+                        rep.failure = Some(format!("after the chord finish: {e}"));
+                        return rep;
+                    }
+                    rel = relc;
+                    full_steps = 0;
+                    continue;
                 }
             }
         }
