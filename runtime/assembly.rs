@@ -1241,6 +1241,26 @@ impl<const B: usize> BlockLoader<B> for Loader<'_, '_> {
         self.ctx
             .load_block_column::<B>(bj, blocks, self.pdiag, self.d_done);
     }
+
+    /// Prefetches the CSC values of block column `bj` (one block column per front and step:
+    /// the two fronts read four streams, more than the hardware prefetcher follows well).
+    #[inline(always)]
+    fn prefetch(&self, bj: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            let fs = self.ctx.free_start;
+            if bj + 1 >= fs.len() {
+                return;
+            }
+            let (p0, p1) = (self.ctx.col_ptr[fs[bj]], self.ctx.col_ptr[fs[bj + 1]]);
+            let vals = &self.ctx.vals[p0..p1];
+            for k in (0..vals.len()).step_by(8) {
+                use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                // SAFETY: a prefetch has no effect on memory; the address is inside `vals`.
+                unsafe { _mm_prefetch::<_MM_HINT_T0>(vals[k..].as_ptr() as *const i8) };
+            }
+        }
+    }
 }
 
 /// Which factors [`SparseSystem::solve_again`] can reuse.

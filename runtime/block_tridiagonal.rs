@@ -126,6 +126,11 @@ pub trait BlockLoader<const B: usize> {
     /// Loads block column `bj` (`U_{bj-1}`, `D_bj`, `L_{bj+1}`, those within the matrix)
     /// into `blocks`, the whole storage ([`BlockTridiagonalLu::factor_loading`]).
     fn load(&mut self, bj: usize, blocks: &mut [Block<B>]);
+
+    /// A hint that block column `bj` will be loaded soon (e.g. prefetch its source); the
+    /// default does nothing.
+    #[inline(always)]
+    fn prefetch(&self, _bj: usize) {}
 }
 
 impl<const B: usize, F: FnMut(usize, &mut [Block<B>])> BlockLoader<B> for F {
@@ -395,6 +400,10 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 j.checked_sub(PREFETCH_AHEAD)
                     .and_then(|r| blocks.get(3 * r)),
             );
+            load.prefetch(t + PREFETCH_AHEAD);
+            if let Some(c) = j.checked_sub(PREFETCH_AHEAD) {
+                load.prefetch(c);
+            }
             // Top row t needs block columns ..= t + 1, bottom row j those >= j - 1.
             while top && lo <= t + 1 && lo < hi {
                 load.load(lo, blocks);
