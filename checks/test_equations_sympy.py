@@ -5,7 +5,7 @@ the terms (14)), exactly.
 This replaces the Rust test `sympy_parses_the_json_and_agrees_on_the_enhanced_stresses` of
 derive/tests/beam_report.rs, which skipped whenever the system python3 had no sympy (it never
 ran). Here sympy comes from checks/requirements.txt, so under ``run.sh --require`` nothing can
-skip. The file is the one `cargo build` writes: tests/codegen_fresh.rs asserts that
+skip. The file is the one `cargo build` writes: tests/it/codegen_fresh.rs asserts that
 generated/equations.json is byte-identical to `enbeam_derive::beam::equations_json()`, so
 checking the file checks the derivation. ($ENBEAM_EQUATIONS overrides the path, as in
 check_cli.py.)

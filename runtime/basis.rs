@@ -79,7 +79,7 @@ impl BasisKind {
     /// `u` and `gamma` singular: Hermite needs 3, whatever `N`, although `v''` alone needs
     /// only 2); for B-splines of degree `p` the C^(p-2) splines of degree `p - 1`
     /// (dimension `N + p - 1`, Schoenberg-Whitney: `n N >= N + p - 1` points suffice), so
-    /// `n >= 1 + ceil((p - 1) / N)`. `tests/scene_fuzz.rs` checks both rules, and that one
+    /// `n >= 1 + ceil((p - 1) / N)`. `tests/it/scene_fuzz.rs` checks both rules, and that one
     /// point fewer is singular, by the rank of the assembled tangent and mass.
     ///
     /// ```

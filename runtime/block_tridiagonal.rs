@@ -59,7 +59,7 @@
 //! so `rho <= 1e4` keeps it below `1e4 * 8 * 1.1e-16 = 9e-12` relative, three to four orders
 //! above the measured growth of the equilibrated tangents of stable states (1.0 to 3.5 for
 //! 1 to 1000 elements, 3D and planar, three kinds of supports, see
-//! `tests/block_tridiagonal.rs`) and still far below what Newton's method needs of a step. On
+//! `tests/it/block_tridiagonal.rs`) and still far below what Newton's method needs of a step. On
 //! a breakdown the caller ([`crate::assembly::SparseSystem`]) factorises the same matrix with
 //! the banded LU with partial pivoting (today's path, same answer); the storage then holds a
 //! partial factorisation and must be loaded again (all of it, fixed dofs included).
@@ -73,7 +73,7 @@
 //! Rust never contracts `a * b + c` into a fused multiply-add by itself: the vectorised code
 //! performs the same IEEE multiply and the same add per element, in the same order, as the
 //! portable one, so the factors and solutions are bit-identical on every x86-64 machine with
-//! or without AVX2 (`tests/block_tridiagonal.rs` checks it). Vectorisation is across the
+//! or without AVX2 (`tests/it/block_tridiagonal.rs` checks it). Vectorisation is across the
 //! columns of a block row (axpy form); no reduction is reordered. The triangular loops are
 //! written with fixed bounds and the triangle as a condition (constant after unrolling), and
 //! the in-block rank-1 update runs over the whole row with the pivot row's leading entries

@@ -15,7 +15,7 @@
 //!   contiguous `NL x NL` block, and a scatter that walks the element's contiguous band.
 //!
 //! The sum is term by term the generic loop's, so the results agree to round-off
-//! (tests/element_loop.rs compares both paths on every variant).
+//! (tests/it/element_loop.rs compares both paths on every variant).
 
 use crate::assembly::{admissible, Discretization, InertiaCoeffs};
 use crate::basis::{BasisKind, LocalBasis, Space};
@@ -261,7 +261,7 @@ pub fn force_baseline_simd(on: bool) -> bool {
 /// any x86-64 CPU. `fma` is deliberately not enabled: without it every vector lane does the
 /// same IEEE multiply and add as the scalar code (Rust never contracts `a * b + c` and does
 /// not reassociate the sums), so both copies give bit-identical results
-/// (tests/element_loop.rs checks it).
+/// (tests/it/element_loop.rs checks it).
 macro_rules! multiversioned {
     (
         $(#[$meta:meta])*

@@ -61,7 +61,7 @@ pub const DEFAULT_TARGET: f64 = 1e-8;
 const MIN_MESHES: usize = 3;
 /// A difference within this factor of the summed solver noise of its two meshes is noise
 /// (`nu` is one sample of the noise, the size of one correction: a factor 4 covers its
-/// spread in the measurements of tests/auto_mesh.rs).
+/// spread in the measurements of tests/it/auto_mesh.rs).
 const NOISE_FACTOR: f64 = 4.0;
 /// An observed order more than this below the expected one is "far below".
 const ORDER_SLACK: f64 = 1.0;

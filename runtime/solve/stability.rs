@@ -141,7 +141,7 @@ pub fn pencil_eigen(k: &Mat<f64>, m: &Mat<f64>, vectors: bool) -> Result<Pencil>
 /// diagonalisability. Hence `|Im mu| <= C (delta + sqrt(delta |mu|))` with `C = 10`
 /// (covering `kappa c` up to 25 in the square-root term, which dominates whenever
 /// `delta < |mu|`). Measured on unloaded circular-section cantilevers (4 to 40 elements,
-/// Hermite and B-splines, with and without rotary inertia, tests/stability.rs) the round-off
+/// Hermite and B-splines, with and without rotary inertia, tests/it/stability.rs) the round-off
 /// splitting of the (semisimple) double roots is at most 7.4e-8 of this bound
 /// (`|Im| / |mu| <= 1.1e-10`; without the Jacobi scaling it was 1.5e-8). The bound is
 /// `O(sqrt(eps))` relative for a low mode (about 1e-3 for the lowest mode at 10 elements),

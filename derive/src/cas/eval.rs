@@ -290,7 +290,7 @@ pub fn equivalent(a: Expr, b: Expr) -> Result<bool, CasError> {
 }
 
 /// A number type the CAS evaluates in through [`eval_many`]: `f64`, or an
-/// arbitrary-precision float (the precision audit, `tests/precision_audit.rs`, uses one of
+/// arbitrary-precision float (the precision audit, `tests/it/precision_audit.rs`, uses one of
 /// ~400 bits to check the `f64` kernels).
 pub trait EvalScalar: Clone {
     /// The rational `r`, rounded to the type's precision.

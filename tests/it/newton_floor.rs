@@ -117,7 +117,7 @@ fn coarse_meshes_are_unchanged() {
 /// refinement is active): the same iterations, the tip to 1e-14 (measured 8e-17).
 #[test]
 fn default_scene_is_unchanged() {
-    let text = include_str!("../scenes/default.toml");
+    let text = include_str!("../../scenes/default.toml");
     let p = Scene::parse(text).expect("default scene").problem;
     let new = solve_with(&p, FloorAcceleration::default());
     let old = solve_with(&p, plain());

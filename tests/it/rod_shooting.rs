@@ -1,6 +1,6 @@
 //! The FE theory `rod` against an independent geometrically exact reference.
 //!
-//! The reference (`tests/common/shooting.rs`) solves the static extensible Kirchhoff rod
+//! The reference (`tests/it/common/shooting.rs`) solves the static extensible Kirchhoff rod
 //! cantilever by shooting on the root moment `m(0)`: order-6 Runge-Kutta in arc length,
 //! Newton with an exactly propagated (dual-number) Jacobian, load continuation. It shares no
 //! code with enbeam; its conventions (directors, curvature, the two tip moment kinds, the

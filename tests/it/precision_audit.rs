@@ -23,7 +23,7 @@
 //! states of a longer run are those of a shorter one and a bound measured at 10^4 states
 //! holds at 300):
 //! - `moderate`: `|jets| <= 0.3` (so `p in [0.7, 1.3]`), O(1) section constants, as
-//!   `tests/codegen_kernels.rs`;
+//!   `tests/it/codegen_kernels.rs`;
 //! - `steel`: the same jets with E 2.1e11, G 8.1e10, A 3e-4, Iy, Iz ~ 8e-9, rho 7850 (EA and
 //!   EI 7 orders apart);
 //! - `wide` (rod, exact and the dead moment): `|v1|, |w1| <= 1`, `|g0| <= pi`, the others as
@@ -32,7 +32,7 @@
 //!
 //! `ENBEAM_AUDIT_STATES=N` sets the number of states per variant and set (default 100, i.e.
 //! 300-400 per variant, ~20 s in release); the report in docs/RELIABILITY.md is
-//! `ENBEAM_AUDIT_STATES=10000 cargo test --release --test precision_audit -- --nocapture`.
+//! `ENBEAM_AUDIT_STATES=10000 cargo test --release --test it precision_audit:: -- --nocapture`.
 //! Each test prints its table (markdown) with `--nocapture`.
 
 use dashu_float::round::mode::HalfEven;

@@ -56,7 +56,7 @@ fn band_of(a: &Mat<f64>, kl: usize, ku: usize) -> BandedLu {
 ///
 /// Bounds. The estimate is `|A^-1 x|_1 / |x|_1` for particular vectors `x`, so it is a lower
 /// bound of `|A^-1|_1` up to the round-off of the computed solves, whose relative error is at
-/// most `c n eps kappa` (backward stable LU, `tests/banded_lu.rs`): asserted `<= exact (1 + 16
+/// most `c n eps kappa` (backward stable LU, `tests/it/banded_lu.rs`): asserted `<= exact (1 + 16
 /// n eps kappa)`. From below, Hager's ascent with Higham's alternating vector is not
 /// guaranteed, but its failures need adversarial matrices (Higham 2002, sec. 15.3: within a
 /// factor 3 on random and practical matrices); asserted `>= exact / 3` on these random

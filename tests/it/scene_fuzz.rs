@@ -7,8 +7,8 @@
 //! count and the stream:
 //!
 //! ```sh
-//! cargo test --release --test scene_fuzz -- --nocapture     # prints the counts and timings
-//! ENBEAM_FUZZ_CASES=100000 ENBEAM_FUZZ_SEED=7 cargo test --release --test scene_fuzz fuzz_scene
+//! cargo test --release --test it scene_fuzz:: -- --nocapture     # prints the counts and timings
+//! ENBEAM_FUZZ_CASES=100000 ENBEAM_FUZZ_SEED=7 cargo test --release --test it scene_fuzz::fuzz_scene
 //! ```
 
 use std::panic::{catch_unwind, AssertUnwindSafe};

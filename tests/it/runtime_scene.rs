@@ -206,7 +206,7 @@ fn step_load_3d_dynamic_amplification_is_about_two() {
     // w overshoots to about twice its static value (dynamic amplification 2 of an undamped
     // step response; rho_inf = 0.9 only damps unresolved modes). Bounds 1.8 .. 2.1 leave room
     // for the coupling with torsion and the placeholder's rotary inertia.
-    let text = include_str!("../scenes/default.toml");
+    let text = include_str!("../../scenes/default.toml");
     let sc = Scene::parse(text).unwrap();
     let w_static = sc.problem.solve().unwrap().tip()[2];
     let mut p = sc.problem.clone();

@@ -135,7 +135,7 @@ fn mms_enhanced_3d_l2_rates() {
 }
 
 fn default_scene(theory: &str) -> Problem {
-    let text = include_str!("../scenes/default.toml")
+    let text = include_str!("../../scenes/default.toml")
         .replace("theory = \"enhanced\"", &format!("theory = \"{theory}\""));
     Scene::parse(&text).unwrap().problem
 }
@@ -172,7 +172,7 @@ fn newton_converges_quadratically() {
 
 #[test]
 fn planar_scene_picks_planar_static_kernel() {
-    let sc = Scene::parse(include_str!("../scenes/planar_bending.toml")).unwrap();
+    let sc = Scene::parse(include_str!("../../scenes/planar_bending.toml")).unwrap();
     let sol = sc.problem.solve().unwrap();
     assert!(
         sol.variant == "naive_planar_static" || sol.variant == "enhanced_planar_static",

@@ -9,7 +9,7 @@
 //! - pre-twist (tip rotation held): enhanced does not grow below its measured flutter threshold
 //!   (2.570 rad at this mesh) and grows above it; naive does not.
 //!
-//! tests/dynamics_energy.rs holds the short (1000-step, 3D) energy and period tests.
+//! tests/it/dynamics_energy.rs holds the short (1000-step, 3D) energy and period tests.
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 

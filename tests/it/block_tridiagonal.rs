@@ -9,7 +9,7 @@
 //!   rho)` (`3 B` the length of a block row's inner products, 8 a safety factor), and
 //! - two solutions differ by at most `kappa_1(A)` times the sum of their backward errors,
 //!   asserted as `|x - x_ref|_1 / |x_ref|_1 <= 16 N eps max(1, rho) kappa_1(A)` (`N` the order,
-//!   as in tests/banded_lu.rs), with `kappa_1` exact (dense inverse) for the random matrices and
+//!   as in tests/it/banded_lu.rs), with `kappa_1` exact (dense inverse) for the random matrices and
 //!   3 times `BandedLu::condition_estimate_1norm` (a lower bound, within a factor 3 in
 //!   practice) for the FE tangents.
 
@@ -229,7 +229,7 @@ fn breakdowns_and_singular_blocks_are_errors_not_panics() {
     assert!(lu.factor().is_err());
 }
 
-/// The beam of tests/banded_lu.rs with three kinds of boundary conditions.
+/// The beam of tests/it/banded_lu.rs with three kinds of boundary conditions.
 fn beam(n: usize, three_d: bool, bc: usize) -> Problem {
     let mut p = Problem::new(1.0, Section::circle(2.1e11, 8.1e10, 7850.0, 0.01))
         .elements(n)
@@ -437,7 +437,7 @@ fn block_breakdown_falls_back_to_the_banded_lu() {
     band.solve(&mut xb).unwrap();
     let scale = norm_inf(&xb);
     for (p, q) in x.iter().zip(&xb) {
-        // kappa of the 4-element clamped tangent is below 1e6 (tests/banded_lu.rs measures
+        // kappa of the 4-element clamped tangent is below 1e6 (tests/it/banded_lu.rs measures
         // 1.6e6 at 20 elements).
         assert_abs_diff_eq!(p, q, epsilon = 1e-6 * scale);
     }
