@@ -92,13 +92,17 @@
 //! columns of a block row (axpy form); no reduction is reordered. The triangular loops are
 //! written with fixed bounds and the triangle as a condition (constant after unrolling), and
 //! the in-block rank-1 update runs over the whole row with the pivot row's leading entries
-//! zeroed (`x - l 0 = x`, the same values). Measured (B = 8, in cache, same run): factor 300
-//! ns per block row with AVX2 against 345 ns portable, solve 82 against 84 ns; so the AVX2
-//! copy is kept. [`force_portable_kernels`] selects the portable copy (benchmarks).
+//! zeroed (`x - l 0 = x`, the same values). Measured (B = 8, in cache, same run, with the single
+//! front from the top that preceded the twisted order): factor 300 ns per block row with AVX2
+//! against 345 ns portable, solve 82 against 84 ns; so the AVX2 copy is kept. On that single front
+//! an AVX-512 copy (each 8-wide row one register) gave nothing (the kernels are latency-
+//! bound), and a tree-shaped pivot search with the reciprocals of all candidates computed
+//! alongside was slower (340 -> 490 ns); both were dropped. [`force_portable_kernels`] selects the portable copy (benchmarks).
 //!
-//! [`BlockTridiagonalLu::factor_loading`] lets the caller load each block row just before
-//! its elimination (the storage ahead is prefetched), so the matrix is read from the caller's
-//! format once and the blocks are factorised while in cache.
+//! [`BlockTridiagonalLu::factor_loading`] lets the caller load each block column just before
+//! the first elimination that needs it (the storage, and through [`BlockLoader::prefetch`] the
+//! caller's source, are prefetched a few block rows ahead of each front), so the matrix is
+//! read from the caller's format once and the blocks are factorised while in cache.
 //!
 //! # Why our own
 //!

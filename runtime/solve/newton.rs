@@ -35,8 +35,8 @@
 //!
 //! Coarse meshes (floor below the tolerance) and the dynamics (no pattern) are unchanged.
 //!
-//! Chord finish ([`set_chord_finish`], on by default; meshes whose floor is at most
-//! [`REFINE_ALL_FLOOR`], before the residual reaches the floor). Once an iteration is in
+//! Chord finish ([`set_chord_finish`], on by default; where the floor estimate is at most
+//! [`CHORD_FLOOR_TO_TOL`] times the tolerance, before the residual reaches the floor). Once an iteration is in
 //! Newton's fast phase (relative residual at most [`CHORD_RESIDUAL`], increment at most
 //! [`CHORD_INCREMENT`] of the state), its full step is checked with the residual alone; if
 //! that reduced the residual by [`CHORD_CONTRACTION`] or more, the rest of the step reuses
@@ -45,7 +45,8 @@
 //! while each reduces the residual by [`CHORD_CONTRACTION`] and their predicted rate
 //! `2 rel_t / rel` (the quadratic term's share) lets two reach the tolerance. A chord step
 //! converges on `rel <= tolerance` only (its increment, converging linearly, is no measure
-//! of the error); otherwise Newton takes over from the last state with a new tangent.
+//! of the error); otherwise (or once it is at the floor above the tolerance) Newton takes over
+//! from the last state with a new tangent.
 //! Counted in `iterations` and in `chord`. Measured on the default scene: each load step's
 //! last Newton iteration (tangent, factorisation, residual check) becomes one chord step
 //! (1.5e-6 -> 6e-12), the same 5 iterations, the tip within 3e-11 of Newton's per component.
@@ -506,6 +507,14 @@ pub const CHORD_RESIDUAL: f64 = 1e-2;
 /// ... and whose Newton increment `|dx| / |x|` is at most this (the tangent then changes by
 /// about as little over the rest of the step).
 pub const CHORD_INCREMENT: f64 = 1e-2;
+/// The chord finish runs only where the round-off floor estimate ([`roundoff_floor`]) is at
+/// most this times the tolerance: the estimate is conservative (measured 6x above the actual
+/// floor at 16 elements, 2x at 256), and where the actual floor is above the tolerance the
+/// chord steps end at the floor, from which Newton's own criterion must finish the step
+/// anyway (measured at 64 elements, tolerance 1e-10, floor estimate 1.2e-8: one chord step
+/// to 5e-10, then a tangent, a factorisation and a residual check, two residual-only
+/// assemblies and a back substitution more than plain Newton).
+pub const CHORD_FLOOR_TO_TOL: f64 = 10.0;
 /// A chord step must reduce the relative residual at least by this factor, else Newton
 /// takes over (a new tangent at the last state).
 pub const CHORD_CONTRACTION: f64 = 0.1;
@@ -607,12 +616,18 @@ fn chord_finish(
         if !(relc.is_finite() && relc <= CHORD_CONTRACTION * cur) && relc > tol {
             return ChordEnd::Newton(cur);
         }
+        // At the floor but above the tolerance: the chord cannot end there (its increment is
+        // no measure of the error), Newton's criterion can.
+        let floor_only = relc > tol && relc <= bound;
         rep.chord += 1;
         if accept(x, &mut xt, r, &mut rt, norm(&d), relc, false, rep) {
             rep.converged = true;
             return ChordEnd::Converged;
         }
         cur = relc;
+        if floor_only {
+            return ChordEnd::Newton(cur);
+        }
     }
     ChordEnd::Newton(cur)
 }
@@ -725,7 +740,7 @@ pub fn newton(
         }
         if !predicted
             && chord
-            && set.floor <= REFINE_ALL_FLOOR
+            && set.floor <= CHORD_FLOOR_TO_TOL * set.tol
             && rel > set.tol.max(set.floor)
             && rel <= CHORD_RESIDUAL
             && dxnorm <= CHORD_INCREMENT * xnorm
