@@ -452,15 +452,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 g.factors(td, tu, t)?;
                 g.factors(bd, bl, j)?;
             } else {
-                if t > 0 {
-                    mul_sub([&mut *bd], [bu], [&bnext[0]]);
-                }
-                let pb = &mut pbot[0];
-                lu_in_place([&mut *bd], [&mut *pb]).map_err(|(_, k, value)| Breakdown::Pivot {
-                    index: j * B + k,
-                    value,
-                })?;
-                solve_rhs_block([bd], [pb], [&mut *bl]);
+                let sub = (t > 0).then(|| (&*bu, &bnext[0]));
+                eliminate_one(bd, [sub, None], &mut pbot[0], Some(&mut *bl)).map_err(
+                    |(k, value)| Breakdown::Pivot {
+                        index: j * B + k,
+                        value,
+                    },
+                )?;
                 g.factors(bd, bl, j)?;
             }
             self.growth = g.growth();
@@ -476,17 +474,14 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             unreachable!("three blocks per block row")
         };
         g.row_of_a(ml, md, mu);
-        if mid > 0 {
-            mul_sub([&mut *md], [ml], [&upper[3 * mid - 1]]);
-        }
-        if mid + 1 < nb {
-            mul_sub([&mut *md], [mu], [&mnext[0]]);
-        }
-        let pm = &mut self.piv[mid];
-        lu_in_place([&mut *md], [&mut *pm]).map_err(|(_, k, value)| Breakdown::Pivot {
-            index: mid * B + k,
-            value,
-        })?;
+        let from_top = (mid > 0).then(|| (&*ml, &upper[3 * mid - 1]));
+        let from_bottom = (mid + 1 < nb).then(|| (&*mu, &mnext[0]));
+        eliminate_one(md, [from_top, from_bottom], &mut self.piv[mid], None).map_err(
+            |(k, value)| Breakdown::Pivot {
+                index: mid * B + k,
+                value,
+            },
+        )?;
         let r = g.factors(md, &[[0.0; B]; B], mid);
         self.growth = g.growth();
         r
@@ -648,6 +643,30 @@ fn col_abs_sums<const B: usize>(a: &Block<B>) -> [f64; B] {
 #[inline(always)]
 fn lane_max<const B: usize>(s: &[f64; B]) -> f64 {
     s.iter().fold(0.0, |m, &x| nan_max(m, x))
+}
+
+/// The elimination of one block row outside the paired fronts (the middle row, and the
+/// unpaired bottom row of an even number of block rows): `d -= a w` for each given pair, the
+/// in-block LU of `d`, and `w_out = d^-1 w_out` if given; `Err((k, pivot))` for a zero or
+/// non-finite pivot. Once per factorisation, so not inlined: one portable copy per `B`
+/// instead of a single-lane copy of every kernel in each of the factorisation's bodies (the
+/// AVX2 and portable kernels give the same bits, module doc "Kernels"); measured, the
+/// rebuild of the library and the binary went from 87 to 59 s of CPU (50 to 34 s wall).
+#[inline(never)]
+fn eliminate_one<const B: usize>(
+    d: &mut Block<B>,
+    subs: [Option<(&Block<B>, &Block<B>)>; 2],
+    piv: &mut [u8; B],
+    w_out: Option<&mut Block<B>>,
+) -> Result<(), (usize, f64)> {
+    for (a, w) in subs.into_iter().flatten() {
+        mul_sub([&mut *d], [a], [w]);
+    }
+    lu_in_place([&mut *d], [&mut *piv]).map_err(|(_, k, value)| (k, value))?;
+    if let Some(w) = w_out {
+        solve_rhs_block([&*d], [&*piv], [w]);
+    }
+    Ok(())
 }
 
 /// `c_l -= a_l w_l` for each lane `l` (axpy form: row `r` of `c_l` gets `a_l[r][k] w_l[k]`
