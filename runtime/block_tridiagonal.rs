@@ -43,8 +43,8 @@
 //! row-oriented so that each step is a `B`-long axpy). Solve, from both ends: forward `z_i =
 //! D'_i^-1 (b_i - L_i z_{i-1})` (top), `y_j = D'_j^-1 (b_j - U_j y_{j+1})` (bottom), `x_m =
 //! D'_m^-1 (b_m - L_m z_{m-1} - U_m y_{m+1})`, then outwards `x_i = z_i - W_i x_{i+1}` and
-//! `x_j = y_j - V_j x_{j-1}`. Cost per block row: `2 B^3` (product) `+ 2 B^3` (`W_i`) `+ 2 B^3 / 3` (LU)
-//! flops, 2.4 kflop for `B = 8`; 3 `B^2` storage per block row and no fill (the banded LU stores
+//! `x_j = y_j - V_j x_{j-1}`. Cost per block row: `2 B^3` (product) `+ 2 B^3` (`W_i`)
+//! `+ 2 B^3 / 3` (LU) flops, 2.4 kflop for `B = 8`; 3 `B^2` storage per block row and no fill (the banded LU stores
 //! `2 kl + ku + 1 = 46` values per row in 3D, 5.75 `B^2` per block row). Everything is
 //! allocated at construction: [`BlockTridiagonalLu::factor`] and
 //! [`BlockTridiagonalLu::solve`] allocate nothing.
@@ -97,7 +97,8 @@
 //! against 345 ns portable, solve 82 against 84 ns; so the AVX2 copy is kept. On that single front
 //! an AVX-512 copy (each 8-wide row one register) gave nothing (the kernels are latency-
 //! bound), and a tree-shaped pivot search with the reciprocals of all candidates computed
-//! alongside was slower (340 -> 490 ns); both were dropped. [`force_portable_kernels`] selects the portable copy (benchmarks).
+//! alongside was slower (340 -> 490 ns); both were dropped. [`force_portable_kernels`]
+//! selects the portable copy (benchmarks).
 //!
 //! [`BlockTridiagonalLu::factor_loading`] lets the caller load each block column just before
 //! the first elimination that needs it (the storage, and through [`BlockLoader::prefetch`] the

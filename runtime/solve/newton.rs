@@ -533,10 +533,11 @@ enum ChordEnd {
 
 /// The chord finish of a Newton step (module doc): the full step `x + dx` (`dx` from the
 /// factors of the tangent at `x`, relative residual `rel`) checked with the residual alone;
-/// if it reduced the residual by [`CHORD_CONTRACTION`] (else nothing is taken) and the chord iteration with those factors is predicted to reach the
-/// tolerance in at most two more steps (contraction `2 rel_t / rel`, the chord's rate when
-/// the quadratic term dominates), `x <- x - K(x_0)^-1 R(x)` with residual-only assemblies
-/// while each reduces the residual by [`CHORD_CONTRACTION`].
+/// if it reduced the residual by [`CHORD_CONTRACTION`] (else nothing is taken) and the chord
+/// iteration with those factors is predicted to reach the tolerance in at most two more
+/// steps (contraction `2 rel_t / rel`, the chord's rate when the quadratic term dominates),
+/// `x <- x - K(x_0)^-1 R(x)` with residual-only assemblies while each reduces the residual
+/// by [`CHORD_CONTRACTION`].
 #[allow(clippy::too_many_arguments)]
 fn chord_finish(
     sys: &mut SparseSystem,
