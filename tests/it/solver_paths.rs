@@ -103,6 +103,56 @@ fn chord_finish_gives_the_newton_answer() {
     assert_same_tip(&sol, &ref_sol);
 }
 
+/// The chord finish acts only where the round-off floor estimate is at most 10x the
+/// tolerance (`CHORD_FLOOR_TO_TOL`): the default scene on 64 elements (floor estimate 1.2e-8)
+/// at its tolerance 1e-10 keeps plain Newton (the chord would end at the actual floor, 5e-10,
+/// above the tolerance), and at tolerance 1e-7 takes the chord finish. Either way the answer
+/// is Newton's: tips against the chord-off solve within 10x the tolerance times the tip's
+/// scale (the tip error of a converged solve is the tolerance times the tangent's condition
+/// in the tip's direction; measured: the same bits at 1e-10, where neither takes the chord,
+/// and 1.7e-6 of the bound at 1e-7).
+#[test]
+fn chord_finish_acts_only_where_the_tolerance_is_reachable() {
+    let scene =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/default.toml"))
+            .unwrap();
+    let base = enbeam::scene::Scene::parse(&scene)
+        .unwrap()
+        .problem
+        .elements(64);
+    for (tol, chord_expected) in [(1e-10, false), (1e-7, true)] {
+        let p = Problem {
+            analysis: Analysis::Static {
+                steps: 2,
+                tolerance: tol,
+                max_iterations: 40,
+            },
+            ..base.clone()
+        };
+        let with = p.solve().unwrap();
+        let before = set_chord_finish(false);
+        let without = p.solve().unwrap();
+        set_chord_finish(before);
+        assert!(with.converged && without.converged);
+        let chord: usize = with.steps.iter().map(|s| s.chord).sum();
+        assert_eq!(
+            chord > 0,
+            chord_expected,
+            "tolerance {tol:e}: {:?}",
+            with.steps
+        );
+        assert!(with.newton_iterations() <= without.newton_iterations() + 1);
+        let (a, b) = (with.tip(), without.tip());
+        let m = b.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for k in 0..4 {
+            assert!(
+                (a[k] - b[k]).abs() <= 10.0 * tol * m,
+                "tolerance {tol:e}: {a:?} vs {b:?}"
+            );
+        }
+    }
+}
+
 #[test]
 fn a_mesh_at_the_round_off_floor_is_refused_at_once() {
     // 2e5 Hermite elements: 200 eps (L/h)^3 = 360 > 1, no residual could be judged.
