@@ -1054,20 +1054,22 @@ impl BlockPath {
             reset: false,
         };
         // The storage is fresh (zero): only the fixed dofs' diagonal is set.
-        let v = bp.lu.values_mut();
-        for &k in &bp.fixed_diag {
+        bp.set_fixed_diagonal();
+        Some(bp)
+    }
+
+    /// 1 on the fixed dofs' diagonal.
+    fn set_fixed_diagonal(&mut self) {
+        let v = self.lu.values_mut();
+        for &k in &self.fixed_diag {
             v[k] = 1.0;
         }
-        Some(bp)
     }
 
     /// Zero everywhere, 1 on the fixed dofs' diagonal.
     fn reset_storage(&mut self) {
-        let v = self.lu.values_mut();
-        v.iter_mut().for_each(|x| *x = 0.0);
-        for &k in &self.fixed_diag {
-            v[k] = 1.0;
-        }
+        self.lu.values_mut().iter_mut().for_each(|x| *x = 0.0);
+        self.set_fixed_diagonal();
         self.reset = false;
     }
 }
