@@ -864,11 +864,12 @@ impl Discretization {
         // Without a distributed load (the loop adds only non-zero loads) the integration
         // would leave `f` zero: skipped.
         let distributed = p.load_fn.is_some() || dist.iter().take(nf).any(|&l| l != 0.0);
-        for e in 0..if distributed {
+        let loaded_elements = if distributed {
             self.space.n_elements()
         } else {
             0
-        } {
+        };
+        for e in 0..loaded_elements {
             let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
             let first = self.space.first(e);
             for (x, wq) in xs.iter().zip(&ws) {
@@ -1156,9 +1157,6 @@ impl LoadContext<'_> {
     /// factors as the banded path.
     #[inline(always)]
     fn scale_block_column<const B: usize>(&self, bj: usize, pdiag: &mut [f64]) {
-        if bj * B >= pdiag.len() {
-            return;
-        }
         let fs = self.free_start;
         for c in fs[bj]..fs[bj + 1] {
             pdiag[self.global_of[c]] = column_scale(self.vals, self.diag_pos, c);
