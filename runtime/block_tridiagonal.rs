@@ -88,7 +88,11 @@
 //! Rust never contracts `a * b + c` into a fused multiply-add by itself: the vectorised code
 //! performs the same IEEE multiply and the same add per element, in the same order, as the
 //! portable one, so the factors and solutions are bit-identical on every x86-64 machine with
-//! or without AVX2 (`tests/it/block_tridiagonal.rs` checks it). Vectorisation is across the
+//! or without AVX2 (`tests/it/block_tridiagonal.rs` checks it). Tried (session 5): fused
+//! multiply-subtracts in the factorisation's AVX2 copy, 227 -> 201 ns per block row in cache
+//! (slower in the solves' dependent chains, 57 -> 63 ns); dropped, because at 10^4 3D
+//! elements, where Newton's last iterations run at the LU's round-off floor, the changed
+//! round-off took the step from 6 to 8 iterations (`tests/it/newton_floor.rs`). Vectorisation is across the
 //! columns of a block row (axpy form); no reduction is reordered. The triangular loops are
 //! written with fixed bounds and the triangle as a condition (constant after unrolling), and
 //! the in-block rank-1 update runs over the whole row with the pivot row's leading entries
@@ -393,6 +397,9 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         let mid = (nb - 1) / 2;
         let mut g = GrowthMonitor::default();
+        // Prefetch only where the storage leaves the caches (below, the hints are wasted
+        // instructions).
+        let stream = nb >= PREFETCH_MIN_BLOCKS;
         // Block columns 0..lo are loaded (from the top), hi..nb (from the bottom).
         let (mut lo, mut hi) = (0usize, nb);
         let blocks = &mut self.blocks[..];
@@ -400,14 +407,16 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         for t in 0..nb - 1 - mid {
             let top = t < mid;
             let j = nb - 1 - t;
-            prefetch(blocks.get(3 * (t + PREFETCH_AHEAD)));
-            prefetch(
-                j.checked_sub(PREFETCH_AHEAD)
-                    .and_then(|r| blocks.get(3 * r)),
-            );
-            load.prefetch(t + PREFETCH_AHEAD);
-            if let Some(c) = j.checked_sub(PREFETCH_AHEAD) {
-                load.prefetch(c);
+            if stream {
+                prefetch(blocks.get(3 * (t + PREFETCH_AHEAD)));
+                prefetch(
+                    j.checked_sub(PREFETCH_AHEAD)
+                        .and_then(|r| blocks.get(3 * r)),
+                );
+                load.prefetch(t + PREFETCH_AHEAD);
+                if let Some(c) = j.checked_sub(PREFETCH_AHEAD) {
+                    load.prefetch(c);
+                }
             }
             // Top row t needs block columns ..= t + 1, bottom row j those >= j - 1.
             while top && lo <= t + 1 && lo < hi {
@@ -561,8 +570,8 @@ impl GrowthMonitor {
     /// are zero).
     #[inline(always)]
     fn row_of_a<const B: usize>(&mut self, l: &Block<B>, d: &Block<B>, u: &Block<B>) {
-        let (s0, s1, s2) = (col_abs_sums(l), col_abs_sums(d), col_abs_sums(u));
-        let sa: [f64; B] = std::array::from_fn(|j| s0[j] + s1[j] + s2[j]);
+        let mut sa = [0.0; B];
+        add_col_abs_sums(&mut sa, [l, d, u]);
         self.amax = nan_max(self.amax, lane_max(&sa));
     }
 
@@ -575,8 +584,8 @@ impl GrowthMonitor {
         w: &Block<B>,
         block: usize,
     ) -> Result<(), Breakdown> {
-        let (sd, sw) = (col_abs_sums(d), col_abs_sums(w));
-        let sf: [f64; B] = std::array::from_fn(|j| sd[j] + sw[j]);
+        let mut sf = [0.0; B];
+        add_col_abs_sums(&mut sf, [d, w]);
         self.fmax = nan_max(self.fmax, lane_max(&sf));
         let growth = self.growth();
         if growth.is_nan() || growth > GROWTH_LIMIT {
@@ -596,6 +605,11 @@ impl GrowthMonitor {
 /// Block rows ahead of the elimination whose storage is prefetched (the loader's stores
 /// then find their lines in cache instead of waiting for them).
 const PREFETCH_AHEAD: usize = 4;
+
+/// Block rows from which the factorisation prefetches: 3 `B^2` doubles a block row, 1.5 KB
+/// for `B = 8`, so 512 block rows (768 KB) stay within the 1-2 MB of L2 of a current core
+/// together with the caller's copy of the matrix.
+const PREFETCH_MIN_BLOCKS: usize = 512;
 
 /// Prefetches the cache lines of a block row (`[L, D, U]` from `first`) into all levels.
 #[inline(always)]
@@ -622,28 +636,38 @@ fn nan_max(a: f64, b: f64) -> f64 {
     }
 }
 
-/// The column sums `sum_r |a[r][j]|` of a block (NaN propagates), in two interleaved
-/// partial sums (half the latency chain).
+/// Adds the column sums `sum_r |a[r][j]|` of each block to `s` (NaN propagates): row by
+/// row, so that each row is one vector load, mask and add (written with two partial sums per
+/// column, the compiler had turned it into a scalar chain per column, 100 of the 290 ns of a
+/// block row's factorisation, measured).
 #[inline(always)]
-fn col_abs_sums<const B: usize>(a: &Block<B>) -> [f64; B] {
-    let (mut s, mut t) = ([0.0f64; B], [0.0f64; B]);
-    for r in (0..B).step_by(2) {
-        for j in 0..B {
-            s[j] += a[r][j].abs();
-        }
-        if r + 1 < B {
-            for j in 0..B {
-                t[j] += a[r + 1][j].abs();
-            }
+fn add_col_abs_sums<const B: usize, const K: usize>(s: &mut [f64; B], blocks: [&Block<B>; K]) {
+    let mut acc = *s;
+    for a in blocks {
+        for row in a {
+            acc = std::array::from_fn(|j| acc[j] + row[j].abs());
         }
     }
-    std::array::from_fn(|j| s[j] + t[j])
+    *s = acc;
 }
 
-/// The largest lane (NaN if any lane is NaN).
+/// The largest lane (NaN if any lane is NaN), as a tree of lane-wise maxima (vector
+/// operations, not a chain of scalar compares).
 #[inline(always)]
 fn lane_max<const B: usize>(s: &[f64; B]) -> f64 {
-    s.iter().fold(0.0, |m, &x| nan_max(m, x))
+    let mut v = *s;
+    let mut w = B;
+    while w > 1 {
+        let h = w / 2;
+        for j in 0..h {
+            v[j] = nan_max(v[j], v[j + h]);
+        }
+        if w % 2 == 1 {
+            v[0] = nan_max(v[0], v[w - 1]);
+        }
+        w = h;
+    }
+    v[0]
 }
 
 /// The elimination of one block row outside the paired fronts (the middle row, and the
