@@ -1028,7 +1028,7 @@ impl BlockPath {
             }
         }
         let full = |k: usize| free_start[k + 1] - free_start[k] == b;
-        let regular = (0..nb)
+        let regular: Vec<bool> = (0..nb)
             .map(|bj| {
                 let (lo, hi) = (bj.saturating_sub(1), (bj + 1).min(nb - 1));
                 (lo..=hi).all(full)
@@ -1192,21 +1192,23 @@ impl LoadContext<'_> {
         }
         let dc: [f64; B] = std::array::from_fn(|k| pdiag[bj * B + k]);
         if self.regular[bj] {
-            // Block rows lo..=hi, all rows free and in order: the values of each column are
-            // B-long segments, one per block row.
-            let c0 = fs[bj];
+            // Block rows lo..=hi, all rows free and in order: the block column's values are a
+            // dense column-major ((hi - lo + 1) B) x B matrix, each block a column-major
+            // B x B submatrix of it.
+            let len = (hi - lo + 1) * B;
+            let base = self.col_ptr[fs[bj]];
+            let Some(col) = self.vals.get(base..base + len * B) else {
+                unreachable!("a regular block column holds (hi - lo + 1) B^2 values")
+            };
             for bi in lo..=hi {
                 let dr: [f64; B] = std::array::from_fn(|k| pdiag[bi * B + k]);
+                let off = (bi - lo) * B;
                 let blk = &mut blocks[3 * bi + bj + 1 - bi];
-                for (jc, &dcj) in dc.iter().enumerate() {
-                    let p0 = self.col_ptr[c0 + jc] + (bi - lo) * B;
-                    let Ok(seg) = <&[f64; B]>::try_from(&self.vals[p0..p0 + B]) else {
-                        unreachable!("B values per segment")
-                    };
-                    for (r, row) in blk.iter_mut().enumerate() {
-                        row[jc] = dr[r] * seg[r] * dcj;
-                    }
+                #[cfg(target_arch = "x86_64")]
+                if transpose_scaled_avx(col, len, off, &dr, &dc, blk) {
+                    continue;
                 }
+                transpose_scaled(col, len, off, &dr, &dc, blk);
             }
             return;
         }
@@ -1221,6 +1223,116 @@ impl LoadContext<'_> {
                 // bi = gr / B is bj - 1, bj or bj + 1 (checked at construction).
                 let bi = gr / B;
                 blocks[3 * bi + bj + 1 - bi][gr % B][jc] = pdiag[gr] * v * dcj;
+            }
+        }
+    }
+}
+
+/// `blk[r][c] = (dr[r] col[c len + off + r]) dc[c]`: one block of a regular block column
+/// ([`LoadContext::load_block_column`]), transposed from the CSC's column-major segments into
+/// the row-major block and scaled, `(d_r a) d_c` as the banded path.
+#[inline(always)]
+fn transpose_scaled<const B: usize>(
+    col: &[f64],
+    len: usize,
+    off: usize,
+    dr: &[f64; B],
+    dc: &[f64; B],
+    blk: &mut Block<B>,
+) {
+    for (jc, &dcj) in dc.iter().enumerate() {
+        let seg = &col[jc * len + off..jc * len + off + B];
+        for (r, row) in blk.iter_mut().enumerate() {
+            row[jc] = dr[r] * seg[r] * dcj;
+        }
+    }
+}
+
+/// `blk[r][c] = (dr[r] col[c len + off + r]) dc[c]` ([`transpose_scaled`] for one block of a regular block column,
+/// [`LoadContext::load_block_column`]) with AVX 4 x 4 transposes, for `B` 4 and 8 where the
+/// CPU has AVX2; `false` (nothing written) otherwise. The scalar loop writes each value
+/// with a strided store (a column of a row-major block): measured, 36 of the 90 thousand
+/// instructions of a 20-element 3D factorisation. Same products in the same order as the
+/// scalar loop, so the same bits.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn transpose_scaled_avx<const B: usize>(
+    col: &[f64],
+    len: usize,
+    off: usize,
+    dr: &[f64; B],
+    dc: &[f64; B],
+    blk: &mut Block<B>,
+) -> bool {
+    if !(B == 4 || B == 8) || !std::arch::is_x86_feature_detected!("avx2") {
+        return false;
+    }
+    // The last value read is col[(B - 1) len + off + B - 1].
+    let Some(last) = (B - 1).checked_mul(len).map(|k| k + off + B) else {
+        return false;
+    };
+    if last > col.len() {
+        return false;
+    }
+    // SAFETY: AVX2 is present (checked above); every read is inside `col` (the last one at
+    // `(B - 1) len + off + B - 1 < col.len()`, checked above) and every write inside `blk`
+    // (`B` rows of `B` values, `B` a multiple of 4).
+    unsafe {
+        transpose_scaled_4x4_blocks(
+            col.as_ptr(),
+            len,
+            off,
+            dr.as_ptr(),
+            dc.as_ptr(),
+            blk.as_mut_ptr() as *mut f64,
+            B,
+        )
+    };
+    true
+}
+
+/// The kernel of [`transpose_scaled_avx`]: the `b x b` block (`b` a multiple of 4) as
+/// `(b / 4)^2` transposes of 4 x 4 tiles (unpack, then swap 128-bit halves).
+///
+/// # Safety
+///
+/// AVX must be available; `col` must be readable at `c len + off + r` and `out` writable at
+/// `r b + c` for `r, c < b`; `dr`, `dc` readable at `0..b`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn transpose_scaled_4x4_blocks(
+    col: *const f64,
+    len: usize,
+    off: usize,
+    dr: *const f64,
+    dc: *const f64,
+    out: *mut f64,
+    b: usize,
+) {
+    use std::arch::x86_64::*;
+    for r0 in (0..b).step_by(4) {
+        for c0 in (0..b).step_by(4) {
+            // a_k = rows r0..r0 + 4 of column c0 + k.
+            let a0 = _mm256_loadu_pd(col.add(c0 * len + off + r0));
+            let a1 = _mm256_loadu_pd(col.add((c0 + 1) * len + off + r0));
+            let a2 = _mm256_loadu_pd(col.add((c0 + 2) * len + off + r0));
+            let a3 = _mm256_loadu_pd(col.add((c0 + 3) * len + off + r0));
+            let t0 = _mm256_unpacklo_pd(a0, a1);
+            let t1 = _mm256_unpackhi_pd(a0, a1);
+            let t2 = _mm256_unpacklo_pd(a2, a3);
+            let t3 = _mm256_unpackhi_pd(a2, a3);
+            // Row r0 + i of the tile: [a0[i], a1[i], a2[i], a3[i]].
+            let rows = [
+                _mm256_permute2f128_pd::<0x20>(t0, t2),
+                _mm256_permute2f128_pd::<0x20>(t1, t3),
+                _mm256_permute2f128_pd::<0x31>(t0, t2),
+                _mm256_permute2f128_pd::<0x31>(t1, t3),
+            ];
+            let dcv = _mm256_loadu_pd(dc.add(c0));
+            for (i, row) in rows.into_iter().enumerate() {
+                let v = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(*dr.add(r0 + i)), row), dcv);
+                _mm256_storeu_pd(out.add((r0 + i) * b + c0), v);
             }
         }
     }
@@ -1613,5 +1725,46 @@ impl SparseSystem {
         let m = faer::MatMut::from_column_major_slice_mut(rhs, n, 1);
         lu.solve_in_place_with_conj(faer::Conj::No, m);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX transposition of the loader gives the scalar loop's bits (same products in
+    /// the same order), for both block sizes and every block of a regular block column.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn avx_transpose_matches_the_scalar_loop_bit_for_bit() {
+        fn check<const B: usize>() {
+            let len = 3 * B;
+            let mut x = 0.377f64;
+            let mut next = || {
+                x = (x * 3.7 + 0.1).fract();
+                x - 0.5
+            };
+            let col: Vec<f64> = (0..len * B).map(|_| next()).collect();
+            let dr: [f64; B] = std::array::from_fn(|_| next() + 1.0);
+            let dc: [f64; B] = std::array::from_fn(|_| next() + 1.0);
+            for off in [0, B, 2 * B] {
+                let mut a = [[f64::NAN; B]; B];
+                let mut b = [[f64::NAN; B]; B];
+                transpose_scaled(&col, len, off, &dr, &dc, &mut a);
+                if !transpose_scaled_avx(&col, len, off, &dr, &dc, &mut b) {
+                    // No AVX2 on this CPU: the loader takes the scalar loop alone.
+                    assert!(!std::arch::is_x86_feature_detected!("avx2"));
+                    return;
+                }
+                for r in 0..B {
+                    for c in 0..B {
+                        assert_eq!(a[r][c].to_bits(), b[r][c].to_bits(), "B {B}, ({r}, {c})");
+                        assert_eq!(a[r][c], dr[r] * col[c * len + off + r] * dc[c]);
+                    }
+                }
+            }
+        }
+        check::<4>();
+        check::<8>();
     }
 }
