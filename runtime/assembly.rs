@@ -10,7 +10,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
-use crate::block_tridiagonal::{Block, BlockLoader, BlockTridiagonalLu};
+use crate::block_tridiagonal::{Block, BlockColumn, BlockLoader, BlockTridiagonalLu, SplitLoader};
 use crate::element_loop::{
     fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
 };
@@ -1151,59 +1151,72 @@ struct LoadContext<'a> {
     vals: &'a [f64],
 }
 
+/// `D` in the padded numbering for the block columns `first..first + done.len()` (a window:
+/// the whole matrix, or one front's part, [`SplitLoader`]).
+struct DiagWindow<'a> {
+    /// First block column of the window.
+    first: usize,
+    /// `D` of the window's padded dofs (1 at the fixed dofs, which keeps their identity rows).
+    d: &'a mut [f64],
+    /// Whether `D` of each block column of the window has been read in this factorisation.
+    done: &'a mut [bool],
+}
+
 impl LoadContext<'_> {
-    /// `D` of the columns of block column `bj` into `pdiag` (the padded numbering; the fixed
-    /// dofs keep their 1), from the CSC diagonal entries, as [`column_scale`]: the same
-    /// factors as the banded path.
+    /// `D` of the columns of block column `bj` into the window (the fixed dofs keep their 1),
+    /// from the CSC diagonal entries, as [`column_scale`]: the same factors as the banded path.
     #[inline(always)]
-    fn scale_block_column<const B: usize>(&self, bj: usize, pdiag: &mut [f64]) {
+    fn scale_block_column<const B: usize>(&self, bj: usize, w: &mut DiagWindow<'_>) {
         let fs = self.free_start;
+        let base = w.first * B;
         for c in fs[bj]..fs[bj + 1] {
-            pdiag[self.global_of[c]] = column_scale(self.vals, self.diag_pos, c);
+            w.d[self.global_of[c] - base] = column_scale(self.vals, self.diag_pos, c);
         }
     }
 
     /// Loads block column `bj` ([`BlockTridiagonalLu::factor_loading`]: `U_{bj-1}`,
-    /// `D_bj`, `L_{bj+1}`, free positions only) into `blocks` (the whole storage), scaled on
-    /// the way: `(d_r a) d_c`, the order of the banded path, so both factor the same `D A D`
-    /// bit for bit. `D` of block columns `bj - 1 ..= bj + 1` (the rows and columns involved) is
-    /// read from the CSC diagonal entries first, once per factorisation (`d_done`). `pdiag`
-    /// is `D` in the padded numbering (1 at the fixed dofs, which keeps their identity rows).
-    /// A regular block column ([`BlockPath::regular`]) is copied with fixed-size segments and
-    /// no index arithmetic per value. The factorisation calls this for the block columns in
-    /// two streams, ascending from the top and descending from the bottom, each in the CSC's
-    /// memory order within a column, so that the hardware prefetcher streams them.
+    /// `D_bj`, `L_{bj+1}`, free positions only) into `column`, scaled on the way: `(d_r a)
+    /// d_c`, the order of the banded path, so both factor the same `D A D` bit for bit. `D`
+    /// of block columns `bj - 1 ..= bj + 1` (the rows and columns involved, all inside the
+    /// window `w`) is read from the CSC diagonal entries first, once per factorisation. A
+    /// regular block column ([`BlockPath::regular`]) is copied block by block
+    /// ([`transpose_scaled`]), with no index arithmetic per value. The factorisation calls
+    /// this for the block columns in two streams, ascending from the top and descending from
+    /// the bottom, each in the CSC's memory order within a column, so that the hardware
+    /// prefetcher streams them.
     #[inline(always)]
     fn load_block_column<const B: usize>(
         &self,
         bj: usize,
-        blocks: &mut [Block<B>],
-        pdiag: &mut [f64],
-        d_done: &mut [bool],
+        mut column: BlockColumn<'_, B>,
+        w: &mut DiagWindow<'_>,
     ) {
         let fs = self.free_start;
-        let nb = pdiag.len() / B;
+        let nb = fs.len() - 3;
         let (lo, hi) = (bj.saturating_sub(1), (bj + 1).min(nb - 1));
         for k in lo..=hi {
-            if !d_done[k] {
-                self.scale_block_column::<B>(k, pdiag);
-                d_done[k] = true;
+            if !w.done[k - w.first] {
+                self.scale_block_column::<B>(k, w);
+                w.done[k - w.first] = true;
             }
         }
-        let dc: [f64; B] = std::array::from_fn(|k| pdiag[bj * B + k]);
+        let base = w.first * B;
+        let dc: [f64; B] = std::array::from_fn(|k| w.d[bj * B - base + k]);
         if self.regular[bj] {
             // Block rows lo..=hi, all rows free and in order: the block column's values are a
             // dense column-major ((hi - lo + 1) B) x B matrix, each block a column-major
             // B x B submatrix of it.
             let len = (hi - lo + 1) * B;
-            let base = self.col_ptr[fs[bj]];
-            let Some(col) = self.vals.get(base..base + len * B) else {
+            let start = self.col_ptr[fs[bj]];
+            let Some(col) = self.vals.get(start..start + len * B) else {
                 unreachable!("a regular block column holds (hi - lo + 1) B^2 values")
             };
             for bi in lo..=hi {
-                let dr: [f64; B] = std::array::from_fn(|k| pdiag[bi * B + k]);
+                let dr: [f64; B] = std::array::from_fn(|k| w.d[bi * B - base + k]);
                 let off = (bi - lo) * B;
-                let blk = &mut blocks[3 * bi + bj + 1 - bi];
+                let Some(blk) = column[bi + 1 - bj].as_deref_mut() else {
+                    unreachable!("block rows bj - 1 ..= bj + 1 within the matrix have a block")
+                };
                 #[cfg(target_arch = "x86_64")]
                 if transpose_scaled_avx(col, len, off, &dr, &dc, blk) {
                     continue;
@@ -1220,9 +1233,10 @@ impl LoadContext<'_> {
             let vals = &self.vals[p0..p1];
             let grows = &self.global_of[r0..r0 + (p1 - p0)];
             for (&v, &gr) in vals.iter().zip(grows) {
-                // bi = gr / B is bj - 1, bj or bj + 1 (checked at construction).
-                let bi = gr / B;
-                blocks[3 * bi + bj + 1 - bi][gr % B][jc] = pdiag[gr] * v * dcj;
+                // gr / B is bj - 1, bj or bj + 1 (checked at construction).
+                if let Some(blk) = column[gr / B + 1 - bj].as_deref_mut() {
+                    blk[gr % B][jc] = w.d[gr - base] * v * dcj;
+                }
             }
         }
     }
@@ -1342,16 +1356,46 @@ unsafe fn transpose_scaled_4x4_blocks(
 /// factorisation's kernels.
 struct Loader<'a, 'b> {
     ctx: &'a LoadContext<'b>,
-    pdiag: &'a mut [f64],
-    /// Whether `D` of each block column is in `pdiag` for this factorisation.
-    d_done: &'a mut [bool],
+    /// `D` of the block columns this loader may read.
+    diag: DiagWindow<'a>,
+}
+
+impl<const B: usize> SplitLoader<B> for Loader<'_, '_> {
+    type Part<'p>
+        = Loader<'p, 'p>
+    where
+        Self: 'p;
+
+    /// The windows `0..mid` and `mid + 1..` of `D` (this loader's window is the whole
+    /// matrix: [`SparseSystem::solve`] splits only that one).
+    fn split(&mut self, mid: usize) -> (Loader<'_, '_>, Loader<'_, '_>) {
+        let first = self.diag.first;
+        let (d_top, d_rest) = self.diag.d.split_at_mut((mid - first) * B);
+        let (done_top, done_rest) = self.diag.done.split_at_mut(mid - first);
+        let top = Loader {
+            ctx: self.ctx,
+            diag: DiagWindow {
+                first,
+                d: d_top,
+                done: done_top,
+            },
+        };
+        let bottom = Loader {
+            ctx: self.ctx,
+            diag: DiagWindow {
+                first: mid + 1,
+                d: &mut d_rest[B..],
+                done: &mut done_rest[1..],
+            },
+        };
+        (top, bottom)
+    }
 }
 
 impl<const B: usize> BlockLoader<B> for Loader<'_, '_> {
     #[inline(always)]
-    fn load(&mut self, bj: usize, blocks: &mut [Block<B>]) {
-        self.ctx
-            .load_block_column::<B>(bj, blocks, self.pdiag, self.d_done);
+    fn load(&mut self, bj: usize, column: BlockColumn<'_, B>) {
+        self.ctx.load_block_column::<B>(bj, column, &mut self.diag);
     }
 
     /// Prefetches the CSC values of block column `bj` (one block column per front and step:
@@ -1583,20 +1627,18 @@ impl SparseSystem {
             regular: &bp.regular,
             vals: &self.vals,
         };
-        let pdiag = &mut bp.pdiag;
-        let d_done = &mut bp.d_done;
-        d_done.iter_mut().for_each(|x| *x = false);
+        bp.d_done.iter_mut().for_each(|x| *x = false);
+        let mut loader = Loader {
+            ctx: &ctx,
+            diag: DiagWindow {
+                first: 0,
+                d: &mut bp.pdiag,
+                done: &mut bp.d_done,
+            },
+        };
         let r = match &mut bp.lu {
-            BlockLu::B4(lu) => lu.factor_loading(&mut Loader {
-                ctx: &ctx,
-                pdiag,
-                d_done,
-            }),
-            BlockLu::B8(lu) => lu.factor_loading(&mut Loader {
-                ctx: &ctx,
-                pdiag,
-                d_done,
-            }),
+            BlockLu::B4(lu) => lu.factor_loading_parallel(&mut loader),
+            BlockLu::B8(lu) => lu.factor_loading_parallel(&mut loader),
         };
         if r.is_err() {
             bp.reset = true;

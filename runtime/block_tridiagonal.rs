@@ -38,6 +38,13 @@
 //! cache, `examples/block_lu_kernel.rs`, same run): factor 340 -> 280 ns per block row, solve
 //! 82 -> 56 ns, against the single front from the top.
 //!
+//! On large meshes ([`BlockTridiagonalLu::factor_loading_parallel`], at least
+//! [`PARALLEL_MIN_BLOCKS`] block rows) the two fronts run on two threads instead, each with
+//! its part of the caller's loader ([`SplitLoader`]), up to four block rows before the middle;
+//! the last steps and the middle row follow on the calling thread. Each block row's
+//! operations are the same in either order, so the factors are the same bit for bit
+//! (`tests/it/block_tridiagonal.rs`).
+//!
 //! Each `D'_i` is factorised in place by LU with partial pivoting inside the block (LAPACK
 //! `dgetf2`), `W_i` overwrites `U_i` and `V_j` overwrites `L_j` (`B` right-hand sides,
 //! row-oriented so that each step is a `B`-long axpy). Solve, from both ends: forward `z_i =
@@ -128,13 +135,17 @@ pub const GROWTH_LIMIT: f64 = 1e4;
 /// A `B x B` block, row-major: `blk[r][c]`.
 pub type Block<const B: usize> = [[f64; B]; B];
 
+/// The three blocks of block column `bj` that a [`BlockLoader`] writes: `[U_{bj-1}, D_bj,
+/// L_{bj+1}]` (block rows `bj - 1`, `bj`, `bj + 1`; `None` outside the matrix).
+pub type BlockColumn<'a, const B: usize> = [Option<&'a mut Block<B>>; 3];
+
 /// What [`BlockTridiagonalLu::factor_loading`] calls to load each block column. A
 /// type of the caller's whose `load` is `#[inline(always)]` is compiled into the kernels'
 /// AVX2 copy (a closure also works, through the blanket implementation, but stays a call).
 pub trait BlockLoader<const B: usize> {
-    /// Loads block column `bj` (`U_{bj-1}`, `D_bj`, `L_{bj+1}`, those within the matrix)
-    /// into `blocks`, the whole storage ([`BlockTridiagonalLu::factor_loading`]).
-    fn load(&mut self, bj: usize, blocks: &mut [Block<B>]);
+    /// Loads block column `bj` into its three blocks ([`BlockColumn`]; they hold what was
+    /// stored there, the factors of the previous factorisation included).
+    fn load(&mut self, bj: usize, column: BlockColumn<'_, B>);
 
     /// A hint that block column `bj` will be loaded soon (e.g. prefetch its source); the
     /// default does nothing.
@@ -142,11 +153,26 @@ pub trait BlockLoader<const B: usize> {
     fn prefetch(&self, _bj: usize) {}
 }
 
-impl<const B: usize, F: FnMut(usize, &mut [Block<B>])> BlockLoader<B> for F {
+impl<const B: usize, F: FnMut(usize, BlockColumn<'_, B>)> BlockLoader<B> for F {
     #[inline(always)]
-    fn load(&mut self, bj: usize, blocks: &mut [Block<B>]) {
-        self(bj, blocks)
+    fn load(&mut self, bj: usize, column: BlockColumn<'_, B>) {
+        self(bj, column)
     }
+}
+
+/// A [`BlockLoader`] that [`BlockTridiagonalLu::factor_loading_parallel`] can split into two,
+/// one per front, each running on its own thread.
+pub trait SplitLoader<const B: usize>: BlockLoader<B> {
+    /// The loader of one front.
+    type Part<'a>: BlockLoader<B> + Send
+    where
+        Self: 'a;
+
+    /// Two loaders over disjoint state: the first is called only for block columns below
+    /// `mid - 1` (which read the caller's per-column data, such as scale factors, of block
+    /// columns below `mid`), the second only for those above `mid + 1` (data above `mid`);
+    /// block columns `mid - 1 ..= mid + 1` are loaded through `self` after both are dropped.
+    fn split(&mut self, mid: usize) -> (Self::Part<'_>, Self::Part<'_>);
 }
 
 /// Why the block LU without interchanges across block rows stopped.
@@ -187,6 +213,18 @@ impl std::error::Error for Breakdown {}
 
 thread_local! {
     static PORTABLE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+    static SERIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Block rows from which [`BlockTridiagonalLu::factor_loading_parallel`] runs the two fronts
+/// on two threads (below, starting a thread costs more than it saves).
+pub const PARALLEL_MIN_BLOCKS: usize = 1024;
+
+/// Makes [`BlockTridiagonalLu::factor_loading_parallel`] on the calling thread factorise
+/// serially (`true`) whatever the size; returns the previous setting. Same factors either
+/// way; for benchmarks and tests.
+pub fn force_serial_factorization(on: bool) -> bool {
+    SERIAL.with(|f| f.replace(on))
 }
 
 /// Makes [`BlockTridiagonalLu::factor`] and [`BlockTridiagonalLu::solve`] on the calling
@@ -321,14 +359,12 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     /// exceeds [`GROWTH_LIMIT`]; the storage then holds a partial factorisation (load the
     /// whole matrix again before retrying).
     pub fn factor(&mut self) -> Result<(), Breakdown> {
-        self.factor_loading(&mut |_: usize, _: &mut [Block<B>]| {})
+        self.factor_loading(&mut |_: usize, _: BlockColumn<'_, B>| {})
     }
 
-    /// [`BlockTridiagonalLu::factor`] that calls `load.load(bj, blocks)` once for every block
-    /// column `bj`, with `blocks` the whole storage (holding what was stored there, the
-    /// factors of the previous factorisation included), just before the first elimination
-    /// that needs it: the loader must write block column `bj` (`U_{bj-1}`, `D_bj`,
-    /// `L_{bj+1}`) and nothing that another call writes. The columns come in two streams,
+    /// [`BlockTridiagonalLu::factor`] that calls `load.load(bj, column)` once for every block
+    /// column `bj`, with `column` its three blocks ([`BlockColumn`]), just before the first
+    /// elimination that needs it. The columns come in two streams,
     /// `0, 1, ...` and `nb - 1, nb - 2, ...`, interleaved as the two fronts of the
     /// factorisation advance (module doc, "Algorithm"). Loading while the blocks are in
     /// cache saves a pass over the storage.
@@ -342,6 +378,26 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             return r;
         }
         let r = self.factor_portable(load);
+        self.factored = r.is_ok();
+        r
+    }
+
+    /// [`BlockTridiagonalLu::factor_loading`] with the two fronts on two threads where the
+    /// matrix has at least [`PARALLEL_MIN_BLOCKS`] block rows (and [`force_serial_factorization`]
+    /// is off on the calling thread), serially otherwise. The fronts run to four block rows
+    /// before the middle on their threads, each with its part of the loader
+    /// ([`SplitLoader::split`]); the last steps and the middle row follow on the calling
+    /// thread. Same factors, bit for bit, as the serial order (the same operations per block
+    /// row; module doc, "Kernels"); the growth guard checks each front against its own rows.
+    pub fn factor_loading_parallel<S: SplitLoader<B>>(
+        &mut self,
+        load: &mut S,
+    ) -> Result<(), Breakdown> {
+        if self.nb < PARALLEL_MIN_BLOCKS || SERIAL.with(|f| f.get()) {
+            return self.factor_loading(load);
+        }
+        self.factored = false;
+        let r = self.factor_threads(load);
         self.factored = r.is_ok();
         r
     }
@@ -395,16 +451,32 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         if nb == 0 {
             return Ok(());
         }
-        let mid = (nb - 1) / 2;
         let mut g = GrowthMonitor::default();
+        let mut f = Fronts { lo: 0, hi: nb };
+        let r = self.paired_steps(0, load, &mut f, &mut g);
+        self.growth = g.growth();
+        r?;
+        self.middle_row(load, &mut f, &mut g)
+    }
+
+    /// Steps `t0..` of the paired fronts (module doc, "Algorithm"): step `t` factorises top
+    /// block row `t` (while `t < mid`) and bottom block row `nb - 1 - t` (`> mid`), loading
+    /// the block columns they need (`f`: those loaded so far from each end).
+    #[inline(always)]
+    fn paired_steps(
+        &mut self,
+        t0: usize,
+        load: &mut impl BlockLoader<B>,
+        f: &mut Fronts,
+        g: &mut GrowthMonitor,
+    ) -> Result<(), Breakdown> {
+        let nb = self.nb;
+        let mid = (nb - 1) / 2;
         // Prefetch only where the storage leaves the caches (below, the hints are wasted
         // instructions).
         let stream = nb >= PREFETCH_MIN_BLOCKS;
-        // Block columns 0..lo are loaded (from the top), hi..nb (from the bottom).
-        let (mut lo, mut hi) = (0usize, nb);
         let blocks = &mut self.blocks[..];
-        // Step t: top block row t (while t < mid) and bottom block row nb - 1 - t (> mid).
-        for t in 0..nb - 1 - mid {
+        for t in t0..nb - 1 - mid {
             let top = t < mid;
             let j = nb - 1 - t;
             if stream {
@@ -419,13 +491,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 }
             }
             // Top row t needs block columns ..= t + 1, bottom row j those >= j - 1.
-            while top && lo <= t + 1 && lo < hi {
-                load.load(lo, blocks);
-                lo += 1;
+            while top && f.lo <= t + 1 && f.lo < f.hi {
+                load.load(f.lo, column(blocks, 0, f.lo, nb));
+                f.lo += 1;
             }
-            while hi > j - 1 && hi > lo {
-                hi -= 1;
-                load.load(hi, blocks);
+            while f.hi > j - 1 && f.hi > f.lo {
+                f.hi -= 1;
+                load.load(f.hi, column(blocks, 0, f.hi, nb));
             }
             // Top rows are below j - 1 >= mid: split at row j.
             let (upper, lower) = blocks.split_at_mut(3 * j);
@@ -473,10 +545,24 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             }
             self.growth = g.growth();
         }
-        // The middle block row: D*_mid = D_mid - L_mid W_{mid-1} - U_mid V_{mid+1}.
-        while lo < hi {
-            load.load(lo, blocks);
-            lo += 1;
+        Ok(())
+    }
+
+    /// The middle block row: `D*_mid = D_mid - L_mid W_{mid-1} - U_mid V_{mid+1}`, after the
+    /// block columns not loaded yet.
+    #[inline(always)]
+    fn middle_row(
+        &mut self,
+        load: &mut impl BlockLoader<B>,
+        f: &mut Fronts,
+        g: &mut GrowthMonitor,
+    ) -> Result<(), Breakdown> {
+        let nb = self.nb;
+        let mid = (nb - 1) / 2;
+        let blocks = &mut self.blocks[..];
+        while f.lo < f.hi {
+            load.load(f.lo, column(blocks, 0, f.lo, nb));
+            f.lo += 1;
         }
         let (upper, lower) = blocks.split_at_mut(3 * mid);
         let (mrow, mnext) = lower.split_at_mut(3);
@@ -495,6 +581,63 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         let r = g.factors(md, &[[0.0; B]; B], mid);
         self.growth = g.growth();
         r
+    }
+
+    /// [`BlockTridiagonalLu::factor_loading_parallel`]'s factorisation: steps `0..t1` of each
+    /// front on its own thread (`t1 = mid - 2`, so that the top front loads block columns up
+    /// to `mid - 2` and the bottom one down to `nb - t1 - 1 >= mid + 2`), then the paired
+    /// steps from `t1` and the middle row here.
+    fn factor_threads<S: SplitLoader<B>>(&mut self, load: &mut S) -> Result<(), Breakdown> {
+        let nb = self.nb;
+        let mid = (nb - 1) / 2;
+        let t1 = mid - 2;
+        self.growth = 0.0;
+        let (gt, gb) = {
+            let (top_load, bottom_load) = load.split(mid);
+            // Top front: block rows 0..mid (it loads block columns 0..=t1, whose lower blocks
+            // reach row t1 + 1 < mid); bottom front: block rows mid + 1..nb.
+            let (top_blocks, rest) = self.blocks.split_at_mut(3 * mid);
+            let bottom_blocks = &mut rest[3..];
+            let (top_piv, rest) = self.piv.split_at_mut(mid);
+            let bottom_piv = &mut rest[1..];
+            // The kernels' choice is per thread (force_portable_kernels): the spawned thread
+            // takes the caller's.
+            let avx2 = use_avx2();
+            std::thread::scope(|sc| {
+                let bottom = sc.spawn(move || {
+                    front(
+                        bottom_blocks,
+                        bottom_piv,
+                        nb,
+                        mid + 1,
+                        t1,
+                        false,
+                        avx2,
+                        bottom_load,
+                    )
+                });
+                let top = front(top_blocks, top_piv, nb, 0, t1, true, avx2, top_load);
+                // A panic of the bottom thread is a bug of ours: propagate it.
+                let bottom = bottom
+                    .join()
+                    .unwrap_or_else(|e| std::panic::resume_unwind(e));
+                (top, bottom)
+            })
+        };
+        let mut g = GrowthMonitor::default();
+        for part in [gt, gb] {
+            let m = part?;
+            g.amax = nan_max(g.amax, m.amax);
+            g.fmax = nan_max(g.fmax, m.fmax);
+        }
+        let mut f = Fronts {
+            lo: t1 + 1,
+            hi: nb - t1 - 1,
+        };
+        let r = self.paired_steps(t1, load, &mut f, &mut g);
+        self.growth = g.growth();
+        r?;
+        self.middle_row(load, &mut f, &mut g)
     }
 
     #[inline(always)]
@@ -555,6 +698,150 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             }
         }
     }
+}
+
+/// The block columns loaded so far by the paired fronts: `0..lo` from the top, `hi..nb`
+/// from the bottom.
+struct Fronts {
+    lo: usize,
+    hi: usize,
+}
+
+/// The [`BlockColumn`] of block column `bj` in `blocks`, a window of the storage that starts
+/// at block row `first` and holds block rows `bj - 1 ..= bj + 1` (those within the matrix
+/// of `nb` block rows).
+#[inline(always)]
+fn column<const B: usize>(
+    blocks: &mut [Block<B>],
+    first: usize,
+    bj: usize,
+    nb: usize,
+) -> BlockColumn<'_, B> {
+    // U_{bj-1} (row bj - 1, slot 2), D_bj (row bj, slot 1), L_{bj+1} (row bj + 1, slot 0):
+    // the window positions 3 (bj - 1 - first) + 2, 3 (bj - first) + 1, 3 (bj + 1 - first),
+    // three apart.
+    let d = 3 * (bj - first) + 1;
+    let (before, rest) = blocks.split_at_mut(d);
+    let (diag, after) = rest.split_at_mut(1);
+    let upper = if bj > 0 { before.get_mut(d - 2) } else { None };
+    let lower = if bj + 1 < nb { after.get_mut(1) } else { None };
+    [upper, diag.first_mut(), lower]
+}
+
+/// One front alone, steps `0..t1`, on its thread: the top front (block rows `0..t1`, on
+/// `blocks` = block rows `0..` of the storage) or the bottom one (block rows `nb - 1` down to
+/// `nb - t1`, on `blocks` = block rows `first..nb`); its growth monitor. An AVX2 copy
+/// ([`front_avx2`]) and a portable one, as the paired factorisation; each row's elimination
+/// is one call of the matching copy of [`eliminate_one`] (single-lane kernels inlined into
+/// every front would cost compile time, module doc "Kernels").
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn front_body<const B: usize, const AVX2: bool>(
+    blocks: &mut [Block<B>],
+    piv: &mut [[u8; B]],
+    nb: usize,
+    first: usize,
+    t1: usize,
+    top: bool,
+    mut load: impl BlockLoader<B>,
+) -> Result<GrowthMonitor, Breakdown> {
+    let mut g = GrowthMonitor::default();
+    // Loaded so far: block columns 0..lo (top) or hi..nb (bottom).
+    let (mut lo, mut hi) = (0, nb);
+    for t in 0..t1 {
+        let j = if top { t } else { nb - 1 - t };
+        if top {
+            prefetch(blocks.get(3 * (t + PREFETCH_AHEAD)));
+            load.prefetch(t + PREFETCH_AHEAD);
+            while lo <= t + 1 {
+                load.load(lo, column(blocks, first, lo, nb));
+                lo += 1;
+            }
+        } else {
+            if let Some(r) = j.checked_sub(PREFETCH_AHEAD + first) {
+                prefetch(blocks.get(3 * r));
+            }
+            if let Some(c) = j.checked_sub(PREFETCH_AHEAD) {
+                load.prefetch(c);
+            }
+            while hi > j - 1 {
+                hi -= 1;
+                load.load(hi, column(blocks, first, hi, nb));
+            }
+        }
+        // Block row j (window row j - first) and the factor of the row before it in this
+        // front: W_{j-1} (U of row j - 1) on the top, V_{j+1} (L of row j + 1) on the bottom.
+        let (before, rest) = blocks.split_at_mut(3 * (j - first));
+        let (row, after) = rest.split_at_mut(3);
+        let [l, d, u] = row else {
+            unreachable!("three blocks per block row")
+        };
+        g.row_of_a(l, d, u);
+        let (sub, out) = if top {
+            ((t > 0).then(|| (&*l, &before[3 * (j - first) - 1])), u)
+        } else {
+            ((t > 0).then(|| (&*u, &after[0])), l)
+        };
+        let p = &mut piv[j - first];
+        let r = if AVX2 {
+            // SAFETY: `AVX2` is true only in `front_avx2`, which runs where the CPU has AVX2.
+            #[cfg(target_arch = "x86_64")]
+            unsafe {
+                eliminate_one_avx2(d, [sub, None], p, Some(&mut *out))
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            eliminate_one(d, [sub, None], p, Some(&mut *out))
+        } else {
+            eliminate_one(d, [sub, None], p, Some(&mut *out))
+        };
+        r.map_err(|(k, value)| Breakdown::Pivot {
+            index: j * B + k,
+            value,
+        })?;
+        g.factors(d, out, j)?;
+    }
+    Ok(g)
+}
+
+/// [`front_body`], AVX2 copy.
+///
+/// # Safety
+///
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn front_avx2<const B: usize>(
+    blocks: &mut [Block<B>],
+    piv: &mut [[u8; B]],
+    nb: usize,
+    first: usize,
+    t1: usize,
+    top: bool,
+    load: impl BlockLoader<B>,
+) -> Result<GrowthMonitor, Breakdown> {
+    front_body::<B, true>(blocks, piv, nb, first, t1, top, load)
+}
+
+/// One front alone ([`front_body`]) with the kernels of the calling thread's choice.
+#[allow(clippy::too_many_arguments)]
+fn front<const B: usize>(
+    blocks: &mut [Block<B>],
+    piv: &mut [[u8; B]],
+    nb: usize,
+    first: usize,
+    t1: usize,
+    top: bool,
+    avx2: bool,
+    load: impl BlockLoader<B>,
+) -> Result<GrowthMonitor, Breakdown> {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` comes from `use_avx2()`, which checked the CPU.
+        return unsafe { front_avx2(blocks, piv, nb, first, t1, top, load) };
+    }
+    let _ = avx2;
+    front_body::<B, false>(blocks, piv, nb, first, t1, top, load)
 }
 
 /// The pivot growth of a factorisation so far (module doc, "Stability guard"): the largest
@@ -679,6 +966,35 @@ fn lane_max<const B: usize>(s: &[f64; B]) -> f64 {
 /// rebuild of the library and the binary went from 87 to 59 s of CPU (50 to 34 s wall).
 #[inline(never)]
 fn eliminate_one<const B: usize>(
+    d: &mut Block<B>,
+    subs: [Option<(&Block<B>, &Block<B>)>; 2],
+    piv: &mut [u8; B],
+    w_out: Option<&mut Block<B>>,
+) -> Result<(), (usize, f64)> {
+    eliminate_body(d, subs, piv, w_out)
+}
+
+/// [`eliminate_one`], AVX2 copy (for the fronts of [`front_body`] on their threads; same
+/// bits).
+///
+/// # Safety
+///
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline(never)]
+unsafe fn eliminate_one_avx2<const B: usize>(
+    d: &mut Block<B>,
+    subs: [Option<(&Block<B>, &Block<B>)>; 2],
+    piv: &mut [u8; B],
+    w_out: Option<&mut Block<B>>,
+) -> Result<(), (usize, f64)> {
+    eliminate_body(d, subs, piv, w_out)
+}
+
+/// The body of [`eliminate_one`] and [`eliminate_one_avx2`].
+#[inline(always)]
+fn eliminate_body<const B: usize>(
     d: &mut Block<B>,
     subs: [Option<(&Block<B>, &Block<B>)>; 2],
     piv: &mut [u8; B],

@@ -19,7 +19,8 @@ use approx::assert_abs_diff_eq;
 use enbeam::assembly::{force_banded_lu, force_sparse_lu, Discretization, SparseSystem};
 use enbeam::banded::BandedLu;
 use enbeam::block_tridiagonal::{
-    force_portable_kernels, BlockTridiagonalLu, Breakdown, GROWTH_LIMIT,
+    force_portable_kernels, force_serial_factorization, BlockTridiagonalLu, Breakdown,
+    GROWTH_LIMIT, PARALLEL_MIN_BLOCKS,
 };
 use enbeam::problem::find_kernel;
 use enbeam::scene::Scene;
@@ -277,6 +278,45 @@ fn equilibrated_band(d: &Discretization, vals: &[f64]) -> (BandedLu, Vec<f64>, f
     }
     lu.factor().expect("regular tangent");
     (lu, dg, norm)
+}
+
+/// The two fronts on two threads (`factor_loading_parallel`, meshes of at least
+/// `PARALLEL_MIN_BLOCKS` block rows) give the serial factorisation's solution and growth bit
+/// for bit: the same operations per block row, only the order of the rows differs.
+#[test]
+fn two_threads_give_the_serial_factors_bit_for_bit() {
+    for three_d in [true, false] {
+        // nb = n + 1 block rows, odd and even (the bottom front has one more row when even).
+        for n in [PARALLEL_MIN_BLOCKS + 10, PARALLEL_MIN_BLOCKS + 11] {
+            for bc in 0..3 {
+                let p = beam(n, three_d, bc);
+                let d = Discretization::new(&p, find_kernel(&p.variant_name().unwrap()).unwrap())
+                    .unwrap();
+                let q: Vec<f64> = (0..d.ndof)
+                    .map(|i| 1e-3 + 1e-6 * ((i % 7) as f64 - 3.0))
+                    .collect();
+                let rhs: Vec<f64> = (0..d.nfree()).map(|i| ((i % 5) as f64) - 2.0).collect();
+                let run = |serial: bool| {
+                    let mut sys = SparseSystem::new(&d).unwrap();
+                    assert!(sys.is_block_tridiagonal());
+                    let mut r = vec![0.0; d.ndof];
+                    d.assemble(&q, &mut r, Some(&mut sys.vals), 1.0).unwrap();
+                    let before = force_serial_factorization(serial);
+                    let mut x = rhs.clone();
+                    let done = sys.solve(&mut x);
+                    force_serial_factorization(before);
+                    done.unwrap();
+                    assert_eq!(sys.block_fallbacks, 0);
+                    (x, sys.block_growth().expect("block path"))
+                };
+                let ((xp, gp), (xs, gs)) = (run(false), run(true));
+                let what = format!("{n} el, 3d {three_d}, bc {bc}");
+                assert_eq!(gp.to_bits(), gs.to_bits(), "{what}: growth {gp} vs {gs}");
+                let same = xp.iter().zip(&xs).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "{what}: solutions differ");
+            }
+        }
+    }
 }
 
 #[test]
