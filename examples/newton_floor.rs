@@ -89,6 +89,7 @@ fn main() -> enbeam::Result<()> {
     let d = FloorAcceleration::default();
     let reference = FloorAcceleration {
         increment_tol: 1e-11,
+        estimate_floor: 0.0,
         ..d
     };
     let v = |name: &str, acc: FloorAcceleration, sparse: bool| (name.to_string(), acc, sparse);

@@ -31,7 +31,11 @@
 //!   accelerated by Anderson mixing (type II, Walker & Ni 2011, window 3), until the next
 //!   correction is at most `1e-8 |q|`; that correction is taken as the last iteration (so
 //!   the criterion above keeps its meaning: the last increment is at most 1e-8). Counted in
-//!   `iterations` and in `accelerated`.
+//!   `iterations` and in `accelerated`. Where the floor is at most
+//!   [`FloorAcceleration::estimate_floor`] (1e-2) the phase also ends once the corrections
+//!   contract by at most 0.1 and the geometric tail estimates the error the next one leaves
+//!   below `1e-8 |q|` ([`contracted_below`]; Newton's quadratic steps: at 5000 3D elements
+//!   1.4e-2, 2.7e-8, the last one then taken without a new solve: 3 iterations instead of 4).
 //!
 //! Coarse meshes (floor below the tolerance) and the dynamics (no pattern) are unchanged.
 //!
@@ -129,6 +133,12 @@ pub struct FloorAcceleration {
     /// meshes whose floor exceeds the tolerance (the first step's LU error of 1e-2 at 10^4
     /// elements otherwise costs 2-3 extra iterations).
     pub refine_all: bool,
+    /// The largest round-off floor at which the phase also ends on the contraction estimate
+    /// of [`contracted_below`] (1e-2, about 6000 uniform Hermite elements; 0 turns it off,
+    /// for reference solutions). Above it the LU's forward error in the smooth modes (1e-2
+    /// at 10^4 elements) breaks the estimate: measured at 10^4 3D elements, it ended the step
+    /// after a correction of 6.6e-7 with the tip 1e-6 from the reference.
+    pub estimate_floor: f64,
 }
 
 /// `refine_all` refines the Newton solves before the floor phase only on meshes whose floor
@@ -150,6 +160,7 @@ impl Default for FloorAcceleration {
             start_increment: 0.5,
             refine: 2,
             refine_all: true,
+            estimate_floor: 1e-2,
         }
     }
 }
@@ -341,10 +352,30 @@ fn floor_correction(
     Ok(d)
 }
 
+/// Contraction at most this: the corrections converge fast enough (Newton's quadratic
+/// phase: 1.4e-2 -> 2.7e-8 at 5000 3D elements, a contraction of 2e-6) for the a-posteriori
+/// estimate of [`contracted_below`] to hold.
+const ESTIMATE_CONTRACTION: f64 = 0.1;
+
+/// Whether taking a correction of relative size `inc`, the last of a sequence contracting by
+/// `theta = inc / previous` (`None`: no previous correction), leaves an error below `tol`:
+/// with the corrections contracting at least by `theta` from here on, the error left after
+/// this one is at most `theta / (1 - theta) inc` (the geometric tail; Deuflhard, *Newton
+/// Methods for Nonlinear Problems*, 2004, Sec. 2.1, the a-posteriori error estimate of the
+/// increments). Only for `theta <= ESTIMATE_CONTRACTION`, where the estimate is reliable.
+fn contracted_below(inc: f64, theta: Option<f64>, tol: f64) -> bool {
+    match theta {
+        Some(th) if th.is_finite() && th <= ESTIMATE_CONTRACTION => th / (1.0 - th) * inc <= tol,
+        _ => false,
+    }
+}
+
 /// The iteration at the round-off floor ([`FloorAcceleration`]): from `x` at the floor
 /// (residual `r`, its tangent in `sys.vals`; `first`: its correction already solved with
 /// those factors), Anderson-accelerated chord (or Newton) steps until the next correction
-/// `|f|/|x| <= increment_tol`, which is then taken (one more iteration, residual-only).
+/// `|f|/|x| <= increment_tol`, or until the error the next correction leaves is estimated
+/// below it from the corrections' contraction ([`contracted_below`]); that correction is then
+/// taken (one more iteration, residual-only).
 /// Safeguards: the plain step when the least-squares problem is ill-conditioned; the
 /// history is restarted when a step does not decrease the correction; after 3 iterations
 /// without halving the smallest correction, plain Newton takes over.
@@ -387,12 +418,20 @@ fn floor_phase(
     let mut since_best = 0usize;
     // `last`: the final correction is taken without a new solve.
     let mut last = false;
+    // The previous relative correction (at first the Newton step that reached the phase),
+    // for the contraction estimate below.
+    let mut prev_inc = rep.increments.last().copied();
     while rep.iterations < max_iter {
         let xnorm = norm(x).max(1e-300);
         let fnorm = norm(&f);
-        if fnorm / xnorm <= acc.increment_tol {
+        let inc = fnorm / xnorm;
+        if inc <= acc.increment_tol
+            || (bound <= acc.estimate_floor
+                && contracted_below(inc, prev_inc.map(|p| inc / p), acc.increment_tol))
+        {
             last = true;
         }
+        prev_inc = Some(inc);
         let step = if last || acc.window == 0 {
             None
         } else {

@@ -92,6 +92,8 @@ fn fine_meshes_converge_in_few_iterations_at_the_floor() {
             &p,
             FloorAcceleration {
                 increment_tol: 1e-11,
+                // The reference iterates on the increment alone (no contraction estimate).
+                estimate_floor: 0.0,
                 ..FloorAcceleration::default()
             },
         );
@@ -114,6 +116,38 @@ fn fine_meshes_converge_in_few_iterations_at_the_floor() {
 
 /// Below the floor (20 elements, tolerance 1e-8 above the floor 3.5e-10) nothing changes:
 /// the same iterations and the same tip bit for bit.
+/// The contraction estimate (`FloorAcceleration::estimate_floor`) at 5000 3D elements
+/// (floor 5.6e-3): measured 2 iterations after the floor (increments 1.4e-2, 2.7e-8: a
+/// contraction of 2e-6 estimates the error left at 5e-14) against 3 without it, the tip 1e-11
+/// from the reference iterated to |dq|/|q| <= 1e-11 on the increments alone; the bound 1e-9
+/// is the floor's precision at this mesh (the tips of two LUs differ by 1.4e-10, measured).
+#[test]
+fn the_contraction_estimate_ends_quadratic_steps_at_the_floor() {
+    let p = cantilever(5000, true);
+    let off = FloorAcceleration {
+        estimate_floor: 0.0,
+        ..FloorAcceleration::default()
+    };
+    let new = solve_with(&p, FloorAcceleration::default());
+    let without = solve_with(&p, off);
+    let reference = solve_with(
+        &p,
+        FloorAcceleration {
+            increment_tol: 1e-11,
+            ..off
+        },
+    );
+    assert!(new.converged && without.converged && reference.converged);
+    let (after, after_without) = (after_floor(&new, 1e-8), after_floor(&without, 1e-8));
+    assert!(
+        after <= 2 && after < after_without,
+        "{after} iterations after the floor with the estimate, {after_without} without: {:?}",
+        new.steps[0].increments
+    );
+    let d = tip_diff(&new, &reference);
+    assert!(d <= 1e-9, "tip {d:e} from the reference");
+}
+
 #[test]
 fn coarse_meshes_are_unchanged() {
     for three_d in [true, false] {
