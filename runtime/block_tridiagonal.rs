@@ -41,9 +41,9 @@
 //! On large meshes ([`BlockTridiagonalLu::factor_loading_parallel`], at least
 //! [`PARALLEL_MIN_BLOCKS`] block rows) the two fronts run on two threads instead, each with
 //! its part of the caller's loader ([`SplitLoader`]), up to four block rows before the middle;
-//! the last steps and the middle row follow on the calling thread. Each block row's
-//! operations are the same in either order, so the factors are the same bit for bit
-//! (`tests/it/block_tridiagonal.rs`).
+//! the last steps and the middle row follow on the calling thread; the solve's sweeps too.
+//! Each block row's operations are the same in either order, so the factors and solutions
+//! are the same bit for bit (`tests/it/block_tridiagonal.rs`).
 //!
 //! Each `D'_i` is factorised in place by LU with partial pivoting inside the block (LAPACK
 //! `dgetf2`), `W_i` overwrites `U_i` and `V_j` overwrites `L_j` (`B` right-hand sides,
@@ -216,13 +216,14 @@ thread_local! {
     static SERIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Block rows from which [`BlockTridiagonalLu::factor_loading_parallel`] runs the two fronts
-/// on two threads (below, starting a thread costs more than it saves).
+/// Block rows from which [`BlockTridiagonalLu::factor_loading_parallel`] and
+/// [`BlockTridiagonalLu::solve`] run the two fronts on two threads (below, starting a thread
+/// costs more than it saves).
 pub const PARALLEL_MIN_BLOCKS: usize = 1024;
 
-/// Makes [`BlockTridiagonalLu::factor_loading_parallel`] on the calling thread factorise
-/// serially (`true`) whatever the size; returns the previous setting. Same factors either
-/// way; for benchmarks and tests.
+/// Makes [`BlockTridiagonalLu::factor_loading_parallel`] and [`BlockTridiagonalLu::solve`] on
+/// the calling thread run serially (`true`) whatever the size; returns the previous setting.
+/// Same factors and solutions either way; for benchmarks and tests.
 pub fn force_serial_factorization(on: bool) -> bool {
     SERIAL.with(|f| f.replace(on))
 }
@@ -415,6 +416,10 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             "BlockTridiagonalLu::solve before a successful factor"
         );
         assert_eq!(b.len(), self.order(), "right-hand side length");
+        if self.nb >= PARALLEL_MIN_BLOCKS && !SERIAL.with(|f| f.get()) {
+            self.solve_threads(b);
+            return;
+        }
         #[cfg(target_arch = "x86_64")]
         if use_avx2() {
             // SAFETY: the CPU has AVX2 (checked at run time just above).
@@ -422,6 +427,83 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             return;
         }
         self.solve_portable(b);
+    }
+
+    /// [`BlockTridiagonalLu::solve`] with the two fronts on two threads (at least
+    /// [`PARALLEL_MIN_BLOCKS`] block rows): the bottom front's sweeps on a spawned thread,
+    /// the top front's and the middle row here; the two meet through `y_{mid+1}` (bottom to
+    /// top) and `x_mid` (top to bottom). The same operations per block row as the serial
+    /// sweeps, so the same bits. Memory-bound (the sweeps read the whole storage), so the
+    /// portable kernels serve (the AVX2 copy gains 2 % in cache, module doc "Kernels").
+    fn solve_threads(&self, b: &mut [f64]) {
+        let nb = self.nb;
+        let mid = (nb - 1) / 2;
+        let blk = &self.blocks;
+        let piv = &self.piv;
+        let get = |b: &[f64], i: usize| -> [f64; B] { std::array::from_fn(|k| b[i * B + k]) };
+        let (b_top, rest) = b.split_at_mut(mid * B);
+        let (b_mid, b_bot) = rest.split_at_mut(B);
+        let first = mid + 1;
+        std::thread::scope(|sc| {
+            let (to_top, from_bottom) = std::sync::mpsc::channel::<[f64; B]>();
+            let (to_bottom, from_top) = std::sync::mpsc::channel::<[f64; B]>();
+            sc.spawn(move || {
+                // Forward: y_j = D''_j^-1 (b_j - U_j y_{j+1}), j = nb - 1 down to mid + 1.
+                let mut yb = [0.0; B];
+                for j in (first..nb).rev() {
+                    let mut y = get(b_bot, j - first);
+                    if j + 1 < nb {
+                        mat_vec_sub(&mut y, &blk[3 * j + 2], &yb);
+                    }
+                    lu_solve_vec(&blk[3 * j + 1], &piv[j], &mut y);
+                    b_bot[(j - first) * B..(j - first + 1) * B].copy_from_slice(&y);
+                    yb = y;
+                }
+                if to_top.send(yb).is_err() {
+                    return; // the top front panicked: the scope propagates it
+                }
+                let Ok(mut xb) = from_top.recv() else {
+                    return; // the top front panicked: the scope propagates it
+                };
+                // Backward: x_j = y_j - V_j x_{j-1}, j = mid + 1 up to nb - 1.
+                for j in first..nb {
+                    let mut y = get(b_bot, j - first);
+                    mat_vec_sub(&mut y, &blk[3 * j], &xb);
+                    b_bot[(j - first) * B..(j - first + 1) * B].copy_from_slice(&y);
+                    xb = y;
+                }
+            });
+            // Forward: z_t = D'_t^-1 (b_t - L_t z_{t-1}), t = 0 up to mid - 1.
+            let mut zt = [0.0; B];
+            for t in 0..mid {
+                let mut y = get(b_top, t);
+                if t > 0 {
+                    mat_vec_sub(&mut y, &blk[3 * t], &zt);
+                }
+                lu_solve_vec(&blk[3 * t + 1], &piv[t], &mut y);
+                b_top[t * B..(t + 1) * B].copy_from_slice(&y);
+                zt = y;
+            }
+            // The middle: x_mid = D*_mid^-1 (b_mid - L_mid z_{mid-1} - U_mid y_{mid+1}).
+            let Ok(yb) = from_bottom.recv() else {
+                return; // the bottom front panicked: the scope propagates it
+            };
+            let mut xm = get(b_mid, 0);
+            mat_vec_sub(&mut xm, &blk[3 * mid], &zt);
+            mat_vec_sub(&mut xm, &blk[3 * mid + 2], &yb);
+            lu_solve_vec(&blk[3 * mid + 1], &piv[mid], &mut xm);
+            b_mid.copy_from_slice(&xm);
+            // The bottom thread waits for x_mid; if it is gone, the scope propagates its panic.
+            let _ = to_bottom.send(xm);
+            // Backward: x_t = z_t - W_t x_{t+1}, t = mid - 1 down to 0.
+            let mut xt = xm;
+            for t in (0..mid).rev() {
+                let mut y = get(b_top, t);
+                mat_vec_sub(&mut y, &blk[3 * t + 2], &xt);
+                b_top[t * B..(t + 1) * B].copy_from_slice(&y);
+                xt = y;
+            }
+        });
     }
 
     #[cfg(target_arch = "x86_64")]
