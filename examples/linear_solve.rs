@@ -7,7 +7,9 @@
 //! torque, one load step, tolerance 1e-8, as `examples/scaling.rs`; seconds each).
 //!
 //! "solve" = `SparseSystem::solve`: equilibration `D A D`, numeric factorisation, solve (the
-//! sparse path's symbolic LU is computed once before timing, as in a Newton loop). The
+//! sparse path's symbolic LU is computed once before timing, as in a Newton loop); "one
+//! thread" = the block LU with `force_serial_factorization` (from 1024 block rows the default
+//! runs the two fronts on two threads; same bits). The
 //! tangent is assembled at the uniform state `q = 1e-3` (as `examples/scaling.rs`). Each
 //! figure is the median over `rounds` (default 7) of the mean over a batch of about 0.2 s;
 //! the paths alternate batch by batch, so machine load hits all alike.
@@ -17,7 +19,9 @@ use std::time::Instant;
 
 use enbeam::assembly::{force_banded_lu, force_sparse_lu, Discretization, SparseSystem};
 use enbeam::banded::BandedLu;
-use enbeam::block_tridiagonal::{force_portable_kernels, BlockTridiagonalLu};
+use enbeam::block_tridiagonal::{
+    force_portable_kernels, force_serial_factorization, BlockTridiagonalLu,
+};
 use enbeam::problem::find_kernel;
 use enbeam::scene::Scene;
 use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Theory};
@@ -63,8 +67,8 @@ fn main() -> enbeam::Result<()> {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(7);
-    println!("| mesh | free dofs | kl, ku | band storage / nnz | assembly R + K [s] | solve, sparse LU [s] | solve, banded LU [s] | solve, block LU [s] | block vs banded | block / assembly | Newton iteration banded -> block [s] | max rel. difference block vs banded, vs sparse | backward error sparse, banded, block |");
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | free dofs | kl, ku | band storage / nnz | assembly R + K [s] | solve, sparse LU [s] | solve, banded LU [s] | solve, block LU [s] | block LU, one thread [s] | block vs banded | block / assembly | Newton iteration banded -> block [s] | max rel. difference block vs banded, vs sparse | backward error sparse, banded, block |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for (n, three_d) in [(20, true), (20, false), (10_000, true), (10_000, false)] {
         let p = problem(n, three_d);
         let d = Discretization::new(&p, find_kernel(&p.variant_name()?)?)?;
@@ -116,7 +120,7 @@ fn main() -> enbeam::Result<()> {
         };
         let (bb, bs, bk) = (berr(&xb), berr(&xs), berr(&xk));
         let budget = 0.2;
-        let (mut ta, mut ts, mut tb, mut tk) = (vec![], vec![], vec![], vec![]);
+        let (mut ta, mut ts, mut tb, mut tk, mut t1) = (vec![], vec![], vec![], vec![], vec![]);
         let mut x = rhs.clone();
         for _ in 0..rounds {
             ts.push(batch(budget, || {
@@ -131,12 +135,18 @@ fn main() -> enbeam::Result<()> {
                 x.copy_from_slice(&rhs);
                 block.solve(&mut x).unwrap();
             }));
+            let before = force_serial_factorization(true);
+            t1.push(batch(budget, || {
+                x.copy_from_slice(&rhs);
+                block.solve(&mut x).unwrap();
+            }));
+            force_serial_factorization(before);
             ta.push(batch(budget, || {
                 d.assemble(&q, &mut r, Some(&mut vals), 1.0).unwrap();
             }));
         }
         assert_eq!(block.block_fallbacks, 0);
-        let (ta, ts, tb, tk) = (median(ta), median(ts), median(tb), median(tk));
+        let (ta, ts, tb, tk, t1) = (median(ta), median(ts), median(tb), median(tk), median(t1));
         // Storage of the band as SparseSystem::new sized it.
         let nfree = d.nfree();
         let (kl, ku) = {
@@ -151,7 +161,7 @@ fn main() -> enbeam::Result<()> {
         };
         let ratio = (nfree * (2 * kl + ku + 1)) as f64 / d.nnz() as f64;
         println!(
-            "| {n} {} Hermite | {nfree} | {kl}, {ku} | {ratio:.2} | {ta:.3e} | {ts:.3e} | {tb:.3e} | {tk:.3e} | {:.2}x | {:.2} | {:.3e} -> {:.3e} | {diff_b:.1e}, {diff_s:.1e} | {bs:.1e}, {bb:.1e}, {bk:.1e} |",
+            "| {n} {} Hermite | {nfree} | {kl}, {ku} | {ratio:.2} | {ta:.3e} | {ts:.3e} | {tb:.3e} | {tk:.3e} | {t1:.3e} | {:.2}x | {:.2} | {:.3e} -> {:.3e} | {diff_b:.1e}, {diff_s:.1e} | {bs:.1e}, {bb:.1e}, {bk:.1e} |",
             if three_d { "3D" } else { "planar" },
             tb / tk,
             tk / ta,
