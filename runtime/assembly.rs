@@ -1217,11 +1217,12 @@ impl LoadContext<'_> {
                 let Some(blk) = column[bi + 1 - bj].as_deref_mut() else {
                     unreachable!("block rows bj - 1 ..= bj + 1 within the matrix have a block")
                 };
+                let seg = Segments { col, len, off };
                 #[cfg(target_arch = "x86_64")]
-                if transpose_scaled_avx(col, len, off, &dr, &dc, blk) {
+                if transpose_scaled_avx(seg, &dr, &dc, blk) {
                     continue;
                 }
-                transpose_scaled(col, len, off, &dr, &dc, blk);
+                transpose_scaled(seg, &dr, &dc, blk);
             }
             return;
         }
@@ -1242,18 +1243,26 @@ impl LoadContext<'_> {
     }
 }
 
-/// `blk[r][c] = (dr[r] col[c len + off + r]) dc[c]`: one block of a regular block column
-/// ([`LoadContext::load_block_column`]), transposed from the CSC's column-major segments into
-/// the row-major block and scaled, `(d_r a) d_c` as the banded path.
-#[inline(always)]
-fn transpose_scaled<const B: usize>(
-    col: &[f64],
+/// One block of a regular block column's CSC values ([`LoadContext::load_block_column`]):
+/// column `c` of the block is `col[c len + off..][..B]` (`len` values a column).
+#[derive(Clone, Copy)]
+struct Segments<'a> {
+    col: &'a [f64],
     len: usize,
     off: usize,
+}
+
+/// `blk[r][c] = (dr[r] col[c len + off + r]) dc[c]`: the block of `seg`, transposed from the
+/// CSC's column-major segments into the row-major block and scaled, `(d_r a) d_c` as the
+/// banded path.
+#[inline(always)]
+fn transpose_scaled<const B: usize>(
+    seg: Segments<'_>,
     dr: &[f64; B],
     dc: &[f64; B],
     blk: &mut Block<B>,
 ) {
+    let Segments { col, len, off } = seg;
     for (jc, &dcj) in dc.iter().enumerate() {
         let seg = &col[jc * len + off..jc * len + off + B];
         for (r, row) in blk.iter_mut().enumerate() {
@@ -1262,22 +1271,20 @@ fn transpose_scaled<const B: usize>(
     }
 }
 
-/// `blk[r][c] = (dr[r] col[c len + off + r]) dc[c]` ([`transpose_scaled`] for one block of a regular block column,
-/// [`LoadContext::load_block_column`]) with AVX 4 x 4 transposes, for `B` 4 and 8 where the
-/// CPU has AVX2; `false` (nothing written) otherwise. The scalar loop writes each value
+/// [`transpose_scaled`] with AVX 4 x 4 transposes, for `B` 4 and 8 where the CPU has AVX2;
+/// `false` (nothing written) otherwise. The scalar loop writes each value
 /// with a strided store (a column of a row-major block): measured, 36 of the 90 thousand
 /// instructions of a 20-element 3D factorisation. Same products in the same order as the
 /// scalar loop, so the same bits.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn transpose_scaled_avx<const B: usize>(
-    col: &[f64],
-    len: usize,
-    off: usize,
+    seg: Segments<'_>,
     dr: &[f64; B],
     dc: &[f64; B],
     blk: &mut Block<B>,
 ) -> bool {
+    let Segments { col, len, off } = seg;
     if !(B == 4 || B == 8) || !std::arch::is_x86_feature_detected!("avx2") {
         return false;
     }
@@ -1792,8 +1799,13 @@ mod tests {
             for off in [0, B, 2 * B] {
                 let mut a = [[f64::NAN; B]; B];
                 let mut b = [[f64::NAN; B]; B];
-                transpose_scaled(&col, len, off, &dr, &dc, &mut a);
-                if !transpose_scaled_avx(&col, len, off, &dr, &dc, &mut b) {
+                let seg = Segments {
+                    col: &col,
+                    len,
+                    off,
+                };
+                transpose_scaled(seg, &dr, &dc, &mut a);
+                if !transpose_scaled_avx(seg, &dr, &dc, &mut b) {
                     // No AVX2 on this CPU: the loader takes the scalar loop alone.
                     assert!(!std::arch::is_x86_feature_detected!("avx2"));
                     return;

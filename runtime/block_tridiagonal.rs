@@ -687,18 +687,25 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             let avx2 = use_avx2();
             std::thread::scope(|sc| {
                 let bottom = sc.spawn(move || {
-                    front(
-                        bottom_blocks,
-                        bottom_piv,
+                    let f = Front {
+                        blocks: bottom_blocks,
+                        piv: bottom_piv,
                         nb,
-                        mid + 1,
+                        first: mid + 1,
                         t1,
-                        false,
-                        avx2,
-                        bottom_load,
-                    )
+                        top: false,
+                    };
+                    front(f, avx2, bottom_load)
                 });
-                let top = front(top_blocks, top_piv, nb, 0, t1, true, avx2, top_load);
+                let f = Front {
+                    blocks: top_blocks,
+                    piv: top_piv,
+                    nb,
+                    first: 0,
+                    t1,
+                    top: true,
+                };
+                let top = front(f, avx2, top_load);
                 // A panic of the bottom thread is a bug of ours: propagate it.
                 let bottom = bottom
                     .join()
@@ -812,21 +819,33 @@ fn column<const B: usize>(
 
 /// One front alone, steps `0..t1`, on its thread: the top front (block rows `0..t1`, on
 /// `blocks` = block rows `0..` of the storage) or the bottom one (block rows `nb - 1` down to
-/// `nb - t1`, on `blocks` = block rows `first..nb`); its growth monitor. An AVX2 copy
-/// ([`front_avx2`]) and a portable one, as the paired factorisation; each row's elimination
-/// is one call of the matching copy of [`eliminate_one`] (single-lane kernels inlined into
-/// every front would cost compile time, module doc "Kernels").
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn front_body<const B: usize, const AVX2: bool>(
-    blocks: &mut [Block<B>],
-    piv: &mut [[u8; B]],
+/// `nb - t1`, on `blocks` = block rows `first..nb`).
+struct Front<'a, const B: usize> {
+    blocks: &'a mut [Block<B>],
+    piv: &'a mut [[u8; B]],
     nb: usize,
     first: usize,
     t1: usize,
     top: bool,
+}
+
+/// [`Front`]'s factorisation; its growth monitor. An AVX2 copy ([`front_avx2`]) and a
+/// portable one, as the paired factorisation; each row's elimination is one call of the
+/// matching copy of [`eliminate_one`] (single-lane kernels inlined into every front would
+/// cost compile time, module doc "Kernels").
+#[inline(always)]
+fn front_body<const B: usize, const AVX2: bool>(
+    f: Front<'_, B>,
     mut load: impl BlockLoader<B>,
 ) -> Result<GrowthMonitor, Breakdown> {
+    let Front {
+        blocks,
+        piv,
+        nb,
+        first,
+        t1,
+        top,
+    } = f;
     let mut g = GrowthMonitor::default();
     // Loaded so far: block columns 0..lo (top) or hi..nb (bottom).
     let (mut lo, mut hi) = (0, nb);
@@ -892,38 +911,26 @@ fn front_body<const B: usize, const AVX2: bool>(
 /// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
 unsafe fn front_avx2<const B: usize>(
-    blocks: &mut [Block<B>],
-    piv: &mut [[u8; B]],
-    nb: usize,
-    first: usize,
-    t1: usize,
-    top: bool,
+    f: Front<'_, B>,
     load: impl BlockLoader<B>,
 ) -> Result<GrowthMonitor, Breakdown> {
-    front_body::<B, true>(blocks, piv, nb, first, t1, top, load)
+    front_body::<B, true>(f, load)
 }
 
-/// One front alone ([`front_body`]) with the kernels of the calling thread's choice.
-#[allow(clippy::too_many_arguments)]
+/// One front alone ([`front_body`]) with the AVX2 or the portable kernels.
 fn front<const B: usize>(
-    blocks: &mut [Block<B>],
-    piv: &mut [[u8; B]],
-    nb: usize,
-    first: usize,
-    t1: usize,
-    top: bool,
+    f: Front<'_, B>,
     avx2: bool,
     load: impl BlockLoader<B>,
 ) -> Result<GrowthMonitor, Breakdown> {
     #[cfg(target_arch = "x86_64")]
     if avx2 {
         // SAFETY: `avx2` comes from `use_avx2()`, which checked the CPU.
-        return unsafe { front_avx2(blocks, piv, nb, first, t1, top, load) };
+        return unsafe { front_avx2(f, load) };
     }
     let _ = avx2;
-    front_body::<B, false>(blocks, piv, nb, first, t1, top, load)
+    front_body::<B, false>(f, load)
 }
 
 /// The pivot growth of a factorisation so far (module doc, "Stability guard"): the largest
