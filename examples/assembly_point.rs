@@ -3,14 +3,20 @@
 //! (`assembly::force_generic_loop`), residual + tangent and residual only, for every static
 //! variant on a uniform Hermite mesh (4 Gauss points an element).
 //!
-//! `cargo run --release --example assembly_point -- [elements] [repeats]`
+//! `cargo run --release --example assembly_point -- [elements] [repeats] [variant] [calls]`
+//!
+//! `variant` (a substring of the variant's name) runs only the variants that contain it;
+//! `calls` then skips the timing and only runs that many residual + tangent assemblies of the
+//! specialised loop, for instruction counts (`valgrind --tool=callgrind`).
 //!
 //! "kernel" is `stress_tangent` (or `stress`) called through the variant's free function on
 //! the jets of the same points, in cache (the first 64 points, cycled), so the ratio
 //! assembly / kernel is the overhead of the loop: basis contraction, tangent contraction,
 //! scatter. "baseline copy" is the same specialised loop forced to its SSE2 copy
-//! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 copy runs. Median of
-//! `repeats` batches of about 50 ms.
+//! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 + FMA copy runs, "copies'
+//! diff." the largest difference between the two copies' residual and tangent over the
+//! largest entry (round-off: the FMA copy rounds each multiply-add once). Median of `repeats`
+//! batches of about 50 ms.
 
 use std::time::Instant;
 
@@ -51,14 +57,16 @@ fn main() -> enbeam::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let n: usize = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(1000);
     let repeats: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(7);
+    let only = args.get(3).map_or("", String::as_str);
+    let calls: Option<usize> = args.get(4).and_then(|s| s.parse().ok());
     let sec = Section::circle(2.1e11, 8.1e10, 7850.0, 0.01);
     println!(
         "machine: {} cpus; {n} Hermite elements, 4 Gauss points each; median of {repeats} batches",
         std::thread::available_parallelism().map_or(0, |x| x.get())
     );
     println!();
-    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | bits equal | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. |");
-    println!("|---|---:|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | copies' diff. | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for three_d in [true, false] {
         for theory in Theory::ALL {
             let mut p = Problem::new(1.0, sec)
@@ -71,6 +79,9 @@ fn main() -> enbeam::Result<()> {
                 p = p.fields(FieldsChoice::Planar);
             }
             let name = p.variant_name()?;
+            if !name.contains(only) {
+                continue;
+            }
             let kernel = find_kernel(&name)?;
             let fixed = Discretization::new(&p, kernel)?;
             let old = force_generic_loop(true);
@@ -107,13 +118,21 @@ fn main() -> enbeam::Result<()> {
                     / m
             };
             let diff = rel(&r, &r2).max(rel(&vals, &vals2));
+            if let Some(calls) = calls {
+                for _ in 0..calls {
+                    vals.iter_mut().for_each(|x| *x = 0.0);
+                    fixed.assemble(&q, &mut r, Some(&mut vals), 1.0)?;
+                }
+                println!("{name}: {calls} assemblies of the specialised loop");
+                continue;
+            }
             let points = (4 * n) as f64;
             let t_fixed = time(repeats, || {
                 vals.iter_mut().for_each(|x| *x = 0.0);
                 fixed.assemble(&q, &mut r, Some(&mut vals), 1.0).ok();
             }) / points;
             // The baseline (SSE2) copy of the specialised loop, for the AVX2 one's speed-up;
-            // both must give the same bits (no FMA, no reassociation).
+            // the two agree to round-off (same sums, the FMA copy's multiply-adds fused).
             let (mut r3, mut vals3) = (vec![0.0; fixed.ndof], vec![0.0; fixed.nnz()]);
             let old_simd = force_baseline_simd(true);
             fixed.assemble(&q, &mut r3, Some(&mut vals3), 1.0)?;
@@ -122,7 +141,7 @@ fn main() -> enbeam::Result<()> {
                 fixed.assemble(&q, &mut r3, Some(&mut vals3), 1.0).ok();
             }) / points;
             force_baseline_simd(old_simd);
-            let same_bits = r3 == r && vals3 == vals;
+            let copies = rel(&r, &r3).max(rel(&vals, &vals3));
             let t_generic = time(repeats, || {
                 vals2.iter_mut().for_each(|x| *x = 0.0);
                 generic.assemble(&q, &mut r2, Some(&mut vals2), 1.0).ok();
@@ -176,13 +195,12 @@ fn main() -> enbeam::Result<()> {
                 );
             }
             println!(
-                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {diff:.1e} |",
+                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {copies:.1e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {diff:.1e} |",
                 t_kernel * 1e9,
                 t_fixed * 1e9,
                 t_fixed / t_kernel,
                 t_base * 1e9,
                 t_base / t_kernel,
-                if same_bits { "yes" } else { "NO" },
                 t_generic * 1e9,
                 t_generic / t_kernel,
                 t_generic / t_fixed,

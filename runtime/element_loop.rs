@@ -233,11 +233,105 @@ const fn jets_of<const NJ: usize>() -> [(usize, usize); NJ] {
     out
 }
 
-/// Whether the AVX2 copies of the element loops run: the CPU has AVX2 and
+/// Whether the AVX2 copies of the element loops run: the CPU has AVX2 and FMA and
 /// [`force_baseline_simd`] is off on this thread.
 #[cfg(target_arch = "x86_64")]
 fn use_avx2() -> bool {
-    !FORCE_BASELINE.with(|f| f.get()) && std::arch::is_x86_feature_detected!("avx2")
+    !FORCE_BASELINE.with(|f| f.get())
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+}
+
+/// The operations whose code differs between the two copies of the element loops
+/// ([`multiversioned`]): the multiply-add of their sums and the `4 x 4` transpose of the
+/// scatter.
+trait Mac {
+    /// `a * b + c`.
+    fn mac(a: f64, b: f64, c: f64) -> f64;
+
+    /// `y = a x + y`, entry by entry ([`Mac::mac`]).
+    #[inline(always)]
+    fn axpy<const N: usize>(a: f64, x: &[f64; N], y: &mut [f64; N]) {
+        for (yi, xi) in y.iter_mut().zip(x) {
+            *yi = Self::mac(a, *xi, *yi);
+        }
+    }
+
+    /// The columns of the `4 x 4` matrix whose rows are `rows`: `out[b][a] = rows[a][b]`.
+    ///
+    /// # Safety
+    ///
+    /// The CPU must support the instructions of the implementation ([`Fused`]: AVX).
+    unsafe fn transpose4(rows: [&[f64; 4]; 4]) -> [[f64; 4]; 4];
+}
+
+/// The baseline copy: `a * b + c` rounded twice (multiply, then add; the x86-64 baseline has
+/// no FMA instruction, and `f64::mul_add` would be a libm call there), the transpose
+/// element by element.
+struct Plain;
+
+impl Mac for Plain {
+    #[inline(always)]
+    fn mac(a: f64, b: f64, c: f64) -> f64 {
+        a * b + c
+    }
+
+    #[inline(always)]
+    unsafe fn transpose4(rows: [&[f64; 4]; 4]) -> [[f64; 4]; 4] {
+        std::array::from_fn(|b| std::array::from_fn(|a| rows[a][b]))
+    }
+}
+
+/// The AVX2 + FMA copy: `a * b + c` rounded once (`f64::mul_add`, one `vfmadd` instruction
+/// once inlined into that copy, vectorised with the rest of the loop), the transpose in
+/// four 128-bit inserts and four unpacks (the compiler's own code for the scatter gathered
+/// each 4-vector from four scalar loads).
+#[cfg(target_arch = "x86_64")]
+struct Fused;
+
+#[cfg(target_arch = "x86_64")]
+impl Mac for Fused {
+    #[inline(always)]
+    fn mac(a: f64, b: f64, c: f64) -> f64 {
+        a.mul_add(b, c)
+    }
+
+    #[inline(always)]
+    unsafe fn transpose4(rows: [&[f64; 4]; 4]) -> [[f64; 4]; 4] {
+        use std::arch::x86_64::{
+            __m256d, _mm256_castpd128_pd256, _mm256_insertf128_pd, _mm256_unpackhi_pd,
+            _mm256_unpacklo_pd, _mm_loadu_pd,
+        };
+        // SAFETY: the caller guarantees AVX; every load reads 2 of a row's 4 values.
+        unsafe {
+            let [r0, r1, r2, r3] = rows.map(|r| r.as_ptr());
+            // t0 = [r0[0], r0[1], r2[0], r2[1]], t1 the same of rows 1 and 3, t2 and t3 of
+            // their last two entries; the unpacks interleave them into columns.
+            let t0 = _mm256_insertf128_pd::<1>(
+                _mm256_castpd128_pd256(_mm_loadu_pd(r0)),
+                _mm_loadu_pd(r2),
+            );
+            let t1 = _mm256_insertf128_pd::<1>(
+                _mm256_castpd128_pd256(_mm_loadu_pd(r1)),
+                _mm_loadu_pd(r3),
+            );
+            let t2 = _mm256_insertf128_pd::<1>(
+                _mm256_castpd128_pd256(_mm_loadu_pd(r0.add(2))),
+                _mm_loadu_pd(r2.add(2)),
+            );
+            let t3 = _mm256_insertf128_pd::<1>(
+                _mm256_castpd128_pd256(_mm_loadu_pd(r1.add(2))),
+                _mm_loadu_pd(r3.add(2)),
+            );
+            let cols: [__m256d; 4] = [
+                _mm256_unpacklo_pd(t0, t1),
+                _mm256_unpackhi_pd(t0, t1),
+                _mm256_unpacklo_pd(t2, t3),
+                _mm256_unpackhi_pd(t2, t3),
+            ];
+            std::mem::transmute::<[__m256d; 4], [[f64; 4]; 4]>(cols)
+        }
+    }
 }
 
 thread_local! {
@@ -251,17 +345,20 @@ pub fn force_baseline_simd(on: bool) -> bool {
     FORCE_BASELINE.with(|f| f.replace(on))
 }
 
-/// Defines `$name`, which runs `$body` in its AVX2 copy `$avx` when the CPU has AVX2
+/// Defines `$name`, which runs `$body` in its AVX2 + FMA copy `$avx` when the CPU has both
 /// ([`use_avx2`]) and in the baseline copy otherwise, and `$avx` itself: `$body` (an
-/// `#[inline(always)]` function) inlined into a function compiled with AVX2 enabled.
+/// `#[inline(always)]` function, generic over its multiply-add [`Mac`]) inlined into a
+/// function compiled with AVX2 and FMA enabled, with [`Fused`]; the baseline copy gets
+/// [`Plain`].
 ///
 /// Why: the contractions of the element loops are `4 x 4` block updates (`NL = 4`): one
 /// 256-bit register a row with AVX2 against two 128-bit ones with the x86-64 baseline (SSE2)
-/// the crate is compiled for; the rest of the program stays baseline, so the binary runs on
-/// any x86-64 CPU. `fma` is deliberately not enabled: without it every vector lane does the
-/// same IEEE multiply and add as the scalar code (Rust never contracts `a * b + c` and does
-/// not reassociate the sums), so both copies give bit-identical results
-/// (tests/it/element_loop.rs checks it).
+/// the crate is compiled for, and one fused multiply-add where the baseline has a multiply
+/// and an add; the rest of the program stays baseline, so the binary runs on any x86-64 CPU.
+/// The two copies add the same terms in the same order (Rust never contracts `a * b + c` by
+/// itself and does not reassociate the sums); they differ only in the rounding of the
+/// multiply-adds the loops write as [`Mac::mac`] (one rounding fused, two plain), so they
+/// agree to round-off, not bit for bit (tests/it/element_loop.rs bounds the difference).
 macro_rules! multiversioned {
     (
         $(#[$meta:meta])*
@@ -274,22 +371,22 @@ macro_rules! multiversioned {
         fn $name<$($generics)*>($($arg: $aty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             if use_avx2() {
-                // SAFETY: `use_avx2` checked that the CPU supports AVX2.
+                // SAFETY: `use_avx2` checked that the CPU supports AVX2 and FMA.
                 return unsafe { $avx::<$($targs)*>($($arg),*) };
             }
-            $body::<$($targs)*>($($arg),*)
+            $body::<$($targs)*, Plain>($($arg),*)
         }
 
-        /// The body compiled with AVX2 enabled ([`multiversioned`]).
+        /// The body compiled with AVX2 and FMA enabled ([`multiversioned`]).
         ///
         /// # Safety
         ///
-        /// The CPU must support AVX2 ([`use_avx2`]).
+        /// The CPU must support AVX2 and FMA ([`use_avx2`]).
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
+        #[target_feature(enable = "avx2,fma")]
         #[allow(clippy::too_many_arguments)]
         unsafe fn $avx<$($generics)*>($($arg: $aty),*) -> $ret {
-            $body::<$($targs)*>($($arg),*)
+            $body::<$($targs)*, Fused>($($arg),*)
         }
     };
 }
@@ -312,6 +409,7 @@ fn assemble_body<
     const NF: usize,
     const NB: usize,
     K: FixedKernel<NJ, NT>,
+    M: Mac,
 >(
     d: &Discretization,
     q: &[f64],
@@ -329,7 +427,8 @@ fn assemble_body<
     let rod_chart = d.rod_chart();
     let want_k = vals.is_some();
     let mut vals = vals;
-    let mut cf = [[0.0; NL]; NF];
+    // The element's coefficients by local function: `cft[a][f]`.
+    let mut cft = [[0.0; NF]; NL];
     let mut kb = [[[0.0; NL]; NL]; NB];
     let mut bas = [[0.0; NL]; 3];
     let mut qj = [0.0; NJ];
@@ -346,11 +445,13 @@ fn assemble_body<
         let first = d.space.first(e) * NF;
         for a in 0..NL {
             for f in 0..NF {
-                cf[f][a] = q[first + a * NF + f];
+                cft[a][f] = q[first + a * NF + f];
             }
         }
         let mut re = [[0.0; NL]; NF];
-        if want_k {
+        // Deferred, every block of the pattern is stored by its first non-zero
+        // (`contract_element`) and the others stay at their initial zero: nothing to clear.
+        if want_k && !deferred {
             kb = [[[0.0; NL]; NL]; NB];
         }
         let table = tables.of(e);
@@ -363,12 +464,21 @@ fn assemble_body<
             for (dd, b) in bas.iter_mut().enumerate() {
                 b.copy_from_slice(&row[1 + dd * NL..1 + (dd + 1) * NL]);
             }
-            for (x, &(f, dd)) in qj.iter_mut().zip(&K::JETS) {
-                let mut s = 0.0;
-                for a in 0..NL {
-                    s += cf[f][a] * bas[dd][a];
+            // Every field's value and derivatives at the point, `fd[dd][f]`, one vector
+            // multiply-add a local function (the jets are among them). Not fused in either
+            // copy: the jets, and so the kernel's inputs and the admissibility checks with
+            // their messages, stay those of the generic loop bit for bit.
+            let mut fd = [[0.0; NF]; 3];
+            for (dd, v) in fd.iter_mut().enumerate() {
+                for f in 0..NF {
+                    v[f] = bas[dd][0] * cft[0][f];
                 }
-                *x = s;
+                for a in 1..NL {
+                    Plain::axpy(bas[dd][a], &cft[a], v);
+                }
+            }
+            for (x, &(f, dd)) in qj.iter_mut().zip(&K::JETS) {
+                *x = fd[dd][f];
             }
             if let Some(i) = u1_jet {
                 let at = |j: Option<usize>| j.map_or(0.0, |j| qj[j]);
@@ -397,13 +507,10 @@ fn assemble_body<
                 });
             }
             for (j, &(f, dd)) in K::JETS.iter().enumerate() {
-                let nj = wt * n[j];
-                for a in 0..NL {
-                    re[f][a] += nj * bas[dd][a];
-                }
+                M::axpy(wt * n[j], &bas[dd], &mut re[f]);
             }
             if want_k && !deferred {
-                add_pattern::<NL, NF, NB, NJ, NT>(
+                add_pattern::<NL, NF, NB, NJ, NT, M>(
                     &mut kb,
                     &bas,
                     &K::JETS,
@@ -414,12 +521,13 @@ fn assemble_body<
             }
         }
         if want_k && deferred {
-            contract_element::<NL, NF, NB, NJ, NT>(
+            contract_element::<NL, NF, NB, NJ, NT, M>(
                 &mut kb,
                 &products,
                 nq,
                 &K::JETS,
                 &K::PATTERN,
+                const { &first_in_block::<NJ, NT, NF>(&K::JETS, &K::PATTERN) },
                 &tq,
                 kscale,
             );
@@ -430,7 +538,7 @@ fn assemble_body<
             }
         }
         if let Some(v) = vals.as_deref_mut() {
-            scatter::<NL, NF, NB>(d, first, &kb, v);
+            scatter::<NL, NF, NB, M>(d, first, &kb, v);
         }
     }
     Ok(())
@@ -438,9 +546,10 @@ fn assemble_body<
 
 /// Adds the element matrix `kb` (field blocks `[fj * NF + fk][a][b]`) at the element's first
 /// global dof `first` into the free pattern's values. An element without fixed dofs (all but
-/// the ends) has contiguous free rows, written without lookups.
+/// the ends) has contiguous free rows, written without lookups (with `NL = NF = 4`, four
+/// columns at a time, [`scatter_columns`]).
 #[inline(always)]
-fn scatter<const NL: usize, const NF: usize, const NB: usize>(
+fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
     d: &Discretization,
     first: usize,
     kb: &[[[f64; NL]; NL]; NB],
@@ -449,6 +558,13 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize>(
     let nd = NL * NF;
     let fr0 = d.free_of[first];
     let contiguous = fr0 != usize::MAX && (1..nd).all(|i| d.free_of[first + i] == fr0 + i);
+    if contiguous {
+        if let Ok(flat) = <&[f64; 256]>::try_from(kb.as_flattened().as_flattened()) {
+            if scatter_columns::<M>(d, fr0, flat, vals) {
+                return;
+            }
+        }
+    }
     for b in 0..NL {
         for fk in 0..NF {
             let col = d.free_of[first + b * NF + fk];
@@ -475,6 +591,53 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize>(
             }
         }
     }
+}
+
+/// [`scatter`] of an interior element with `NL = NF = 4` (`kb` flattened, 16 field blocks of
+/// `4 x 4`), whose 16 free dofs `fr0..fr0 + 16` are contiguous: for each field `fk`, the
+/// element's columns `(b, fk)` (`b = 0..4`) at once, each 4-vector `(a, fj = 0..4)` of them a
+/// column of the `4 x 4` matrix of rows `kb[fj * 4 + fk][a]` ([`Mac::transpose4`]), added
+/// with one vector add. Returns `false`, having written nothing, unless the 16 columns'
+/// entries of rows `fr0..fr0 + 16` lie in `vals` in increasing order without overlap (always
+/// the case in the banded CSC pattern).
+#[inline(always)]
+fn scatter_columns<M: Mac>(
+    d: &Discretization,
+    fr0: usize,
+    kb: &[f64; 256],
+    vals: &mut [f64],
+) -> bool {
+    // pos[c]: the entry of row fr0 in the element's column c (free column fr0 + c).
+    let mut pos = [0usize; 16];
+    for (c, p) in pos.iter_mut().enumerate() {
+        *p = d.column_base(fr0 + c) + fr0;
+    }
+    if (0..15).any(|c| pos[c] + 16 > pos[c + 1]) || pos[15] + 16 > vals.len() {
+        return false;
+    }
+    let row = |blk: usize, a: usize| -> &[f64; 4] {
+        let start = (blk * 4 + a) * 4;
+        kb[start..start + 4].try_into().expect("4 entries")
+    };
+    for fk in 0..4 {
+        // The element's columns (b, fk), b = 0..4, are free columns fr0 + 4 b + fk.
+        let (c0, rest) = vals[pos[fk]..].split_at_mut(pos[4 + fk] - pos[fk]);
+        let (c1, rest) = rest.split_at_mut(pos[8 + fk] - pos[4 + fk]);
+        let (c2, c3) = rest.split_at_mut(pos[12 + fk] - pos[8 + fk]);
+        let mut cols = [&mut c0[..16], &mut c1[..16], &mut c2[..16], &mut c3[..16]];
+        for a in 0..4 {
+            // SAFETY: `M` is `Fused` only in the AVX2 copy, which runs after `use_avx2`.
+            let t = unsafe {
+                M::transpose4([row(fk, a), row(4 + fk, a), row(8 + fk, a), row(12 + fk, a)])
+            };
+            for (col, tb) in cols.iter_mut().zip(&t) {
+                for fj in 0..4 {
+                    col[a * 4 + fj] += tb[fj];
+                }
+            }
+        }
+    }
+    true
 }
 
 /// A dynamic variant's inertia function at fixed sizes: `NI` inertia jets and the mass,
@@ -670,7 +833,9 @@ fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; N
 }
 
 /// Adds `scale sum_q tq[q][i] w_q (b_dj (x) b_dk)(x_q)` for each non-zero `(j, k)` of `pat`
-/// into the blocks `kb` (jet `j` = `(fj, dj)` of `jets`, block `fj * NF + fk`): the element's
+/// into the blocks `kb` (jet `j` = `(fj, dj)` of `jets`, block `fj * NF + fk`), or stores it
+/// there for the non-zeros flagged in `first` (the first of the pattern in their block,
+/// [`first_in_block`], when nothing else was added to the element's blocks): the element's
 /// tangent contraction after its point loop, with `tq` the tangent values of its `nq` points
 /// and `products` its table's weighted basis products ([`basis_products`]). (A copy for the
 /// usual `nq = 4` with the point loop unrolled saved 2.6 % of the assembly's instructions and
@@ -688,24 +853,34 @@ fn contract_element<
     const NB: usize,
     const NJ: usize,
     const NP: usize,
+    M: Mac,
 >(
     kb: &mut [[[f64; NL]; NL]; NB],
     products: &[[[[f64; NL]; NL]; NQ_MAX]; 9],
     nq: usize,
     jets: &[(usize, usize); NJ],
     pat: &[(u8, u8); NP],
+    first: &[bool; NP],
     tq: &[[f64; NP]; NQ_MAX],
     scale: f64,
 ) {
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn one<const NL: usize, const NF: usize, const NB: usize, const NJ: usize, const NP: usize>(
+    fn one<
+        const NL: usize,
+        const NF: usize,
+        const NB: usize,
+        const NJ: usize,
+        const NP: usize,
+        M: Mac,
+    >(
         i: usize,
         kb: &mut [[[f64; NL]; NL]; NB],
         products: &[[[[f64; NL]; NL]; NQ_MAX]; 9],
         nq: usize,
         jets: &[(usize, usize); NJ],
         pat: &[(u8, u8); NP],
+        first: &[bool; NP],
         tq: &[[f64; NP]; NQ_MAX],
         scale: f64,
     ) {
@@ -713,25 +888,65 @@ fn contract_element<
         let (fj, dj) = jets[j as usize];
         let (fk, dk) = jets[k as usize];
         let pp = &products[3 * dj + dk];
+        // The first point's products start the sum (`0 + x` would only cost an add).
+        let tv0 = tq[0][i];
         let mut acc = [[0.0; NL]; NL];
-        for (p, tqq) in pp.iter().zip(tq).take(nq) {
+        for a in 0..NL {
+            for b in 0..NL {
+                acc[a][b] = tv0 * pp[0][a][b];
+            }
+        }
+        for (p, tqq) in pp[1..nq].iter().zip(&tq[1..nq]) {
             let tv = tqq[i];
             for a in 0..NL {
                 for b in 0..NL {
-                    acc[a][b] += tv * p[a][b];
+                    acc[a][b] = M::mac(tv, p[a][b], acc[a][b]);
                 }
             }
         }
         let blk = &mut kb[fj * NF + fk];
-        for a in 0..NL {
-            for b in 0..NL {
-                blk[a][b] += scale * acc[a][b];
+        if first[i] {
+            for a in 0..NL {
+                for b in 0..NL {
+                    blk[a][b] = scale * acc[a][b];
+                }
+            }
+        } else {
+            for a in 0..NL {
+                for b in 0..NL {
+                    blk[a][b] = M::mac(scale, acc[a][b], blk[a][b]);
+                }
             }
         }
     }
-    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP>(
-        i, kb, products, nq, jets, pat, tq, scale
+    debug_assert!(nq >= 1);
+    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NJ, NP, M>(
+        i, kb, products, nq, jets, pat, first, tq, scale
     ));
+}
+
+/// For each non-zero `(j, k)` of `pat`, whether it is the first of the pattern in its field
+/// block (`fj * NF + fk`, jet `j` = `(fj, dj)` of `jets`): [`contract_element`] stores those
+/// blocks instead of adding to them, so the element matrix needs no clearing between elements
+/// (the blocks no non-zero reaches keep their initial zeros).
+const fn first_in_block<const NJ: usize, const NP: usize, const NF: usize>(
+    jets: &[(usize, usize); NJ],
+    pat: &[(u8, u8); NP],
+) -> [bool; NP] {
+    let mut out = [true; NP];
+    let mut i = 0;
+    while i < NP {
+        let blk = jets[pat[i].0 as usize].0 * NF + jets[pat[i].1 as usize].0;
+        let mut m = 0;
+        while m < i {
+            if jets[pat[m].0 as usize].0 * NF + jets[pat[m].1 as usize].0 == blk {
+                out[i] = false;
+            }
+            m += 1;
+        }
+        i += 1;
+    }
+    out
 }
 
 /// Adds `w v_i (b_dj (x) b_dk)` for the non-zeros `(j, k)` of `pat` into the blocks `kb`
@@ -744,6 +959,7 @@ fn add_pattern<
     const NB: usize,
     const NI: usize,
     const NP: usize,
+    M: Mac,
 >(
     kb: &mut [[[f64; NL]; NL]; NB],
     bas: &[[f64; NL]; 3],
@@ -753,7 +969,14 @@ fn add_pattern<
     w: f64,
 ) {
     #[inline(always)]
-    fn one<const NL: usize, const NF: usize, const NB: usize, const NI: usize, const NP: usize>(
+    fn one<
+        const NL: usize,
+        const NF: usize,
+        const NB: usize,
+        const NI: usize,
+        const NP: usize,
+        M: Mac,
+    >(
         i: usize,
         kb: &mut [[[f64; NL]; NL]; NB],
         bas: &[[f64; NL]; 3],
@@ -771,11 +994,11 @@ fn add_pattern<
         for a in 0..NL {
             let ta = tv * bj[a];
             for b in 0..NL {
-                blk[a][b] += ta * bk[b];
+                blk[a][b] = M::mac(ta, bk[b], blk[a][b]);
             }
         }
     }
-    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NI, NP>(
+    for_each_nonzero!(NP, |i| one::<NL, NF, NB, NI, NP, M>(
         i, kb, bas, ijets, pat, v, w
     ));
 }
@@ -801,6 +1024,7 @@ fn assemble_inertia_body<
     const NF: usize,
     const NB: usize,
     K: FixedInertia<NI, NM, NG, NS>,
+    M: Mac,
 >(
     d: &Discretization,
     qd: &[f64],
@@ -918,7 +1142,7 @@ fn assemble_inertia_body<
                 pq[iq][0] = polar;
             } else if want_k {
                 if co.cm != 0.0 {
-                    add_pattern::<NL, NF, NB, NI, NM>(
+                    add_pattern::<NL, NF, NB, NI, NM, M>(
                         &mut kb,
                         &bas,
                         &K::IJETS,
@@ -928,7 +1152,7 @@ fn assemble_inertia_body<
                     );
                 }
                 if co.cg != 0.0 {
-                    add_pattern::<NL, NF, NB, NI, NG>(
+                    add_pattern::<NL, NF, NB, NI, NG, M>(
                         &mut kb,
                         &bas,
                         &K::IJETS,
@@ -938,7 +1162,7 @@ fn assemble_inertia_body<
                     );
                 }
                 if co.ck != 0.0 {
-                    add_pattern::<NL, NF, NB, NI, NS>(
+                    add_pattern::<NL, NF, NB, NI, NS, M>(
                         &mut kb,
                         &bas,
                         &K::IJETS,
@@ -960,34 +1184,37 @@ fn assemble_inertia_body<
         }
         if want_k && deferred {
             if co.cm != 0.0 {
-                contract_element::<NL, NF, NB, NI, NM>(
+                contract_element::<NL, NF, NB, NI, NM, M>(
                     &mut kb,
                     &products,
                     nq,
                     &K::IJETS,
                     &K::MASS,
+                    &[false; NM],
                     &mq,
                     co.cm,
                 );
             }
             if co.cg != 0.0 {
-                contract_element::<NL, NF, NB, NI, NG>(
+                contract_element::<NL, NF, NB, NI, NG, M>(
                     &mut kb,
                     &products,
                     nq,
                     &K::IJETS,
                     &K::GYRO,
+                    &[false; NG],
                     &gq,
                     co.cg,
                 );
             }
             if co.ck != 0.0 {
-                contract_element::<NL, NF, NB, NI, NS>(
+                contract_element::<NL, NF, NB, NI, NS, M>(
                     &mut kb,
                     &products,
                     nq,
                     &K::IJETS,
                     &K::STIFF,
+                    &[false; NS],
                     &sq,
                     co.ck,
                 );
@@ -995,12 +1222,13 @@ fn assemble_inertia_body<
             if torsion_extra && co.cm != 0.0 {
                 // The polar inertia of a section without rotary inertia: gamma's mass term
                 // `rho (Iy + Iz) gamma_tt` on the values (jet g0, derivative 0).
-                contract_element::<NL, NF, NB, 1, 1>(
+                contract_element::<NL, NF, NB, 1, 1, M>(
                     &mut kb,
                     &products,
                     nq,
                     &[(3, 0)],
                     &[(0, 0)],
+                    &[false],
                     &pq,
                     co.cm,
                 );
@@ -1012,7 +1240,7 @@ fn assemble_inertia_body<
             }
         }
         if let Some(v) = vals.as_deref_mut() {
-            scatter::<NL, NF, NB>(d, first, &kb, v);
+            scatter::<NL, NF, NB, M>(d, first, &kb, v);
         }
     }
     Ok(())
