@@ -441,6 +441,11 @@ fn assemble_body<
     let mut tq = [[0.0; NT]; NQ_MAX];
     let mut products = [[[[0.0; NL]; NL]; NQ_MAX]; 9];
     let mut products_of: Option<*const f64> = None;
+    // Deferred residual (see `contract_residual`): the stresses of the element's points and
+    // the weighted basis rows of its table.
+    let mut nv = [[0.0; NJ]; NQ_MAX];
+    let mut wbas = [[[0.0; NL]; 3]; NQ_MAX];
+    let mut wbas_of: Option<*const f64> = None;
     for e in 0..d.space.n_elements() {
         let first = d.space.first(e) * NF;
         for a in 0..NL {
@@ -458,6 +463,10 @@ fn assemble_body<
         if want_k && deferred && products_of != Some(table.as_ptr()) {
             basis_products::<NL>(table, &mut products);
             products_of = Some(table.as_ptr());
+        }
+        if deferred && wbas_of != Some(table.as_ptr()) {
+            weighted_basis::<NL>(table, &mut wbas);
+            wbas_of = Some(table.as_ptr());
         }
         for (iq, row) in table.chunks_exact(row_len).enumerate() {
             let wt = row[0];
@@ -489,14 +498,16 @@ fn assemble_body<
             }
             // Deferred, the kernel writes the point's tangent straight into `tq` (the
             // weight is in the table's products, `kscale` applied once per block).
+            // The same for the stresses (the weight in the table's weighted basis rows).
             let tp: &mut [f64; NT] = if deferred { &mut tq[iq] } else { &mut t };
+            let np: &mut [f64; NJ] = if deferred { &mut nv[iq] } else { &mut n };
             if want_k {
-                K::stress_tangent(&qj, &c, &mut n, tp);
+                K::stress_tangent(&qj, &c, np, tp);
             } else {
-                K::stress(&qj, &c, &mut n);
+                K::stress(&qj, &c, np);
             }
             // Any NaN or infinity among the outputs makes this sum NaN.
-            let mut probe = n.iter().fold(0.0, |acc, x| acc + x * 0.0);
+            let mut probe = np.iter().fold(0.0, |acc, x| acc + x * 0.0);
             if want_k {
                 probe += tp.iter().fold(0.0, |acc, x| acc + x * 0.0);
             }
@@ -506,8 +517,10 @@ fn assemble_body<
                     what: "non-finite stress".into(),
                 });
             }
-            for (j, &(f, dd)) in K::JETS.iter().enumerate() {
-                M::axpy(wt * n[j], &bas[dd], &mut re[f]);
+            if !deferred {
+                for (j, &(f, dd)) in K::JETS.iter().enumerate() {
+                    M::axpy(wt * n[j], &bas[dd], &mut re[f]);
+                }
             }
             if want_k && !deferred {
                 add_pattern::<NL, NF, NB, NJ, NT, M>(
@@ -519,6 +532,9 @@ fn assemble_body<
                     wt * kscale,
                 );
             }
+        }
+        if deferred {
+            contract_residual::<NL, NF, NJ, M>(&mut re, &wbas, nq, &K::JETS, &nv);
         }
         if want_k && deferred {
             contract_element::<NL, NF, NB, NJ, NT, M>(
@@ -810,8 +826,10 @@ macro_rules! for_each_nonzero {
 
 /// Quadrature points per element up to which the static loop defers the tangent's
 /// contraction to the end of the element ([`contract_element`]); more points (a `quadrature`
-/// key above it) contract point by point ([`add_pattern`]).
+/// key above it) contract point by point ([`add_pattern`]). A multiple of 4 (the contraction
+/// takes the points four at a time).
 const NQ_MAX: usize = 8;
+const _: () = assert!(NQ_MAX % 4 == 0);
 
 /// `products[3 dj + dk][q][a][b] = w_q b_dj,a(x_q) b_dk,b(x_q)`: the weighted basis products
 /// of a table (rows `[w, values, first, second derivatives]` of `NL` functions each) at each
@@ -828,6 +846,53 @@ fn basis_products<const NL: usize>(table: &[f64], products: &mut [[[[f64; NL]; N
                     }
                 }
             }
+        }
+    }
+}
+
+/// `wbas[q][d][a] = w_q b_d,a(x_q)`: the weighted basis rows of a table (rows `[w, values,
+/// first, second derivatives]` of `NL` functions each) at each point.
+#[inline(always)]
+fn weighted_basis<const NL: usize>(table: &[f64], wbas: &mut [[[f64; NL]; 3]; NQ_MAX]) {
+    for (row, w) in table.chunks_exact(1 + 3 * NL).zip(wbas.iter_mut()) {
+        for (dd, wd) in w.iter_mut().enumerate() {
+            for (a, x) in wd.iter_mut().enumerate() {
+                *x = row[0] * row[1 + dd * NL + a];
+            }
+        }
+    }
+}
+
+/// Adds `sum_q nv[q][j] w_q b_dj(x_q)` for each jet `j` = `(f, dj)` of `jets` to the residual
+/// `re[f]`: the element's residual after its point loop, with `nv` the stresses of its `nq`
+/// points and `wbas` its table's weighted basis rows ([`weighted_basis`]). Point by point,
+/// each jet's update of its `NL` entries was scalar code around the kernel; here it is one
+/// vector multiply-add per point and jet, the points four at a time as in
+/// [`contract_element`] (rows beyond `nq` are zero in both arrays). The sum is the same, in
+/// another order and with the weight multiplied into the basis first (round-off).
+#[inline(always)]
+fn contract_residual<const NL: usize, const NF: usize, const NJ: usize, M: Mac>(
+    re: &mut [[f64; NL]; NF],
+    wbas: &[[[f64; NL]; 3]; NQ_MAX],
+    nq: usize,
+    jets: &[(usize, usize); NJ],
+    nv: &[[f64; NJ]; NQ_MAX],
+) {
+    for (j, &(f, dd)) in jets.iter().enumerate() {
+        let mut acc = [0.0; NL];
+        for (a, x) in acc.iter_mut().enumerate() {
+            *x = nv[0][j] * wbas[0][dd][a];
+        }
+        for iq in 1..4 {
+            M::axpy(nv[iq][j], &wbas[iq][dd], &mut acc);
+        }
+        for c in 1..nq.div_ceil(4).min(NQ_MAX / 4) {
+            for iq in 4 * c..4 * c + 4 {
+                M::axpy(nv[iq][j], &wbas[iq][dd], &mut acc);
+            }
+        }
+        for (x, y) in re[f].iter_mut().zip(&acc) {
+            *x += y;
         }
     }
 }
@@ -888,7 +953,10 @@ fn contract_element<
         let (fj, dj) = jets[j as usize];
         let (fk, dk) = jets[k as usize];
         let pp = &products[3 * dj + dk];
-        // The first point's products start the sum (`0 + x` would only cost an add).
+        // The points four at a time, the last four padded with the zero rows of `tq` and
+        // `products` beyond `nq` (`0 * 0` added changes no sum): straight-line code for the
+        // usual 4-point rule, without a loop counter per point. The first point's products
+        // start the sum (`0 + x` would only cost an add).
         let tv0 = tq[0][i];
         let mut acc = [[0.0; NL]; NL];
         for a in 0..NL {
@@ -896,12 +964,22 @@ fn contract_element<
                 acc[a][b] = tv0 * pp[0][a][b];
             }
         }
-        for (p, tqq) in pp[1..nq].iter().zip(&tq[1..nq]) {
-            let tv = tqq[i];
+        // (A function, not a closure: a closure that is not inlined is compiled without the
+        // AVX2 copy's target features, and `f64::mul_add` there is a libm call.)
+        #[inline(always)]
+        fn add<const NL: usize, M: Mac>(acc: &mut [[f64; NL]; NL], tv: f64, p: &[[f64; NL]; NL]) {
             for a in 0..NL {
                 for b in 0..NL {
                     acc[a][b] = M::mac(tv, p[a][b], acc[a][b]);
                 }
+            }
+        }
+        for iq in 1..4 {
+            add::<NL, M>(&mut acc, tq[iq][i], &pp[iq]);
+        }
+        for c in 1..nq.div_ceil(4).min(NQ_MAX / 4) {
+            for iq in 4 * c..4 * c + 4 {
+                add::<NL, M>(&mut acc, tq[iq][i], &pp[iq]);
             }
         }
         let blk = &mut kb[fj * NF + fk];
