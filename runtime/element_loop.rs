@@ -493,7 +493,16 @@ fn assemble_body<
                 let at = |j: Option<usize>| j.map_or(0.0, |j| qj[j]);
                 let p = 1.0 + qj[i];
                 if p.is_nan() || p <= 0.0 || rod_chart {
-                    admissible(rod_chart, d.point_s(e, iq), p, at(v1_jet), at(w1_jet))?;
+                    if let Err(err) =
+                        admissible(rod_chart, d.point_s(e, iq), p, at(v1_jet), at(w1_jet))
+                    {
+                        // Deferred, the earlier points' outputs are not probed yet: their
+                        // error comes first, as point by point.
+                        if deferred {
+                            non_finite_point(d, e, &nv[..iq], want_k.then_some(&tq[..iq]))?;
+                        }
+                        return Err(err);
+                    }
                 }
             }
             // Deferred, the kernel writes the point's tangent straight into `tq` (the
@@ -506,16 +515,19 @@ fn assemble_body<
             } else {
                 K::stress(&qj, &c, np);
             }
-            // Any NaN or infinity among the outputs makes this sum NaN.
-            let mut probe = np.iter().fold(0.0, |acc, x| acc + x * 0.0);
-            if want_k {
-                probe += tp.iter().fold(0.0, |acc, x| acc + x * 0.0);
-            }
-            if probe.is_nan() {
-                return Err(Error::Inadmissible {
-                    s: d.point_s(e, iq),
-                    what: "non-finite stress".into(),
-                });
+            // Any NaN or infinity among the outputs makes this sum NaN. Deferred, the
+            // element's points are probed together after the loop.
+            if !deferred {
+                let mut probe = np.iter().fold(0.0, |acc, x| acc + x * 0.0);
+                if want_k {
+                    probe += tp.iter().fold(0.0, |acc, x| acc + x * 0.0);
+                }
+                if probe.is_nan() {
+                    return Err(Error::Inadmissible {
+                        s: d.point_s(e, iq),
+                        what: "non-finite stress".into(),
+                    });
+                }
             }
             if !deferred {
                 for (j, &(f, dd)) in K::JETS.iter().enumerate() {
@@ -534,6 +546,15 @@ fn assemble_body<
             }
         }
         if deferred {
+            // The probe of the element's stresses (and tangent values): four independent
+            // running sums (vector code), the point looked up only if one is NaN.
+            let mut probe = probe4::<M>(nv[..nq].as_flattened());
+            if want_k {
+                probe += probe4::<M>(tq[..nq].as_flattened());
+            }
+            if probe.is_nan() {
+                non_finite_point(d, e, &nv[..nq], want_k.then_some(&tq[..nq]))?;
+            }
             contract_residual::<NL, NF, NJ, M>(&mut re, &wbas, nq, &K::JETS, &nv);
         }
         if want_k && deferred {
@@ -560,6 +581,46 @@ fn assemble_body<
     Ok(())
 }
 
+/// `sum x * 0` over `x` in four interleaved running sums: NaN exactly when some `x` is NaN or
+/// infinite (`inf * 0` is NaN), and a vector multiply-add per four values.
+#[inline(always)]
+fn probe4<M: Mac>(x: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let chunks = x.chunks_exact(4);
+    let rest = chunks.remainder();
+    for ch in chunks {
+        for (s, v) in acc.iter_mut().zip(ch) {
+            *s = M::mac(*v, 0.0, *s);
+        }
+    }
+    for (s, v) in acc.iter_mut().zip(rest) {
+        *s = M::mac(*v, 0.0, *s);
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3])
+}
+
+/// The error of the first of an element's points (`nv[iq]` its stresses, `tq[iq]` its
+/// tangent values, if given) with a NaN or infinite output, if any: the error of the
+/// point-by-point probe.
+#[cold]
+fn non_finite_point<const NJ: usize, const NT: usize>(
+    d: &Discretization,
+    e: usize,
+    nv: &[[f64; NJ]],
+    tq: Option<&[[f64; NT]]>,
+) -> Result<()> {
+    for (iq, n) in nv.iter().enumerate() {
+        let bad = |v: &[f64]| v.iter().any(|x| !x.is_finite());
+        if bad(n) || tq.is_some_and(|t| bad(&t[iq])) {
+            return Err(Error::Inadmissible {
+                s: d.point_s(e, iq),
+                what: "non-finite stress".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Adds the element matrix `kb` (field blocks `[fj * NF + fk][a][b]`) at the element's first
 /// global dof `first` into the free pattern's values. An element without fixed dofs (all but
 /// the ends) has contiguous free rows, written without lookups (with `NL = NF = 4`, four
@@ -573,7 +634,14 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
 ) {
     let nd = NL * NF;
     let fr0 = d.free_of[first];
-    let contiguous = fr0 != usize::MAX && (1..nd).all(|i| d.free_of[first + i] == fr0 + i);
+    // The free dofs are numbered in increasing global order (`Discretization::new`), so the
+    // element's dofs are all free, with contiguous numbers, exactly when its first and last
+    // are free and `nd - 1` apart.
+    let contiguous = fr0 != usize::MAX && d.free_of[first + nd - 1] == fr0 + nd - 1;
+    debug_assert_eq!(
+        contiguous,
+        fr0 != usize::MAX && (1..nd).all(|i| d.free_of[first + i] == fr0 + i)
+    );
     if contiguous {
         if let Ok(flat) = <&[f64; 256]>::try_from(kb.as_flattened().as_flattened()) {
             if scatter_columns::<M>(d, fr0, flat, vals) {
@@ -878,7 +946,16 @@ fn contract_residual<const NL: usize, const NF: usize, const NJ: usize, M: Mac>(
     jets: &[(usize, usize); NJ],
     nv: &[[f64; NJ]; NQ_MAX],
 ) {
-    for (j, &(f, dd)) in jets.iter().enumerate() {
+    #[inline(always)]
+    fn one<const NL: usize, const NF: usize, const NJ: usize, M: Mac>(
+        j: usize,
+        re: &mut [[f64; NL]; NF],
+        wbas: &[[[f64; NL]; 3]; NQ_MAX],
+        nq: usize,
+        jets: &[(usize, usize); NJ],
+        nv: &[[f64; NJ]; NQ_MAX],
+    ) {
+        let (f, dd) = jets[j];
         let mut acc = [0.0; NL];
         for (a, x) in acc.iter_mut().enumerate() {
             *x = nv[0][j] * wbas[0][dd][a];
@@ -895,6 +972,16 @@ fn contract_residual<const NL: usize, const NF: usize, const NJ: usize, M: Mac>(
             *x += y;
         }
     }
+    // Unrolled (at most 8 jets), so that every jet's field and derivative are constants.
+    macro_rules! jet {
+        ($($j:literal)*) => {
+            $(if $j < NJ {
+                one::<NL, NF, NJ, M>($j, re, wbas, nq, jets, nv);
+            })*
+        };
+    }
+    const { assert!(NJ <= 8) };
+    jet!(0 1 2 3 4 5 6 7);
 }
 
 /// Adds `scale sum_q tq[q][i] w_q (b_dj (x) b_dk)(x_q)` for each non-zero `(j, k)` of `pat`

@@ -185,6 +185,31 @@ fn error_paths_match_the_generic_loop() {
         let e1 = fixed.assemble(&q, &mut r, None, 1.0).unwrap_err();
         let e2 = generic.assemble(&q, &mut r, None, 1.0).unwrap_err();
         assert_eq!(e1.to_string(), e2.to_string(), "{name}");
+        // Finite, admissible jets whose stresses overflow (enhanced): a slope of v of 1e200
+        // at node 3 makes v'' ~ 1e200 on elements 2 and 3, whose squares are infinite. The specialised
+        // loop probes an element's points together after its point loop (and looks the
+        // point up then); the error must still name the generic loop's point.
+        let mut q = vec![0.0; fixed.ndof];
+        q[(2 * 3 + 1) * 4 + 1] = 1e200;
+        for vals in [None, Some(vec![0.0; fixed.nnz()])] {
+            let (mut v1, mut v2) = (vals.clone(), vals);
+            let e1 = fixed.assemble(&q, &mut r, v1.as_deref_mut(), 1.0);
+            let e2 = generic.assemble(&q, &mut r, v2.as_deref_mut(), 1.0);
+            match (&e1, &e2) {
+                (
+                    Err(Error::Inadmissible { s: s1, what: w1 }),
+                    Err(Error::Inadmissible { s: s2, what: w2 }),
+                ) => {
+                    assert_eq!(s1, s2, "{name}");
+                    assert_eq!(w1, w2, "{name}");
+                    // (The rod's chart refuses the huge slope v' first.)
+                    if theory == Theory::Enhanced {
+                        assert_eq!(w1, "non-finite stress", "{name}");
+                    }
+                }
+                other => panic!("{name}: {other:?}"),
+            }
+        }
     }
 }
 
