@@ -13,10 +13,10 @@
 //! the jets of the same points, in cache (the first 64 points, cycled), so the ratio
 //! assembly / kernel is the overhead of the loop: basis contraction, tangent contraction,
 //! scatter. "baseline copy" is the same specialised loop forced to its SSE2 copy
-//! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 + FMA copy runs, "copies'
-//! diff." the largest difference between the two copies' residual and tangent over the
-//! largest entry (round-off: the FMA copy rounds each multiply-add once). Median of `repeats`
-//! batches of about 50 ms.
+//! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 copy runs, "copies' diff."
+//! the largest difference between the two copies' residual and tangent over the largest
+//! entry (0: no FMA, the copies give the same bits). Median of `repeats` batches of about
+//! 50 ms.
 
 use std::time::Instant;
 
@@ -132,7 +132,7 @@ fn main() -> enbeam::Result<()> {
                 fixed.assemble(&q, &mut r, Some(&mut vals), 1.0).ok();
             }) / points;
             // The baseline (SSE2) copy of the specialised loop, for the AVX2 one's speed-up;
-            // the two agree to round-off (same sums, the FMA copy's multiply-adds fused).
+            // both must give the same bits (no FMA, no reassociation).
             let (mut r3, mut vals3) = (vec![0.0; fixed.ndof], vec![0.0; fixed.nnz()]);
             let old_simd = force_baseline_simd(true);
             fixed.assemble(&q, &mut r3, Some(&mut vals3), 1.0)?;

@@ -233,18 +233,24 @@ const fn jets_of<const NJ: usize>() -> [(usize, usize); NJ] {
     out
 }
 
-/// Whether the AVX2 copies of the element loops run: the CPU has AVX2 and FMA and
+/// Whether the AVX2 copies of the element loops run: the CPU has AVX2 and
 /// [`force_baseline_simd`] is off on this thread.
 #[cfg(target_arch = "x86_64")]
 fn use_avx2() -> bool {
-    !FORCE_BASELINE.with(|f| f.get())
-        && std::arch::is_x86_feature_detected!("avx2")
-        && std::arch::is_x86_feature_detected!("fma")
+    !FORCE_BASELINE.with(|f| f.get()) && std::arch::is_x86_feature_detected!("avx2")
 }
 
-/// The operations whose code differs between the two copies of the element loops
-/// ([`multiversioned`]): the multiply-add of their sums and the `4 x 4` transpose of the
-/// scatter.
+/// The operations of the element loops that each copy ([`multiversioned`]) implements its
+/// own way: the `4 x 4` transpose of the scatter, and the multiply-add of the sums.
+///
+/// The multiply-add is `a * b + c` rounded twice in both copies. A fused one (`f64::mul_add`
+/// under `#[target_feature(enable = "avx2,fma")]`, one `vfmadd` each) was tried in the AVX2
+/// copy: 2,991 against 3,318 instructions an element (enhanced 3D), but it moved the
+/// tangent's round-off, and with it where Newton stops at the round-off floor of 10^4
+/// planar elements: tests/it/newton_floor.rs `fine_meshes_converge_in_few_iterations_at_the_floor`
+/// saw the accelerated iteration's tip 1.4e-8 from its reference (bound 1e-8; 3e-11 with
+/// the plain multiply-add, fused or not in the residual). Kept here as the one place to
+/// change, with the copies then agreeing to round-off instead of bit for bit.
 trait Mac {
     /// `a * b + c`.
     fn mac(a: f64, b: f64, c: f64) -> f64;
@@ -261,13 +267,13 @@ trait Mac {
     ///
     /// # Safety
     ///
-    /// The CPU must support the instructions of the implementation ([`Fused`]: AVX).
+    /// The CPU must support the instructions of the implementation ([`Avx2`]: AVX).
     unsafe fn transpose4(rows: [&[f64; 4]; 4]) -> [[f64; 4]; 4];
 }
 
 /// The baseline copy: `a * b + c` rounded twice (multiply, then add; the x86-64 baseline has
-/// no FMA instruction, and `f64::mul_add` would be a libm call there), the transpose
-/// element by element.
+/// no FMA instruction, and `f64::mul_add` would be a libm call there), the transpose entry
+/// by entry.
 struct Plain;
 
 impl Mac for Plain {
@@ -282,18 +288,17 @@ impl Mac for Plain {
     }
 }
 
-/// The AVX2 + FMA copy: `a * b + c` rounded once (`f64::mul_add`, one `vfmadd` instruction
-/// once inlined into that copy, vectorised with the rest of the loop), the transpose in
-/// four 128-bit inserts and four unpacks (the compiler's own code for the scatter gathered
-/// each 4-vector from four scalar loads).
+/// The AVX2 copy: `a * b + c` rounded twice as in the baseline (see [`Mac`] for the fused
+/// one), the transpose in four 128-bit inserts and four unpacks (the compiler's own code for
+/// the scatter gathered each 4-vector from four scalar loads).
 #[cfg(target_arch = "x86_64")]
-struct Fused;
+struct Avx2;
 
 #[cfg(target_arch = "x86_64")]
-impl Mac for Fused {
+impl Mac for Avx2 {
     #[inline(always)]
     fn mac(a: f64, b: f64, c: f64) -> f64 {
-        a.mul_add(b, c)
+        a * b + c
     }
 
     #[inline(always)]
@@ -345,20 +350,18 @@ pub fn force_baseline_simd(on: bool) -> bool {
     FORCE_BASELINE.with(|f| f.replace(on))
 }
 
-/// Defines `$name`, which runs `$body` in its AVX2 + FMA copy `$avx` when the CPU has both
+/// Defines `$name`, which runs `$body` in its AVX2 copy `$avx` when the CPU has AVX2
 /// ([`use_avx2`]) and in the baseline copy otherwise, and `$avx` itself: `$body` (an
-/// `#[inline(always)]` function, generic over its multiply-add [`Mac`]) inlined into a
-/// function compiled with AVX2 and FMA enabled, with [`Fused`]; the baseline copy gets
-/// [`Plain`].
+/// `#[inline(always)]` function, generic over its operations [`Mac`]) inlined into a
+/// function compiled with AVX2 enabled, with [`Avx2`]; the baseline copy gets [`Plain`].
 ///
 /// Why: the contractions of the element loops are `4 x 4` block updates (`NL = 4`): one
 /// 256-bit register a row with AVX2 against two 128-bit ones with the x86-64 baseline (SSE2)
-/// the crate is compiled for, and one fused multiply-add where the baseline has a multiply
-/// and an add; the rest of the program stays baseline, so the binary runs on any x86-64 CPU.
-/// The two copies add the same terms in the same order (Rust never contracts `a * b + c` by
-/// itself and does not reassociate the sums); they differ only in the rounding of the
-/// multiply-adds the loops write as [`Mac::mac`] (one rounding fused, two plain), so they
-/// agree to round-off, not bit for bit (tests/it/element_loop.rs bounds the difference).
+/// the crate is compiled for; the rest of the program stays baseline, so the binary runs on
+/// any x86-64 CPU. `fma` is not enabled ([`Mac`] says why): without it every vector lane
+/// does the same IEEE multiply and add as the scalar code (Rust never contracts `a * b + c`
+/// and does not reassociate the sums), so both copies give bit-identical results
+/// (tests/it/element_loop.rs checks it).
 macro_rules! multiversioned {
     (
         $(#[$meta:meta])*
@@ -371,22 +374,22 @@ macro_rules! multiversioned {
         fn $name<$($generics)*>($($arg: $aty),*) -> $ret {
             #[cfg(target_arch = "x86_64")]
             if use_avx2() {
-                // SAFETY: `use_avx2` checked that the CPU supports AVX2 and FMA.
+                // SAFETY: `use_avx2` checked that the CPU supports AVX2.
                 return unsafe { $avx::<$($targs)*>($($arg),*) };
             }
             $body::<$($targs)*, Plain>($($arg),*)
         }
 
-        /// The body compiled with AVX2 and FMA enabled ([`multiversioned`]).
+        /// The body compiled with AVX2 enabled ([`multiversioned`]).
         ///
         /// # Safety
         ///
-        /// The CPU must support AVX2 and FMA ([`use_avx2`]).
+        /// The CPU must support AVX2 ([`use_avx2`]).
         #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2,fma")]
+        #[target_feature(enable = "avx2")]
         #[allow(clippy::too_many_arguments)]
         unsafe fn $avx<$($generics)*>($($arg: $aty),*) -> $ret {
-            $body::<$($targs)*, Fused>($($arg),*)
+            $body::<$($targs)*, Avx2>($($arg),*)
         }
     };
 }
@@ -474,16 +477,14 @@ fn assemble_body<
                 b.copy_from_slice(&row[1 + dd * NL..1 + (dd + 1) * NL]);
             }
             // Every field's value and derivatives at the point, `fd[dd][f]`, one vector
-            // multiply-add a local function (the jets are among them). Not fused in either
-            // copy: the jets, and so the kernel's inputs and the admissibility checks with
-            // their messages, stay those of the generic loop bit for bit.
+            // multiply-add a local function (the jets are among them).
             let mut fd = [[0.0; NF]; 3];
             for (dd, v) in fd.iter_mut().enumerate() {
                 for f in 0..NF {
                     v[f] = bas[dd][0] * cft[0][f];
                 }
                 for a in 1..NL {
-                    Plain::axpy(bas[dd][a], &cft[a], v);
+                    M::axpy(bas[dd][a], &cft[a], v);
                 }
             }
             for (x, &(f, dd)) in qj.iter_mut().zip(&K::JETS) {
@@ -710,7 +711,7 @@ fn scatter_columns<M: Mac>(
         let (c2, c3) = rest.split_at_mut(pos[12 + fk] - pos[8 + fk]);
         let mut cols = [&mut c0[..16], &mut c1[..16], &mut c2[..16], &mut c3[..16]];
         for a in 0..4 {
-            // SAFETY: `M` is `Fused` only in the AVX2 copy, which runs after `use_avx2`.
+            // SAFETY: `M` is `Avx2` only in the AVX2 copy, which runs after `use_avx2`.
             let t = unsafe {
                 M::transpose4([row(fk, a), row(4 + fk, a), row(8 + fk, a), row(12 + fk, a)])
             };
@@ -935,7 +936,7 @@ fn weighted_basis<const NL: usize>(table: &[f64], wbas: &mut [[[f64; NL]; 3]; NQ
 /// `re[f]`: the element's residual after its point loop, with `nv` the stresses of its `nq`
 /// points and `wbas` its table's weighted basis rows ([`weighted_basis`]). Point by point,
 /// each jet's update of its `NL` entries was scalar code around the kernel; here it is one
-/// vector multiply-add per point and jet, the points four at a time as in
+/// vector multiply and add per point and jet, the points four at a time as in
 /// [`contract_element`] (rows beyond `nq` are zero in both arrays). The sum is the same, in
 /// another order and with the weight multiplied into the basis first (round-off).
 #[inline(always)]
@@ -999,6 +1000,7 @@ fn contract_residual<const NL: usize, const NF: usize, const NJ: usize, M: Mac>(
 /// point and non-zero 16 multiply-adds against a loaded table, no outer products, a quarter
 /// of the block loads and stores. The sum is the same, in another order (round-off).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn contract_element<
     const NL: usize,
     const NF: usize,
@@ -1052,7 +1054,8 @@ fn contract_element<
             }
         }
         // (A function, not a closure: a closure that is not inlined is compiled without the
-        // AVX2 copy's target features, and `f64::mul_add` there is a libm call.)
+        // AVX2 copy's target features; with the fused multiply-add of [`Mac`], `f64::mul_add`
+        // there was a libm call, 9x slower.)
         #[inline(always)]
         fn add<const NL: usize, M: Mac>(acc: &mut [[f64; NL]; NL], tv: f64, p: &[[f64; NL]; NL]) {
             for a in 0..NL {

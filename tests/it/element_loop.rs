@@ -283,12 +283,12 @@ fn specialised_inertia_loop_equals_the_generic_loop() {
     assert_eq!(checked, 3 * 9);
 }
 
-/// The AVX2 + FMA copy of the element loops (used when the CPU has both) and the baseline
-/// copy agree to round-off: they add the same terms in the same order and differ only in
-/// the rounding of their multiply-adds (one rounding fused, two plain; runtime/element_loop.rs,
-/// `Mac`). On a CPU without AVX2 and FMA both runs take the baseline copy and agree exactly.
+/// The AVX2 copy of the element loops (used when the CPU has AVX2) and the baseline copy give
+/// the same bits: no FMA is enabled and no sum is reassociated (runtime/element_loop.rs,
+/// `assemble_avx2`). On a CPU without AVX2 both runs take the baseline copy and the test
+/// holds trivially.
 #[test]
-fn avx2_and_baseline_copies_agree_to_round_off() {
+fn avx2_and_baseline_copies_agree_bit_for_bit() {
     let mut checked = 0;
     for k in KERNELS {
         let info = k.info();
@@ -326,28 +326,16 @@ fn avx2_and_baseline_copies_agree_to_round_off() {
             (r, vals)
         };
         let (a, b) = (run(false), run(true));
-        // A fused multiply-add `a b + c` differs from the plain one by at most the plain
-        // product's rounding, eps / 2 |a b|; along a chain of multiply-adds these differences
-        // add up, each carried by later roundings to within a factor (1 + eps)^n, so an entry
-        // differs by at most about eps times the sum of the absolute values of its terms.
-        // Those terms are the element contributions of 4 points x (8 jets x 4 functions, or
-        // 21 non-zeros x 16 products) on this 7-element mesh, none larger than a few times the
-        // largest entry (the residual and tangent of a smooth state cancel little here): 1e-13
-        // of the largest entry is ~450 eps, a margin of more than 10 over that bound (seen:
-        // at most 3.6e-16 of the largest entry, examples/assembly_point on 7 elements).
-        let dev = |x: &[f64], y: &[f64]| {
-            x.iter()
-                .zip(y)
-                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()))
-        };
-        let (dr, dk) = (dev(&a.0, &b.0), dev(&a.1, &b.1));
         assert!(
-            dr <= 1e-13 * max_abs(&b.0) && dk <= 1e-13 * max_abs(&b.1),
-            "{}: the AVX2 and baseline copies differ by {dr:e} (residual, largest entry {:e}) \
-             and {dk:e} (tangent, largest entry {:e})",
-            info.name,
-            max_abs(&b.0),
-            max_abs(&b.1)
+            a.0.iter()
+                .zip(&b.0)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+                && a.1
+                    .iter()
+                    .zip(&b.1)
+                    .all(|(x, y)| x.to_bits() == y.to_bits()),
+            "{}: the AVX2 and baseline copies differ",
+            info.name
         );
         checked += 1;
     }
