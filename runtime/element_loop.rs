@@ -248,9 +248,9 @@ fn use_avx2() -> bool {
 /// copy: 2,991 against 3,318 instructions an element (enhanced 3D), but it moved the
 /// tangent's round-off, and with it where Newton stops at the round-off floor of 10^4
 /// planar elements: tests/it/newton_floor.rs `fine_meshes_converge_in_few_iterations_at_the_floor`
-/// saw the accelerated iteration's tip 1.4e-8 from its reference (bound 1e-8; 3e-11 with
-/// the plain multiply-add, fused or not in the residual). Kept here as the one place to
-/// change, with the copies then agreeing to round-off instead of bit for bit.
+/// saw the accelerated iteration's tip 1.4e-8 from its reference (bound 1e-8; 3e-11 without
+/// FMA), whether the residual's multiply-adds were fused too or only the tangent's. This is
+/// the one place to switch it back on (the copies then agree to round-off, not bit for bit).
 trait Mac {
     /// `a * b + c`.
     fn mac(a: f64, b: f64, c: f64) -> f64;
