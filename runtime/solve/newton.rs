@@ -270,7 +270,47 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
 
 /// `b - A x` for the CSC matrix `(col_ptr, row_idx, vals)`, accumulated per row in double-
 /// double (TwoSum, and TwoProduct by `mul_add`; Ogita, Rump & Oishi 2005), rounded to f64.
+/// Where the CPU has AVX2 and FMA, a copy compiled for them ([`residual_dd_fma`]): there
+/// `mul_add` is one instruction and a column's contiguous rows are vector code; elsewhere it
+/// is a call into libm per non-zero. Both copies give the same bits (the transformations are
+/// error-free, the additions are in the same order).
 fn residual_dd(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    vals: &[f64],
+    b: &[f64],
+    x: &[f64],
+) -> Vec<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has AVX2 and FMA (checked just above).
+        return unsafe { residual_dd_fma(col_ptr, row_idx, vals, b, x) };
+    }
+    residual_dd_body(col_ptr, row_idx, vals, b, x)
+}
+
+/// [`residual_dd`] compiled for AVX2 + FMA.
+///
+/// # Safety
+///
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn residual_dd_fma(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    vals: &[f64],
+    b: &[f64],
+    x: &[f64],
+) -> Vec<f64> {
+    residual_dd_body(col_ptr, row_idx, vals, b, x)
+}
+
+/// The body of [`residual_dd`]: per column, its rows as one contiguous range where they are
+/// (the pattern of a 1D mesh), else one by one. The rows of a column must be sorted and
+/// distinct (a canonical CSC pattern, as [`NewtonProblem::pattern`] gives).
+#[inline(always)]
+fn residual_dd_body(
     col_ptr: &[usize],
     row_idx: &[usize],
     vals: &[f64],
@@ -279,14 +319,32 @@ fn residual_dd(
 ) -> Vec<f64> {
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
+    #[inline(always)]
+    fn update(h: &mut f64, l: &mut f64, v: f64, xc: f64) {
+        let pr = -v * xc;
+        let e = (-v).mul_add(xc, -pr);
+        let (s, t) = two_sum(*h, pr);
+        *h = s;
+        *l += t + e;
+    }
     for (c, &xc) in x.iter().enumerate() {
-        for p in col_ptr[c]..col_ptr[c + 1] {
-            let i = row_idx[p];
-            let pr = -vals[p] * xc;
-            let e = (-vals[p]).mul_add(xc, -pr);
-            let (s, t) = two_sum(hi[i], pr);
-            hi[i] = s;
-            lo[i] += t + e;
+        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
+        if p1 == p0 {
+            continue;
+        }
+        let (r0, r1) = (row_idx[p0], row_idx[p1 - 1]);
+        let vs = &vals[p0..p1];
+        if r1 >= r0 && r1 - r0 == p1 - p0 - 1 && r1 < hi.len() {
+            // Sorted, distinct rows spanning exactly p1 - p0 indices: contiguous r0..=r1.
+            let hs = &mut hi[r0..=r1];
+            let ls = &mut lo[r0..=r1];
+            for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
+                update(h, l, v, xc);
+            }
+        } else {
+            for (&i, &v) in row_idx[p0..p1].iter().zip(vs) {
+                update(&mut hi[i], &mut lo[i], v, xc);
+            }
         }
     }
     hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
@@ -1274,4 +1332,55 @@ pub(crate) fn static_state(
     let mut q = vec![0.0; d.ndof];
     d.expand(&x, 1.0, &mut q);
     Ok((q, reps))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 + FMA copy of the double-double residual gives the portable copy's bits (the
+    /// error-free transformations are exact either way, the additions in the same order),
+    /// on a banded pattern with contiguous columns and one with a gap in a column.
+    #[test]
+    fn residual_dd_copies_agree_bit_for_bit() {
+        let n: usize = 40;
+        let mut x = 0.3141f64;
+        let mut next = || {
+            x = (x * 7.3 + 0.17).fract();
+            x - 0.5
+        };
+        for gap in [false, true] {
+            let (mut col_ptr, mut row_idx, mut vals) = (vec![0], vec![], vec![]);
+            for c in 0..n {
+                for r in c.saturating_sub(3)..(c + 4).min(n) {
+                    if gap && c % 5 == 0 && r == c + 1 {
+                        continue;
+                    }
+                    row_idx.push(r);
+                    vals.push(next() * 1e3);
+                }
+                col_ptr.push(row_idx.len());
+            }
+            let b: Vec<f64> = (0..n).map(|_| next()).collect();
+            let xs: Vec<f64> = (0..n).map(|_| next()).collect();
+            let fast = residual_dd(&col_ptr, &row_idx, &vals, &b, &xs);
+            let plain = residual_dd_body(&col_ptr, &row_idx, &vals, &b, &xs);
+            for (i, (a, p)) in fast.iter().zip(&plain).enumerate() {
+                assert_eq!(a.to_bits(), p.to_bits(), "gap {gap}, row {i}");
+            }
+            // And against a direct f64 evaluation, whose own error is at most 7 terms of
+            // ~5e2 times eps, ~1e-12: 1e-9 leaves a wide margin.
+            for (i, a) in fast.iter().enumerate() {
+                let mut r = b[i];
+                for c in 0..n {
+                    for p in col_ptr[c]..col_ptr[c + 1] {
+                        if row_idx[p] == i {
+                            r -= vals[p] * xs[c];
+                        }
+                    }
+                }
+                assert!((a - r).abs() <= 1e-9, "gap {gap}, row {i}: {a} vs {r}");
+            }
+        }
+    }
 }
