@@ -829,13 +829,14 @@ struct Front<'a, const B: usize> {
     top: bool,
 }
 
-/// [`Front`]'s factorisation; its growth monitor. An AVX2 copy ([`front_avx2`]) and a
-/// portable one, as the paired factorisation; each row's elimination is one call of the
-/// matching copy of [`eliminate_one`] (single-lane kernels inlined into every front would
-/// cost compile time, module doc "Kernels").
-#[inline(always)]
-fn front_body<const B: usize, const AVX2: bool>(
+/// [`Front`]'s factorisation; its growth monitor. Each row's elimination is one call of
+/// [`eliminate_one_avx2`] (`avx2`) or [`eliminate_one`] (single-lane kernels inlined into
+/// the front would cost compile time, module doc "Kernels"). The loop itself (loading,
+/// growth sums) is compiled once, portable: an AVX2 copy of it cost compile time (lib + bin
+/// rebuild) for little (the eliminations are the work).
+fn front<const B: usize>(
     f: Front<'_, B>,
+    avx2: bool,
     mut load: impl BlockLoader<B>,
 ) -> Result<GrowthMonitor, Breakdown> {
     let Front {
@@ -884,8 +885,8 @@ fn front_body<const B: usize, const AVX2: bool>(
             ((t > 0).then(|| (&*u, &after[0])), l)
         };
         let p = &mut piv[j - first];
-        let r = if AVX2 {
-            // SAFETY: `AVX2` is true only in `front_avx2`, which runs where the CPU has AVX2.
+        let r = if avx2 {
+            // SAFETY: `avx2` comes from `use_avx2()`, which checked the CPU.
             #[cfg(target_arch = "x86_64")]
             unsafe {
                 eliminate_one_avx2(d, [sub, None], p, Some(&mut *out))
@@ -902,35 +903,6 @@ fn front_body<const B: usize, const AVX2: bool>(
         g.factors(d, out, j)?;
     }
     Ok(g)
-}
-
-/// [`front_body`], AVX2 copy.
-///
-/// # Safety
-///
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn front_avx2<const B: usize>(
-    f: Front<'_, B>,
-    load: impl BlockLoader<B>,
-) -> Result<GrowthMonitor, Breakdown> {
-    front_body::<B, true>(f, load)
-}
-
-/// One front alone ([`front_body`]) with the AVX2 or the portable kernels.
-fn front<const B: usize>(
-    f: Front<'_, B>,
-    avx2: bool,
-    load: impl BlockLoader<B>,
-) -> Result<GrowthMonitor, Breakdown> {
-    #[cfg(target_arch = "x86_64")]
-    if avx2 {
-        // SAFETY: `avx2` comes from `use_avx2()`, which checked the CPU.
-        return unsafe { front_avx2(f, load) };
-    }
-    let _ = avx2;
-    front_body::<B, false>(f, load)
 }
 
 /// The pivot growth of a factorisation so far (module doc, "Stability guard"): the largest
@@ -1063,7 +1035,7 @@ fn eliminate_one<const B: usize>(
     eliminate_body(d, subs, piv, w_out)
 }
 
-/// [`eliminate_one`], AVX2 copy (for the fronts of [`front_body`] on their threads; same
+/// [`eliminate_one`], AVX2 copy (for the fronts of [`front`] on their threads; same
 /// bits).
 ///
 /// # Safety
