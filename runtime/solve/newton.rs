@@ -268,25 +268,27 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
     (s, (a - (s - bb)) + (b - bb))
 }
 
-/// `b - A x` for the CSC matrix `(col_ptr, row_idx, vals)`, accumulated per row in double-
-/// double (TwoSum, and TwoProduct by `mul_add`; Ogita, Rump & Oishi 2005), rounded to f64.
-/// Where the CPU has AVX2 and FMA, a copy compiled for them ([`residual_dd_fma`]): there
-/// `mul_add` is one instruction and a column's contiguous rows are vector code; elsewhere it
-/// is a call into libm per non-zero. Both copies give the same bits (the transformations are
+/// A CSC matrix: the pattern (`col_ptr`, `row_idx`) and the values.
+#[derive(Clone, Copy)]
+struct Csc<'a> {
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+    vals: &'a [f64],
+}
+
+/// `b - A x` for the CSC matrix `a`, accumulated per row in double-double (TwoSum, and
+/// TwoProduct by `mul_add`; Ogita, Rump & Oishi 2005), rounded to f64. Where the CPU has AVX2
+/// and FMA, a copy compiled for them ([`residual_dd_fma`]): there `mul_add` is one
+/// instruction and a column's contiguous rows are vector code; elsewhere it is a call to a
+/// software fma per non-zero. Both copies give the same bits (the transformations are
 /// error-free, the additions are in the same order).
-fn residual_dd(
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    vals: &[f64],
-    b: &[f64],
-    x: &[f64],
-) -> Vec<f64> {
+fn residual_dd(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         // SAFETY: the CPU has AVX2 and FMA (checked just above).
-        return unsafe { residual_dd_fma(col_ptr, row_idx, vals, b, x) };
+        return unsafe { residual_dd_fma(a, b, x) };
     }
-    residual_dd_body(col_ptr, row_idx, vals, b, x)
+    residual_dd_body(a, b, x)
 }
 
 /// [`residual_dd`] compiled for AVX2 + FMA.
@@ -296,27 +298,20 @@ fn residual_dd(
 /// The CPU must have AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn residual_dd_fma(
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    vals: &[f64],
-    b: &[f64],
-    x: &[f64],
-) -> Vec<f64> {
-    residual_dd_body(col_ptr, row_idx, vals, b, x)
+unsafe fn residual_dd_fma(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
+    residual_dd_body(a, b, x)
 }
 
 /// The body of [`residual_dd`]: per column, its rows as one contiguous range where they are
 /// (the pattern of a 1D mesh), else one by one. The rows of a column must be sorted and
 /// distinct (a canonical CSC pattern, as [`NewtonProblem::pattern`] gives).
 #[inline(always)]
-fn residual_dd_body(
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    vals: &[f64],
-    b: &[f64],
-    x: &[f64],
-) -> Vec<f64> {
+fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
+    let Csc {
+        col_ptr,
+        row_idx,
+        vals,
+    } = a;
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
     #[inline(always)]
@@ -369,7 +364,12 @@ fn refine_dd(
     let tl = Instant::now();
     let mut last = 0.5 * norm(dx);
     for _ in 0..steps {
-        let mut c = residual_dd(pattern.0, pattern.1, &sys.vals, b, dx);
+        let a = Csc {
+            col_ptr: pattern.0,
+            row_idx: pattern.1,
+            vals: &sys.vals,
+        };
+        let mut c = residual_dd(a, b, dx);
         if sys.solve_again(&mut c).is_err() {
             break;
         }
@@ -1363,8 +1363,13 @@ mod tests {
             }
             let b: Vec<f64> = (0..n).map(|_| next()).collect();
             let xs: Vec<f64> = (0..n).map(|_| next()).collect();
-            let fast = residual_dd(&col_ptr, &row_idx, &vals, &b, &xs);
-            let plain = residual_dd_body(&col_ptr, &row_idx, &vals, &b, &xs);
+            let a = Csc {
+                col_ptr: &col_ptr,
+                row_idx: &row_idx,
+                vals: &vals,
+            };
+            let fast = residual_dd(a, &b, &xs);
+            let plain = residual_dd_body(a, &b, &xs);
             for (i, (a, p)) in fast.iter().zip(&plain).enumerate() {
                 assert_eq!(a.to_bits(), p.to_bits(), "gap {gap}, row {i}");
             }
