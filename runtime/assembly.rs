@@ -1028,7 +1028,7 @@ impl BlockPath {
             }
         }
         let full = |k: usize| free_start[k + 1] - free_start[k] == b;
-        let regular: Vec<bool> = (0..nb)
+        let regular = (0..nb)
             .map(|bj| {
                 let (lo, hi) = (bj.saturating_sub(1), (bj + 1).min(nb - 1));
                 (lo..=hi).all(full)

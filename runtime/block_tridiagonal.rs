@@ -535,10 +535,23 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         let mut g = GrowthMonitor::default();
         let mut f = Fronts { lo: 0, hi: nb };
-        let r = self.paired_steps(0, load, &mut f, &mut g);
+        self.steps_and_middle(0, load, &mut f, &mut g)
+    }
+
+    /// The paired steps from `t0` ([`BlockTridiagonalLu::paired_steps`]), the growth so far,
+    /// then the middle row: the serial factorisation (`t0 = 0`) and the two-thread one's tail.
+    #[inline(always)]
+    fn steps_and_middle(
+        &mut self,
+        t0: usize,
+        load: &mut impl BlockLoader<B>,
+        f: &mut Fronts,
+        g: &mut GrowthMonitor,
+    ) -> Result<(), Breakdown> {
+        let r = self.paired_steps(t0, load, f, g);
         self.growth = g.growth();
         r?;
-        self.middle_row(load, &mut f, &mut g)
+        self.middle_row(load, f, g)
     }
 
     /// Steps `t0..` of the paired fronts (module doc, "Algorithm"): step `t` factorises top
@@ -723,10 +736,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             lo: t1 + 1,
             hi: nb - t1 - 1,
         };
-        let r = self.paired_steps(t1, load, &mut f, &mut g);
-        self.growth = g.growth();
-        r?;
-        self.middle_row(load, &mut f, &mut g)
+        self.steps_and_middle(t1, load, &mut f, &mut g)
     }
 
     #[inline(always)]
