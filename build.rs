@@ -1,5 +1,9 @@
 //! Derives the beam equations and emits the point kernels into `generated/`.
 //!
+//! The build script of `enbeam-numerics` (numerics/Cargo.toml, `build = "../build.rs"`),
+//! the crate that compiles the kernels; it lives at the workspace root beside
+//! `kernels.toml` and `generated/`, and paths below are relative to that root.
+//!
 //! Reads `kernels.toml`, runs `enbeam-derive` -> `enbeam-codegen`, and writes each file of
 //! `generated/` only when its bytes change (so an unchanged derivation touches nothing and
 //! nothing downstream rebuilds). The output is deterministic. Timings go to
@@ -21,12 +25,18 @@ fn write_if_changed(path: &Path, contents: &str) -> std::io::Result<bool> {
 
 fn main() {
     let t0 = Instant::now();
-    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
+    // CARGO_MANIFEST_DIR is numerics/; the workspace root is its parent.
+    let manifest = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("CARGO_MANIFEST_DIR"));
+    let root = manifest
+        .parent()
+        .expect("numerics/ has a parent")
+        .to_path_buf();
     // `generated` too: a hand edit (or rustfmt) of an emitted file is repaired by the next
     // build. Files are written only when their bytes change, so after a change there is one
     // extra re-run that writes nothing, then builds are no-ops again.
+    // (rerun-if-changed paths are relative to the package, numerics/.)
     for p in ["build.rs", "kernels.toml", "derive", "codegen", "generated"] {
-        println!("cargo:rerun-if-changed={p}");
+        println!("cargo:rerun-if-changed=../{p}");
     }
     let toml = std::fs::read_to_string(root.join("kernels.toml")).expect("read kernels.toml");
     let generated = match enbeam_codegen::generate_from_toml(&toml) {

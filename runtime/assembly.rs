@@ -11,11 +11,14 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
 use crate::block_tridiagonal::{Block, BlockColumn, BlockLoader, BlockTridiagonalLu, SplitLoader};
+use crate::element_data::{admissible, ElementData};
+#[doc(no_inline)]
+pub use crate::element_data::{rod_chart_regular, InertiaCoeffs, ROD_CHART_LIMIT};
 use crate::element_loop::{
     fixed_assembly, fixed_inertia, BasisTables, FixedAssembly, FixedInertiaAssembly,
 };
 use crate::error::{invalid, Error, Result};
-use crate::kernel::{PointKernel, SectionConstants};
+use crate::kernel::PointKernel;
 use crate::mesh::Mesh;
 use crate::problem::{Field, MomentKind, Problem};
 
@@ -39,49 +42,32 @@ pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
 }
 
 /// The discretised problem: space, dof numbering, constraints, CSC pattern, loads.
+///
+/// What the element loops read (space, quadrature, dof numbering, CSC pattern, kernel) is
+/// its [`ElementData`], which it derefs to: `d.space`, `d.free_of`, `d.point_s(e, iq)`.
 pub struct Discretization {
-    /// The scalar space shared by all fields.
-    pub space: Space,
-    /// Number of fields (2 or 4).
-    pub nf: usize,
-    /// Total number of dofs.
-    pub ndof: usize,
-    /// Free index of each global dof (`usize::MAX` if fixed).
-    pub free_of: Vec<usize>,
-    /// Global dof of each free index.
-    pub global_of: Vec<usize>,
+    /// The part the element loops read (crate `enbeam-numerics`).
+    data: ElementData,
     /// Fixed dofs and their (full-load) values.
     pub fixed: Vec<(usize, f64)>,
-    /// Quadrature points and weights on [-1, 1].
-    pub quad: (Vec<f64>, Vec<f64>),
-    /// CSC column pointers of the free x free pattern.
-    pub col_ptr: Vec<usize>,
-    /// CSC row indices.
-    pub row_idx: Vec<usize>,
-    first_row: Vec<usize>,
-    /// Section constants for the stress kernel.
-    pub consts: SectionConstants,
-    /// The stress kernel (also the inertia kernel when dynamic).
-    pub kernel: &'static dyn PointKernel,
-    jets: Vec<(usize, usize)>,
-    ijets: Vec<(usize, usize)>,
-    rotary: bool,
     /// Global external load vector at full load (the configuration-independent loads).
     pub f_ext: Vec<f64>,
     /// Dead moments `(s, M)` at full load that the theory honours as moments about fixed
     /// axes (`rod`, `exact`): configuration-dependent, applied by
     /// [`Discretization::subtract_external`] through the emitted `generated/loads.rs`.
     pub dead_moments: Vec<(f64, [f64; 3])>,
-    /// Whether the kernel is the `rod`'s, whose Euler-angle chart is singular where the
-    /// tangent turns to +-z (checked at every point instead of `1 + u' > 0`).
-    rod_chart: bool,
     /// The element loop specialised for the kernel and basis ([`crate::element_loop`]), used
     /// by [`Discretization::assemble`] unless [`force_generic_loop`] is set.
     fixed_loop: Option<FixedAssembly>,
     /// The specialised inertia loop ([`crate::element_loop::fixed_inertia`]).
     fixed_inertia_loop: Option<FixedInertiaAssembly>,
-    /// Basis values at the quadrature points of the distinct elements (for `fixed`).
-    tables: BasisTables,
+}
+
+impl std::ops::Deref for Discretization {
+    type Target = ElementData;
+    fn deref(&self) -> &ElementData {
+        &self.data
+    }
 }
 
 thread_local! {
@@ -93,44 +79,6 @@ thread_local! {
 /// returns the previous setting. For tests and benchmarks that compare the two loops.
 pub fn force_generic_loop(on: bool) -> bool {
     FORCE_GENERIC_LOOP.with(|f| f.replace(on))
-}
-
-/// The rod's Euler-angle chart is declared singular where `cos(beta)^2 = (p^2 + v'^2) /
-/// (1 + e)^2` falls below this (the tangent within 1e-4 rad of +-z): `R`'s first two angles
-/// are undefined there and the kernels' `1 / (p^2 + v'^2)` loses every digit.
-pub const ROD_CHART_LIMIT: f64 = 1e-8;
-
-/// Whether the rod's Euler-angle chart is regular at the tangent `(p, v', w')`:
-/// `p^2 + v'^2 > ROD_CHART_LIMIT (1 + e)^2` (false for non-finite values).
-pub fn rod_chart_regular(p: f64, v1: f64, w1: f64) -> bool {
-    let r2 = p * p + v1 * v1;
-    let e2 = r2 + w1 * w1;
-    r2.is_finite() && e2.is_finite() && r2 > ROD_CHART_LIMIT * e2 && r2 > 0.0
-}
-
-/// The admissibility of the jets `(p, v', w')` at `s`: `1 + u' > 0` for the
-/// zero-orientation and exact theories (their admissible domain), the rod's chart otherwise.
-pub(crate) fn admissible(rod_chart: bool, s: f64, p: f64, v1: f64, w1: f64) -> Result<()> {
-    if rod_chart {
-        if rod_chart_regular(p, v1, w1) {
-            return Ok(());
-        }
-        let r2 = p * p + v1 * v1;
-        let e2 = r2 + w1 * w1;
-        return Err(Error::Inadmissible {
-            s,
-            what: format!(
-                "the rod's Euler-angle chart is singular: the tangent (1 + u', v', w') = ({p:.6e}, {v1:.6e}, {w1:.6e}) points along +-z (p^2 + v'^2 = {r2:.3e} of |tangent|^2 = {e2:.3e}; at most {ROD_CHART_LIMIT:e} is refused); the Euler angles alpha = atan2(v', 1 + u'), beta = -atan(w' / sqrt((1 + u')^2 + v'^2)) are undefined there"
-            ),
-        });
-    }
-    if p.is_nan() || p <= 0.0 {
-        return Err(Error::Inadmissible {
-            s,
-            what: format!("1 + u' = {p} <= 0"),
-        });
-    }
-    Ok(())
 }
 
 /// A sparse kernel output: pattern, values, coefficient.
@@ -155,17 +103,6 @@ struct Work {
     m: Vec<f64>,
     gy: Vec<f64>,
     st: Vec<f64>,
-}
-
-/// Coefficients of the inertia contributions to the matrix: `cm M + cg G + ck K_inertia`.
-#[derive(Clone, Copy, Debug)]
-pub struct InertiaCoeffs {
-    /// Mass coefficient.
-    pub cm: f64,
-    /// Gyroscopic coefficient.
-    pub cg: f64,
-    /// Inertia-stiffness coefficient.
-    pub ck: f64,
 }
 
 impl Discretization {
@@ -282,33 +219,35 @@ impl Discretization {
             ));
         }
         let mut d = Discretization {
-            space,
-            nf,
-            ndof,
-            free_of,
-            global_of,
+            data: ElementData {
+                space,
+                nf,
+                ndof,
+                free_of,
+                global_of,
+                quad,
+                col_ptr,
+                row_idx,
+                first_row,
+                consts: p.section.constants(),
+                kernel,
+                jets,
+                ijets,
+                rotary: p.rotary_inertia,
+                rod_chart: info.theory == "rod",
+                tables: BasisTables::default(),
+            },
             fixed,
-            quad,
-            col_ptr,
-            row_idx,
-            first_row,
-            consts: p.section.constants(),
-            kernel,
-            jets,
-            ijets,
-            rotary: p.rotary_inertia,
             f_ext: vec![],
             dead_moments: vec![],
-            rod_chart: info.theory == "rod",
             fixed_loop: None,
             fixed_inertia_loop: None,
-            tables: BasisTables::default(),
         };
         if !FORCE_GENERIC_LOOP.with(|f| f.get()) {
-            d.fixed_loop = fixed_assembly(&d);
+            d.fixed_loop = fixed_assembly(&d.data);
             if d.fixed_loop.is_some() {
-                d.tables = BasisTables::new(&d.space, &d.quad);
-                d.fixed_inertia_loop = fixed_inertia(&d);
+                d.data.tables = BasisTables::new(&d.space, &d.quad);
+                d.fixed_inertia_loop = fixed_inertia(&d.data);
             }
         }
         if !p.theory.zero_orientation() {
@@ -332,57 +271,6 @@ impl Discretization {
     /// Whether [`Discretization::assemble_inertia`] runs the specialised inertia loop.
     pub fn uses_fixed_inertia_loop(&self) -> bool {
         self.fixed_inertia_loop.is_some()
-    }
-
-    /// The tabulated basis of the specialised loop.
-    pub(crate) fn tables(&self) -> &BasisTables {
-        &self.tables
-    }
-
-    /// `(field, derivative order)` of each inertia jet, in the kernel's order.
-    pub(crate) fn inertia_jet_fields(&self) -> &[(usize, usize)] {
-        &self.ijets
-    }
-
-    /// Whether rotary inertia is on.
-    pub(crate) fn rotary(&self) -> bool {
-        self.rotary
-    }
-
-    /// The constants the inertia kernel is called with and the polar inertia `rho (Iy +
-    /// Iz)` the runtime adds itself: with rotary inertia off the kernel sees `Iy = Iz = 0`
-    /// (every bending rotary term vanishes) and torsion keeps its polar inertia.
-    pub(crate) fn inertia_constants(&self) -> (SectionConstants, f64) {
-        let mut consts = self.consts;
-        let polar = self.consts.rho * (self.consts.iy + self.consts.iz);
-        if !self.rotary {
-            consts.iy = 0.0;
-            consts.iz = 0.0;
-        }
-        (consts, polar)
-    }
-
-    /// `(field, derivative order)` of each stress jet, in the kernel's order.
-    pub(crate) fn jet_fields(&self) -> &[(usize, usize)] {
-        &self.jets
-    }
-
-    /// Whether admissibility is the rod's chart (else `1 + u' > 0`).
-    pub(crate) fn rod_chart(&self) -> bool {
-        self.rod_chart
-    }
-
-    /// The coordinate of quadrature point `iq` of element `e`.
-    pub(crate) fn point_s(&self, e: usize, iq: usize) -> f64 {
-        let (a, b) = (self.space.nodes[e], self.space.nodes[e + 1]);
-        a + 0.5 * (b - a) * (self.quad.0[iq] + 1.0)
-    }
-
-    /// The position of free row 0 of free column `col` in the CSC values (entry `(row, col)`
-    /// is at `column_base(col) + row`; rows outside the column's range are not stored).
-    #[inline]
-    pub(crate) fn column_base(&self, col: usize) -> usize {
-        self.col_ptr[col] - self.first_row[col]
     }
 
     /// Number of free dofs.
@@ -460,7 +348,7 @@ impl Discretization {
         kscale: f64,
     ) -> Result<()> {
         if let Some(f) = self.fixed_loop {
-            return f(self, q, r, vals, kscale);
+            return f(&self.data, q, r, vals, kscale);
         }
         r.iter_mut().for_each(|x| *x = 0.0);
         let info = self.kernel.info();
@@ -598,7 +486,7 @@ impl Discretization {
             return Err(invalid(format!("kernel {} has no inertia", info.name)));
         }
         if let Some(f) = self.fixed_inertia_loop {
-            return f(self, qd, qv, qa, r, vals, co);
+            return f(&self.data, qd, qv, qa, r, vals, co);
         }
         let nf = self.nf;
         let nl = self.space.local();

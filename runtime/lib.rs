@@ -11,14 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod assembly;
-pub mod banded;
-pub mod basis;
-pub mod block_tridiagonal;
 pub mod compare;
-pub mod element_loop;
-pub mod error;
-pub mod kernel;
-pub mod mesh;
 pub mod output;
 pub mod problem;
 pub mod scene;
@@ -26,11 +19,12 @@ pub mod solution;
 pub mod solve;
 pub mod validity;
 
-/// The emitted point kernels (`generated/`, written by the code generator).
-#[path = "../generated/mod.rs"]
-#[allow(missing_docs, clippy::all, clippy::pedantic, unused)]
-#[rustfmt::skip]
-pub mod generated;
+// The faer-free numerical core (crate `enbeam-numerics`, compiled in parallel with faer on
+// a cold build), re-exported under the paths it has always had here.
+pub use enbeam_numerics::{
+    banded, basis, block_tridiagonal, element_data, element_loop, error, generated, kernel, mesh,
+    BUILD_REPORT,
+};
 
 pub use error::{Error, Result};
 pub use problem::{

@@ -500,7 +500,7 @@ fn catch_sigint() {
 fn catch_sigint() {}
 
 /// The build script's report of its last regeneration (timings; see codegen/README.md).
-const BUILD_REPORT: &str = include_str!(concat!(env!("OUT_DIR"), "/build_report.json"));
+const BUILD_REPORT: &str = enbeam::BUILD_REPORT;
 
 /// The timing lines of the build report; a report that does not parse is said so, not hidden.
 fn build_report_summary() -> String {

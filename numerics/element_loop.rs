@@ -1,6 +1,6 @@
 //! The element loop of the static assembly, specialised per kernel variant.
 //!
-//! [`crate::assembly::Discretization::assemble`] is the generic loop: it evaluates the basis
+//! `Discretization::assemble` (crate `enbeam`, module `assembly`) is the generic loop: it evaluates the basis
 //! at every quadrature point, holds jets and stresses in `Vec`s and calls the kernel through
 //! `&dyn PointKernel`. That costs 250-700 ns a quadrature point around a 2-11 ns kernel. This
 //! module is the same sum with everything the variant fixes known at compile time:
@@ -17,8 +17,8 @@
 //! The sum is term by term the generic loop's, so the results agree to round-off
 //! (tests/it/element_loop.rs compares both paths on every variant).
 
-use crate::assembly::{admissible, Discretization, InertiaCoeffs};
 use crate::basis::{BasisKind, LocalBasis, Space};
+use crate::element_data::{admissible, ElementData, InertiaCoeffs};
 use crate::error::{Error, Result};
 use crate::generated::kernels as k;
 use crate::kernel::SectionConstants;
@@ -134,13 +134,13 @@ pub trait FixedKernel<const NJ: usize, const NT: usize> {
     fn stress_tangent(q: &[f64; NJ], b: &Self::Block, n: &mut [f64; NJ], t: &mut [f64; NT]);
 }
 
-/// The specialised assembly: same contract as [`Discretization::assemble`].
+/// The specialised assembly: same contract as `Discretization::assemble`.
 pub type FixedAssembly =
-    fn(&Discretization, &[f64], &mut [f64], Option<&mut [f64]>, f64) -> Result<()>;
+    fn(&ElementData, &[f64], &mut [f64], Option<&mut [f64]>, f64) -> Result<()>;
 
 /// The specialised loop of the discretisation's kernel and basis, if there is one (Hermite
 /// or any basis with 4 local functions, i.e. cubic B-splines, for every emitted variant).
-pub fn fixed_assembly(d: &Discretization) -> Option<FixedAssembly> {
+pub fn fixed_assembly(d: &ElementData) -> Option<FixedAssembly> {
     if d.space.local() != 4 {
         return None;
     }
@@ -400,7 +400,7 @@ multiversioned! {
     fn assemble / assemble_avx2 => assemble_body
     [const NJ: usize, const NT: usize, const NL: usize, const NF: usize, const NB: usize, K: FixedKernel<NJ, NT>]
     [NJ, NT, NL, NF, NB, K]
-    (d: &Discretization, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, kscale: f64) -> Result<()>
+    (d: &ElementData, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, kscale: f64) -> Result<()>
 }
 
 /// The element loop's body. `NB = NF * NF` field blocks.
@@ -414,7 +414,7 @@ fn assemble_body<
     K: FixedKernel<NJ, NT>,
     M: Mac,
 >(
-    d: &Discretization,
+    d: &ElementData,
     q: &[f64],
     r: &mut [f64],
     vals: Option<&mut [f64]>,
@@ -605,7 +605,7 @@ fn probe4<M: Mac>(x: &[f64]) -> f64 {
 /// point-by-point probe.
 #[cold]
 fn non_finite_point<const NJ: usize, const NT: usize>(
-    d: &Discretization,
+    d: &ElementData,
     e: usize,
     nv: &[[f64; NJ]],
     tq: Option<&[[f64; NT]]>,
@@ -628,7 +628,7 @@ fn non_finite_point<const NJ: usize, const NT: usize>(
 /// columns at a time, [`scatter_columns`]).
 #[inline(always)]
 fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
-    d: &Discretization,
+    d: &ElementData,
     first: usize,
     kb: &[[[f64; NL]; NL]; NB],
     vals: &mut [f64],
@@ -686,12 +686,7 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
 /// entries of rows `fr0..fr0 + 16` lie in `vals` in increasing order without overlap (always
 /// the case in the banded CSC pattern).
 #[inline(always)]
-fn scatter_columns<M: Mac>(
-    d: &Discretization,
-    fr0: usize,
-    kb: &[f64; 256],
-    vals: &mut [f64],
-) -> bool {
+fn scatter_columns<M: Mac>(d: &ElementData, fr0: usize, kb: &[f64; 256], vals: &mut [f64]) -> bool {
     // pos[c]: the entry of row fr0 in the element's column c (free column fr0 + c).
     let mut pos = [0usize; 16];
     for (c, p) in pos.iter_mut().enumerate() {
@@ -751,9 +746,9 @@ pub trait FixedInertia<const NI: usize, const NM: usize, const NG: usize, const 
 }
 
 /// The specialised inertia assembly: same contract as
-/// [`Discretization::assemble_inertia`] (adds into `r` and `vals`).
+/// `Discretization::assemble_inertia` (adds into `r` and `vals`).
 pub type FixedInertiaAssembly = fn(
-    &Discretization,
+    &ElementData,
     &[f64],
     &[f64],
     &[f64],
@@ -778,7 +773,7 @@ const fn ijets_of<const NI: usize>() -> [(usize, usize); NI] {
 
 /// The specialised inertia loop of the discretisation's dynamic kernel, if there is one (4
 /// local functions, every emitted dynamic variant).
-pub fn fixed_inertia(d: &Discretization) -> Option<FixedInertiaAssembly> {
+pub fn fixed_inertia(d: &ElementData) -> Option<FixedInertiaAssembly> {
     if d.space.local() != 4 {
         return None;
     }
@@ -1176,10 +1171,10 @@ multiversioned! {
     fn assemble_inertia / assemble_inertia_avx2 => assemble_inertia_body
     [const NI: usize, const NM: usize, const NG: usize, const NS: usize, const NL: usize, const NF: usize, const NB: usize, K: FixedInertia<NI, NM, NG, NS>]
     [NI, NM, NG, NS, NL, NF, NB, K]
-    (d: &Discretization, qd: &[f64], qv: &[f64], qa: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, co: InertiaCoeffs) -> Result<()>
+    (d: &ElementData, qd: &[f64], qv: &[f64], qa: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, co: InertiaCoeffs) -> Result<()>
 }
 
-/// The inertia loop's body: the generic one of [`Discretization::assemble_inertia`] with
+/// The inertia loop's body: the generic one of `Discretization::assemble_inertia` with
 /// fixed sizes and the tabulated basis.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -1194,7 +1189,7 @@ fn assemble_inertia_body<
     K: FixedInertia<NI, NM, NG, NS>,
     M: Mac,
 >(
-    d: &Discretization,
+    d: &ElementData,
     qd: &[f64],
     qv: &[f64],
     qa: &[f64],

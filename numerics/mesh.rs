@@ -15,7 +15,7 @@ impl Mesh {
     /// `elements` equal elements on `[0, length]`.
     ///
     /// ```
-    /// let m = enbeam::mesh::Mesh::uniform(2.0, 4).unwrap();
+    /// let m = enbeam_numerics::mesh::Mesh::uniform(2.0, 4).unwrap();
     /// assert_eq!(m.nodes, vec![0.0, 0.5, 1.0, 1.5, 2.0]);
     /// ```
     pub fn uniform(length: f64, elements: usize) -> Result<Mesh> {

@@ -1,7 +1,7 @@
 //! The library's error type.
 
 /// Everything that can go wrong before or while solving (non-convergence is not an error:
-/// it is reported in the [`crate::Solution`] with the last converged state).
+/// it is reported in `enbeam`'s `Solution` with the last converged state).
 #[derive(Debug, thiserror::Error)]
 pub enum Error {
     /// A scene file or problem definition is invalid; the message names the key.
@@ -41,6 +41,6 @@ pub enum Error {
 pub type Result<T> = std::result::Result<T, Error>;
 
 /// Builds an [`Error::Invalid`].
-pub(crate) fn invalid(msg: impl Into<String>) -> Error {
+pub fn invalid(msg: impl Into<String>) -> Error {
     Error::Invalid(msg.into())
 }

@@ -82,7 +82,7 @@
 //! above the measured growth of the equilibrated tangents of stable states (1.0 to 3.5 for
 //! 1 to 1000 elements, 3D and planar, three kinds of supports, see
 //! `tests/it/block_tridiagonal.rs`) and still far below what Newton's method needs of a step. On
-//! a breakdown the caller ([`crate::assembly::SparseSystem`]) factorises the same matrix with
+//! a breakdown the caller (`SparseSystem` of crate `enbeam`) factorises the same matrix with
 //! the banded LU with partial pivoting (today's path, same answer); the storage then holds a
 //! partial factorisation and must be loaded again (all of it, fixed dofs included).
 //!

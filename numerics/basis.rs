@@ -10,7 +10,7 @@ use crate::mesh::Mesh;
 /// Gauss-Legendre points and weights on `[-1, 1]` with `n` points (exact for degree `2n - 1`).
 ///
 /// ```
-/// let (x, w) = enbeam::basis::gauss_legendre(3);
+/// let (x, w) = enbeam_numerics::basis::gauss_legendre(3);
 /// let integral: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(4)).sum();
 /// assert!((integral - 0.4).abs() < 1e-14);
 /// ```
