@@ -1,5 +1,5 @@
 //! Assembly time per quadrature point against the kernel call itself, same run: the
-//! specialised element loop (`runtime/element_loop.rs`) and the generic one
+//! specialised element loop (`numerics/element_loop.rs`) and the generic one
 //! (`assembly::force_generic_loop`), residual + tangent and residual only, for every static
 //! variant on a uniform Hermite mesh (4 Gauss points an element).
 //!

@@ -75,6 +75,7 @@ pub enum BasisKind {
 
 impl BasisKind {
     /// Polynomial degree of the basis.
+    #[inline]
     pub fn degree(&self) -> usize {
         match self {
             BasisKind::Hermite => 3,
@@ -161,6 +162,7 @@ pub struct LocalBasis {
 
 impl LocalBasis {
     /// Derivative of order `k` (0, 1 or 2).
+    #[inline]
     pub fn d(&self, k: usize) -> &[f64] {
         match k {
             0 => &self.d0,
@@ -197,16 +199,19 @@ impl Space {
     }
 
     /// Number of scalar basis functions.
+    #[inline]
     pub fn n_basis(&self) -> usize {
         self.n_basis
     }
 
     /// Number of elements.
+    #[inline]
     pub fn n_elements(&self) -> usize {
         self.nodes.len() - 1
     }
 
     /// Number of basis functions touching one element.
+    #[inline]
     pub fn local(&self) -> usize {
         match self.kind {
             BasisKind::Hermite => 4,
@@ -215,6 +220,7 @@ impl Space {
     }
 
     /// First basis index of element `e`.
+    #[inline]
     pub fn first(&self, e: usize) -> usize {
         match self.kind {
             BasisKind::Hermite => 2 * e,
@@ -270,6 +276,7 @@ impl Space {
     }
 
     /// Element containing `s` (clamped to the mesh).
+    #[inline]
     pub fn element_of(&self, s: f64) -> usize {
         let ne = self.n_elements();
         match self
@@ -282,6 +289,7 @@ impl Space {
     }
 
     /// Local basis (values and physical derivatives) at `s` inside element `e`.
+    #[inline]
     pub fn eval(&self, e: usize, s: f64, out: &mut LocalBasis) {
         let nl = self.local();
         for v in [&mut out.d0, &mut out.d1, &mut out.d2] {
@@ -300,6 +308,7 @@ impl Space {
     /// Like [`Space::eval`] at the point `a + x h` of element `e = [a, a + h]`, `x` in [0, 1]
     /// given directly: the Hermite functions are evaluated at `x` itself (no round trip
     /// `(s - a) / h`, which costs `eps a / h` of `x`), B-splines at `s = a + x h`.
+    #[inline]
     pub fn eval_reference(&self, e: usize, x: f64, out: &mut LocalBasis) {
         let (a, b) = (self.nodes[e], self.nodes[e + 1]);
         match self.kind {
@@ -315,6 +324,7 @@ impl Space {
     }
 
     /// Cox-de Boor values and derivatives (Piegl-Tiller A2.3) of the `p + 1` B-splines of element `e`.
+    #[inline]
     fn bspline_ders(&self, e: usize, s: f64, out: &mut LocalBasis) {
         let p = self.kind.degree();
         let t = &self.knots;
@@ -386,6 +396,7 @@ impl Space {
 
 /// The Hermite cubics of an element of length `h` at the reference coordinate `x` in [0, 1]:
 /// values, first and second physical derivatives (`out`'s rows already hold 4 entries).
+#[inline]
 fn hermite(h: f64, x: f64, out: &mut LocalBasis) {
     let (x2, x3) = (x * x, x * x * x);
     out.d0.copy_from_slice(&[

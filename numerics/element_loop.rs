@@ -119,7 +119,7 @@ fn close(a: &[f64], b: &[f64], nl: usize, tol: f64) -> bool {
 
 /// A kernel variant's point functions at fixed sizes: `NJ` jets, `NT` tangent non-zeros.
 pub trait FixedKernel<const NJ: usize, const NT: usize> {
-    /// `(field, derivative order)` of each jet (the calling convention of `runtime/kernel.rs`).
+    /// `(field, derivative order)` of each jet (the calling convention of `numerics/kernel.rs`).
     const JETS: [(usize, usize); NJ];
     /// The tangent's structural non-zeros `(j, k)`.
     const PATTERN: [(u8, u8); NT];
@@ -723,7 +723,7 @@ fn scatter_columns<M: Mac>(d: &ElementData, fr0: usize, kb: &[f64; 256], vals: &
 /// A dynamic variant's inertia function at fixed sizes: `NI` inertia jets and the mass,
 /// gyroscopic and inertia-stiffness patterns' `NM`, `NG`, `NS` non-zeros.
 pub trait FixedInertia<const NI: usize, const NM: usize, const NG: usize, const NS: usize> {
-    /// `(field, derivative order)` of each inertia jet (`runtime/kernel.rs`).
+    /// `(field, derivative order)` of each inertia jet (`numerics/kernel.rs`).
     const IJETS: [(usize, usize); NI];
     /// `dF_j / d qa_k` non-zeros.
     const MASS: [(u8, u8); NM];

@@ -1,6 +1,6 @@
 """Shared pieces of the full-solve peers (jax_fe.py, casadi_fe.py, work_precision.py). Not in CI.
 
-The discretisation is enbeam's (runtime/basis.rs, runtime/assembly.rs): Hermite cubics, one
+The discretisation is enbeam's (numerics/basis.rs, runtime/assembly.rs): Hermite cubics, one
 value and one slope per field and node, fields (u, v, w, gamma) in 3D or (u, v) in the plane,
 ``quadrature`` Gauss-Legendre points per element (4 by default), uniform mesh.
 

@@ -42,7 +42,7 @@ pub const THEORIES: [Theory; 5] = [
 /// Every field set, in canonical order.
 pub const FIELDS: [Fields; 2] = [Fields::Spatial, Fields::Planar];
 
-/// Stress jets of a field set, in kernel order (see `runtime/kernel.rs`).
+/// Stress jets of a field set, in kernel order (see `numerics/kernel.rs`).
 pub fn stress_jets(f: Fields) -> &'static [&'static str] {
     match f {
         Fields::Spatial => &["u1", "u2", "v1", "v2", "w1", "w2", "g0", "g1"],
@@ -50,7 +50,7 @@ pub fn stress_jets(f: Fields) -> &'static [&'static str] {
     }
 }
 
-/// Inertia jets of a field set, in kernel order (see `runtime/kernel.rs`).
+/// Inertia jets of a field set, in kernel order (see `numerics/kernel.rs`).
 pub fn inertia_jets(f: Fields) -> &'static [&'static str] {
     match f {
         Fields::Spatial => &["u", "v", "w", "u1", "v1", "w1", "g0"],

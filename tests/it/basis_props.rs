@@ -1,4 +1,4 @@
-//! Properties of the finite-element bases (`runtime/basis.rs`) checked at many points:
+//! Properties of the finite-element bases (`numerics/basis.rs`) checked at many points:
 //! reproduction of constants and linears (partition of unity), continuity across knots and
 //! at the ends, and derivatives against central finite differences.
 // Index loops over matrix rows and columns read like the formulas they implement.

@@ -1,4 +1,4 @@
-//! The specialised element loop (runtime/element_loop.rs) against the generic loop of
+//! The specialised element loop (numerics/element_loop.rs) against the generic loop of
 //! `Discretization::assemble` (`force_generic_loop`): residual and tangent of every emitted
 //! variant, Hermite and cubic B-splines, uniform and graded meshes, at a state that excites
 //! every jet; the tabulated basis; the error paths.
@@ -284,7 +284,7 @@ fn specialised_inertia_loop_equals_the_generic_loop() {
 }
 
 /// The AVX2 copy of the element loops (used when the CPU has AVX2) and the baseline copy give
-/// the same bits: no FMA is enabled and no sum is reassociated (runtime/element_loop.rs,
+/// the same bits: no FMA is enabled and no sum is reassociated (numerics/element_loop.rs,
 /// `assemble_avx2`). On a CPU without AVX2 both runs take the baseline copy and the test
 /// holds trivially.
 #[test]

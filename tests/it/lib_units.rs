@@ -9,7 +9,7 @@ use enbeam::mesh::Mesh;
 use enbeam::solve::stability::is_real;
 use enbeam::validity::rotation_angle;
 
-// runtime/basis.rs
+// numerics/basis.rs
 
 #[test]
 fn end_fix_imposes_value_and_slope() {
