@@ -1665,48 +1665,22 @@ impl SparseSystem {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The AVX transposition of the loader gives the scalar loop's bits (same products in
-    /// the same order), for both block sizes and every block of a regular block column.
-    #[test]
-    #[cfg(target_arch = "x86_64")]
-    fn avx_transpose_matches_the_scalar_loop_bit_for_bit() {
-        fn check<const B: usize>() {
-            let len = 3 * B;
-            let mut x = 0.377f64;
-            let mut next = || {
-                x = (x * 3.7 + 0.1).fract();
-                x - 0.5
-            };
-            let col: Vec<f64> = (0..len * B).map(|_| next()).collect();
-            let dr: [f64; B] = std::array::from_fn(|_| next() + 1.0);
-            let dc: [f64; B] = std::array::from_fn(|_| next() + 1.0);
-            for off in [0, B, 2 * B] {
-                let mut a = [[f64::NAN; B]; B];
-                let mut b = [[f64::NAN; B]; B];
-                let seg = Segments {
-                    col: &col,
-                    len,
-                    off,
-                };
-                transpose_scaled(seg, &dr, &dc, &mut a);
-                if !transpose_scaled_avx(seg, &dr, &dc, &mut b) {
-                    // No AVX2 on this CPU: the loader takes the scalar loop alone.
-                    assert!(!std::arch::is_x86_feature_detected!("avx2"));
-                    return;
-                }
-                for r in 0..B {
-                    for c in 0..B {
-                        assert_eq!(a[r][c].to_bits(), b[r][c].to_bits(), "B {B}, ({r}, {c})");
-                        assert_eq!(a[r][c], dr[r] * col[c * len + off + r] * dc[c]);
-                    }
-                }
-            }
-        }
-        check::<4>();
-        check::<8>();
-    }
+/// Both copies of the block loader's transposition of one block, for
+/// tests/it/lib_units.rs (the library has no unit-test build, `[lib] test = false`): block
+/// `off / B` of a regular block column whose CSC segments are `len` values a column, scaled
+/// by `dr` and `dc`; the AVX copy's result is `None` on a CPU without AVX2.
+#[doc(hidden)]
+pub fn transpose_copies<const B: usize>(
+    col: &[f64],
+    len: usize,
+    off: usize,
+    dr: &[f64; B],
+    dc: &[f64; B],
+) -> (Block<B>, Option<Block<B>>) {
+    let seg = Segments { col, len, off };
+    let mut scalar = [[f64::NAN; B]; B];
+    let mut avx = [[f64::NAN; B]; B];
+    transpose_scaled(seg, dr, dc, &mut scalar);
+    let avx = transpose_scaled_avx(seg, dr, dc, &mut avx).then_some(avx);
+    (scalar, avx)
 }

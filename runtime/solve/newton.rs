@@ -1334,58 +1334,21 @@ pub(crate) fn static_state(
     Ok((q, reps))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The AVX2 + FMA copy of the double-double residual gives the portable copy's bits (the
-    /// error-free transformations are exact either way, the additions in the same order),
-    /// on a banded pattern with contiguous columns and one with a gap in a column.
-    #[test]
-    fn residual_dd_copies_agree_bit_for_bit() {
-        let n: usize = 40;
-        let mut x = 0.3141f64;
-        let mut next = || {
-            x = (x * 7.3 + 0.17).fract();
-            x - 0.5
-        };
-        for gap in [false, true] {
-            let (mut col_ptr, mut row_idx, mut vals) = (vec![0], vec![], vec![]);
-            for c in 0..n {
-                for r in c.saturating_sub(3)..(c + 4).min(n) {
-                    if gap && c % 5 == 0 && r == c + 1 {
-                        continue;
-                    }
-                    row_idx.push(r);
-                    vals.push(next() * 1e3);
-                }
-                col_ptr.push(row_idx.len());
-            }
-            let b: Vec<f64> = (0..n).map(|_| next()).collect();
-            let xs: Vec<f64> = (0..n).map(|_| next()).collect();
-            let a = Csc {
-                col_ptr: &col_ptr,
-                row_idx: &row_idx,
-                vals: &vals,
-            };
-            let fast = residual_dd(a, &b, &xs);
-            let plain = residual_dd_body(a, &b, &xs);
-            for (i, (a, p)) in fast.iter().zip(&plain).enumerate() {
-                assert_eq!(a.to_bits(), p.to_bits(), "gap {gap}, row {i}");
-            }
-            // And against a direct f64 evaluation, whose own error is at most 7 terms of
-            // ~5e2 times eps, ~1e-12: 1e-9 leaves a wide margin.
-            for (i, a) in fast.iter().enumerate() {
-                let mut r = b[i];
-                for c in 0..n {
-                    for p in col_ptr[c]..col_ptr[c + 1] {
-                        if row_idx[p] == i {
-                            r -= vals[p] * xs[c];
-                        }
-                    }
-                }
-                assert!((a - r).abs() <= 1e-9, "gap {gap}, row {i}: {a} vs {r}");
-            }
-        }
-    }
+/// Both copies of the double-double residual `b - A x` (the dispatching one, AVX2 + FMA
+/// where the CPU has them, and the portable body), for tests/it/lib_units.rs (the library
+/// has no unit-test build, `[lib] test = false`). `A` is CSC: `col_ptr`, `row_idx`, `vals`.
+#[doc(hidden)]
+pub fn residual_dd_copies(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    vals: &[f64],
+    b: &[f64],
+    x: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let a = Csc {
+        col_ptr,
+        row_idx,
+        vals,
+    };
+    (residual_dd(a, b, x), residual_dd_body(a, b, x))
 }

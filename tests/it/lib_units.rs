@@ -105,3 +105,88 @@ fn real_tolerance_covers_a_perturbed_double_root() {
     // Near zero the linear term keeps a tiny double root real.
     assert!(is_real((0.0, 5.0 * delta), delta));
 }
+
+// runtime/assembly.rs
+
+/// The AVX transposition of the block loader gives the scalar loop's bits (same products in
+/// the same order), for both block sizes and every block of a regular block column.
+#[test]
+fn loader_avx_transpose_matches_the_scalar_loop_bit_for_bit() {
+    fn check<const B: usize>() {
+        let len = 3 * B;
+        let mut x = 0.377f64;
+        let mut next = || {
+            x = (x * 3.7 + 0.1).fract();
+            x - 0.5
+        };
+        let col: Vec<f64> = (0..len * B).map(|_| next()).collect();
+        let dr: [f64; B] = std::array::from_fn(|_| next() + 1.0);
+        let dc: [f64; B] = std::array::from_fn(|_| next() + 1.0);
+        for off in [0, B, 2 * B] {
+            let (a, b) = enbeam::assembly::transpose_copies::<B>(&col, len, off, &dr, &dc);
+            let Some(b) = b else {
+                // No AVX2 on this CPU: the loader takes the scalar loop alone.
+                #[cfg(target_arch = "x86_64")]
+                assert!(!std::arch::is_x86_feature_detected!("avx2"));
+                return;
+            };
+            for r in 0..B {
+                for c in 0..B {
+                    assert_eq!(a[r][c].to_bits(), b[r][c].to_bits(), "B {B}, ({r}, {c})");
+                    // The definition, evaluated in the same order: exact equality.
+                    assert_eq!(a[r][c], dr[r] * col[c * len + off + r] * dc[c]);
+                }
+            }
+        }
+    }
+    check::<4>();
+    check::<8>();
+}
+
+// runtime/solve/newton.rs
+
+/// The AVX2 + FMA copy of the double-double residual gives the portable copy's bits (the
+/// error-free transformations are exact either way, the additions in the same order), on a
+/// banded pattern with contiguous columns and one with a gap in a column.
+#[test]
+fn residual_dd_copies_agree_bit_for_bit() {
+    let n: usize = 40;
+    let mut x = 0.3141f64;
+    let mut next = || {
+        x = (x * 7.3 + 0.17).fract();
+        x - 0.5
+    };
+    for gap in [false, true] {
+        let (mut col_ptr, mut row_idx, mut vals) = (vec![0], vec![], vec![]);
+        for c in 0..n {
+            for r in c.saturating_sub(3)..(c + 4).min(n) {
+                if gap && c % 5 == 0 && r == c + 1 {
+                    continue;
+                }
+                row_idx.push(r);
+                vals.push(next() * 1e3);
+            }
+            col_ptr.push(row_idx.len());
+        }
+        let b: Vec<f64> = (0..n).map(|_| next()).collect();
+        let xs: Vec<f64> = (0..n).map(|_| next()).collect();
+        let (fast, plain) =
+            enbeam::solve::newton::residual_dd_copies(&col_ptr, &row_idx, &vals, &b, &xs);
+        for (i, (a, p)) in fast.iter().zip(&plain).enumerate() {
+            assert_eq!(a.to_bits(), p.to_bits(), "gap {gap}, row {i}");
+        }
+        // And against a direct f64 evaluation, whose own error is at most 7 terms of ~5e2
+        // times eps, ~1e-12: 1e-9 leaves a wide margin.
+        for (i, a) in fast.iter().enumerate() {
+            let mut r = b[i];
+            for c in 0..n {
+                for p in col_ptr[c]..col_ptr[c + 1] {
+                    if row_idx[p] == i {
+                        r -= vals[p] * xs[c];
+                    }
+                }
+            }
+            assert!((a - r).abs() <= 1e-9, "gap {gap}, row {i}: {a} vs {r}");
+        }
+    }
+}
