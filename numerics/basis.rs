@@ -99,7 +99,7 @@ impl BasisKind {
     /// point fewer is singular, by the rank of the assembled tangent and mass.
     ///
     /// ```
-    /// use enbeam::basis::BasisKind;
+    /// use enbeam_numerics::basis::BasisKind;
     /// assert_eq!(BasisKind::Hermite.min_quadrature(10), 3);
     /// assert_eq!(BasisKind::BSpline { degree: 3 }.min_quadrature(10), 2);
     /// assert_eq!(BasisKind::BSpline { degree: 8 }.min_quadrature(2), 5);
@@ -122,7 +122,7 @@ impl BasisKind {
     /// of degree `p`, `n >= 1 + ceil(p / N)`; never below [`BasisKind::min_quadrature`].
     ///
     /// ```
-    /// use enbeam::basis::BasisKind;
+    /// use enbeam_numerics::basis::BasisKind;
     /// assert_eq!(BasisKind::Hermite.min_quadrature_mass(1), 4);
     /// assert_eq!(BasisKind::Hermite.min_quadrature_mass(2), 3);
     /// assert_eq!(BasisKind::BSpline { degree: 8 }.min_quadrature_mass(7), 3);
