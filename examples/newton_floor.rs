@@ -130,17 +130,19 @@ fn main() -> enbeam::Result<()> {
                 false,
             ),
             v(
-                "new, start at the first floor iterate",
+                "new, start at the first floor iterate (refine 2)",
                 FloorAcceleration {
                     start_increment: f64::INFINITY,
+                    refine: 2,
                     ..d
                 },
                 false,
             ),
             v(
-                "new, start at inc <= 0.5",
+                "session 5: start at inc <= 0.5, refine 2",
                 FloorAcceleration {
                     start_increment: 0.5,
+                    refine: 2,
                     ..d
                 },
                 false,
@@ -162,6 +164,29 @@ fn main() -> enbeam::Result<()> {
             v(
                 "dd refinement x4",
                 FloorAcceleration { refine: 4, ..d },
+                false,
+            ),
+            v(
+                "dd refinement x3",
+                FloorAcceleration { refine: 3, ..d },
+                false,
+            ),
+            v(
+                "dd refinement x3, start at the first floor iterate",
+                FloorAcceleration {
+                    refine: 3,
+                    start_increment: f64::INFINITY,
+                    ..d
+                },
+                false,
+            ),
+            v(
+                "dd refinement x4, start at the first floor iterate",
+                FloorAcceleration {
+                    refine: 4,
+                    start_increment: f64::INFINITY,
+                    ..d
+                },
                 false,
             ),
             v(

@@ -122,12 +122,20 @@ pub struct FloorAcceleration {
     /// The relative increment `|dq|/|q|` that ends a step at the floor (1e-8; smaller for
     /// reference solutions).
     pub increment_tol: f64,
-    /// The phase starts at the floor once a Newton increment is at most this (the chord's
-    /// tangent is then close enough to the solution's; 0.5, measured against 0.1, 1e-2 and
-    /// the first iterate at the floor), or where plain Newton would stop for stagnation.
+    /// The phase starts at the floor once a Newton increment is at most this, or where plain
+    /// Newton would stop for stagnation. Infinite (the default): at the first iterate at the
+    /// floor. Measured (session 6, `examples/newton_floor.rs --sweep`, with `refine` 4)
+    /// against 0.5, the earlier default: iterations after the floor 3D 7000 elements 4 -> 2,
+    /// 10^4 5 -> 2, 2 10^4 103 -> 6, planar 5000 2 -> 1, 2 10^4 7 -> 5, the rest equal; the
+    /// tips as close to the reference or closer (3D 10^4: 5.6e-10 -> 2.4e-11). An earlier
+    /// session had measured 0.5 best, before the refinement of every Newton solve on fine
+    /// meshes (`refine_all`) made the first floor iterate's chord tangent accurate enough.
     pub start_increment: f64,
     /// Refinements of each linear solve with the residual `b - K~ dx` of the linear system
-    /// in double-double ([`refine_dd`]; 2, measured against 1, 3 and 4), in the floor phase.
+    /// in double-double ([`refine_dd`]), in the floor phase; each stops early once a
+    /// refinement no longer halves the correction. 4 (session 6, with `start_increment`
+    /// infinite) against 2, the earlier default, and 3: 3D 7000 and 10^4 elements 3 -> 2
+    /// iterations after the floor, tips within 2.4e-11 of the reference.
     pub refine: usize,
     /// Also refine the Newton solves before the floor phase, from the first iteration, on
     /// meshes whose floor exceeds the tolerance (the first step's LU error of 1e-2 at 10^4
@@ -151,14 +159,21 @@ pub struct FloorAcceleration {
 /// solve, with the same iterations and tips.
 pub const REFINE_ALL_FLOOR: f64 = 1e-3;
 
+/// At most this many refinements of each Newton solve before the floor phase (`refine_all`;
+/// the floor phase runs `refine`). Measured (session 6, `examples/newton_floor.rs` and
+/// `benches/before_after.py --only 10000`): the same iterations and tips with 2 as with 4;
+/// in time, planar 10^4 elements took 0.87x of the session start's speed with 4 and 0.99x
+/// with 2 (same-run ratios), 3D 10^4 1.03x and 1.13x.
+pub const REFINE_BEFORE_FLOOR: usize = 2;
+
 impl Default for FloorAcceleration {
     fn default() -> Self {
         FloorAcceleration {
             window: 3,
             chord: true,
             increment_tol: 1e-8,
-            start_increment: 0.5,
-            refine: 2,
+            start_increment: f64::INFINITY,
+            refine: 4,
             refine_all: true,
             estimate_floor: 1e-2,
         }
@@ -359,6 +374,7 @@ fn refine_dd(
     b: &[f64],
     dx: &mut [f64],
     steps: usize,
+    negligible: f64,
     t: &mut (f64, f64),
 ) {
     let tl = Instant::now();
@@ -379,9 +395,20 @@ fn refine_dd(
         }
         last = cn;
         dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
+        if cn <= negligible {
+            break;
+        }
     }
     t.1 += tl.elapsed().as_secs_f64();
 }
+
+/// A refinement `c` of a correction with `|c| <= REFINE_NEGLIGIBLE |x|` is the last one
+/// ([`refine_dd`]): the next would change the state by about `|c|` times the LU's forward
+/// error (<= 1e-2 up to 10^4 elements), far below the tip's precision at the floor (1e-11
+/// relative, measured) and the increment tolerance (1e-8). It saves the refinements of the
+/// small corrections late in a step, which `refine` (sized for the first corrections at the
+/// floor, ~1e-2 |x|) would otherwise all run.
+const REFINE_NEGLIGIBLE: f64 = 1e-13;
 
 /// The correction `-K^-1 r` of the floor phase: a new factorisation (`solve`) or the last
 /// factors (`solve_again`, the chord map), timed into `t.1`, then refined with the
@@ -392,6 +419,7 @@ fn floor_correction(
     r: &[f64],
     again: bool,
     refine: usize,
+    negligible: f64,
     t: &mut (f64, f64),
 ) -> std::result::Result<Vec<f64>, String> {
     let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
@@ -405,7 +433,7 @@ fn floor_correction(
     solved.map_err(|e| e.to_string())?;
     if let Some(pat) = prob.pattern() {
         let b: Vec<f64> = r.iter().map(|v| -v).collect();
-        refine_dd(sys, pat, &b, &mut d, refine, t);
+        refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
     }
     Ok(d)
 }
@@ -452,15 +480,16 @@ fn floor_phase(
     rep: &mut StepReport,
 ) -> FloorEnd {
     let n = x.len();
+    let negligible = REFINE_NEGLIGIBLE * norm(x);
     let mut f = match first {
         Some(mut d) => {
             if let Some(pat) = prob.pattern() {
                 let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                refine_dd(sys, pat, &b, &mut d, acc.refine, t);
+                refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
             }
             d
         }
-        None => match floor_correction(sys, prob, r, false, acc.refine, t) {
+        None => match floor_correction(sys, prob, r, false, acc.refine, negligible, t) {
             Ok(d) => d,
             Err(e) => {
                 rep.failure = Some(e);
@@ -540,7 +569,8 @@ fn floor_phase(
         if rel > 10.0 * bound {
             break;
         }
-        let fnew = match floor_correction(sys, prob, r, acc.chord, acc.refine, t) {
+        let negligible = REFINE_NEGLIGIBLE * norm(x);
+        let fnew = match floor_correction(sys, prob, r, acc.chord, acc.refine, negligible, t) {
             Ok(d) => d,
             Err(e) => {
                 rep.failure = Some(e);
@@ -795,7 +825,16 @@ pub fn newton(
             if accel.refine_all && set.floor > set.tol.max(REFINE_ALL_FLOOR) && accel.refine > 0 {
                 if let Some(pat) = prob.pattern() {
                     let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                    refine_dd(sys, pat, &b, &mut dx, accel.refine, t);
+                    let negligible = REFINE_NEGLIGIBLE * norm(x);
+                    refine_dd(
+                        sys,
+                        pat,
+                        &b,
+                        &mut dx,
+                        accel.refine.min(REFINE_BEFORE_FLOOR),
+                        negligible,
+                        t,
+                    );
                 }
             }
         }

@@ -72,19 +72,19 @@ fn after_floor(sol: &Solution, tol: f64) -> usize {
         .sum()
 }
 
-/// 10^4 Hermite elements (floor 4.4e-2): measured (examples/newton_floor.rs) 3D 6
-/// iterations (5 after the floor) against 12 (11) before, planar 4 (3) against 9 (8); the
-/// bounds leave one iteration of margin. The tips: the plain iteration's and the new one's
-/// differ from the reference (the new iteration to |dq|/|q| <= 1e-11) by 2e-9 / 6e-11 in
-/// 3D and 4e-10 / 3e-11 planar, at the floor's precision (the plain iteration's tip with the
-/// banded against faer's sparse LU: 2e-9 in 3D); the bound 1e-8 is a few times that. The
-/// plain iteration runs with the banded LU: with the block-tridiagonal LU (factorised from
-/// both ends) it stagnates at 10^4 3D elements and cuts its load step until it gives up, where
-/// the accelerated one converges in 6 iterations (the plain iteration at the floor depends on
-/// the LU's round-off, see `examples/newton_floor.rs`).
+/// 10^4 Hermite elements (floor 4.4e-2): measured (examples/newton_floor.rs, session 6
+/// defaults) 3D 3 iterations (2 after the floor) against 12 (11) before the floor phase
+/// existed and 6 (5) in session 5, planar 3 (2) against 9 (8); the bounds leave one
+/// iteration of margin. The tips: the plain iteration's and the new one's differ from the
+/// reference (the new iteration to |dq|/|q| <= 1e-11) by ~2e-9 / 2.4e-11 in 3D and ~4e-10 /
+/// 5e-12 planar, at the floor's precision (the plain iteration's tip with the banded against
+/// faer's sparse LU: 2e-9 in 3D); the bound 1e-8 is a few times that. The plain iteration
+/// runs with the banded LU: with the block-tridiagonal LU (factorised from both ends) it
+/// stagnates at 10^4 3D elements and cuts its load step until it gives up (the plain
+/// iteration at the floor depends on the LU's round-off, see `examples/newton_floor.rs`).
 #[test]
 fn fine_meshes_converge_in_few_iterations_at_the_floor() {
-    for (three_d, max_total, max_after) in [(true, 7, 6), (false, 5, 4)] {
+    for (three_d, max_total, max_after) in [(true, 4, 3), (false, 4, 3)] {
         let p = cantilever(10_000, three_d);
         let new = solve_with(&p, FloorAcceleration::default());
         let old = solve_banded_with(&p, plain());
@@ -117,18 +117,26 @@ fn fine_meshes_converge_in_few_iterations_at_the_floor() {
 /// Below the floor (20 elements, tolerance 1e-8 above the floor 3.5e-10) nothing changes:
 /// the same iterations and the same tip bit for bit.
 /// The contraction estimate (`FloorAcceleration::estimate_floor`) at 5000 3D elements
-/// (floor 5.6e-3): measured 2 iterations after the floor (increments 1.4e-2, 2.7e-8: a
-/// contraction of 2e-6 estimates the error left at 5e-14) against 3 without it, the tip 1e-11
-/// from the reference iterated to |dq|/|q| <= 1e-11 on the increments alone; the bound 1e-9
-/// is the floor's precision at this mesh (the tips of two LUs differ by 1.4e-10, measured).
+/// (floor 5.6e-3), with the floor phase of session 5 (`start_increment` 0.5, `refine` 2,
+/// where the estimate acts; with the defaults of session 6 the step already ends on its
+/// increment 6.5e-9 after 2 iterations at the floor, with or without it): measured 2
+/// iterations after the floor (increments 1.4e-2, 2.7e-8: a contraction of 2e-6 estimates the
+/// error left at 5e-14) against 3 without it, the tip 1e-11 from the reference iterated to
+/// |dq|/|q| <= 1e-11 on the increments alone; the bound 1e-9 is the floor's precision at this
+/// mesh (the tips of two LUs differ by 1.4e-10, measured).
 #[test]
 fn the_contraction_estimate_ends_quadratic_steps_at_the_floor() {
     let p = cantilever(5000, true);
-    let off = FloorAcceleration {
-        estimate_floor: 0.0,
+    let session5 = FloorAcceleration {
+        start_increment: 0.5,
+        refine: 2,
         ..FloorAcceleration::default()
     };
-    let new = solve_with(&p, FloorAcceleration::default());
+    let off = FloorAcceleration {
+        estimate_floor: 0.0,
+        ..session5
+    };
+    let new = solve_with(&p, session5);
     let without = solve_with(&p, off);
     let reference = solve_with(
         &p,
@@ -142,6 +150,34 @@ fn the_contraction_estimate_ends_quadratic_steps_at_the_floor() {
     assert!(
         after <= 2 && after < after_without,
         "{after} iterations after the floor with the estimate, {after_without} without: {:?}",
+        new.steps[0].increments
+    );
+    let d = tip_diff(&new, &reference);
+    assert!(d <= 1e-9, "tip {d:e} from the reference");
+}
+
+/// The defaults (session 6: the floor phase from the first iterate at the floor, 4
+/// double-double refinements a solve) at 7000 3D elements (floor 1.5e-2), where session 5's
+/// took 4 iterations after the floor: measured 2 (increments 1.4e-2, then below 1e-8), the
+/// tip 3.5e-12 from the reference; the bounds leave one iteration of margin, and 1e-9 is the
+/// floor's precision here (the tips of the block and faer's sparse LU differ by ~1e-10).
+#[test]
+fn the_floor_phase_from_the_first_floor_iterate_takes_two_iterations() {
+    let p = cantilever(7000, true);
+    let new = solve_with(&p, FloorAcceleration::default());
+    let reference = solve_with(
+        &p,
+        FloorAcceleration {
+            increment_tol: 1e-11,
+            estimate_floor: 0.0,
+            ..FloorAcceleration::default()
+        },
+    );
+    assert!(new.converged && reference.converged);
+    let after = after_floor(&new, 1e-8);
+    assert!(
+        after <= 3,
+        "{after} iterations after the floor: {:?}",
         new.steps[0].increments
     );
     let d = tip_diff(&new, &reference);
