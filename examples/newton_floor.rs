@@ -148,6 +148,20 @@ fn main() -> enbeam::Result<()> {
                 false,
             ),
             v(
+                "session 5: start at inc <= 0.5, refine 2, sparse LU",
+                FloorAcceleration {
+                    start_increment: 0.5,
+                    refine: 2,
+                    ..d
+                },
+                true,
+            ),
+            v(
+                "new, refine 8, sparse LU",
+                FloorAcceleration { refine: 8, ..d },
+                true,
+            ),
+            v(
                 "new, window 5, start at the first floor iterate",
                 FloorAcceleration {
                     start_increment: f64::INFINITY,

@@ -137,6 +137,16 @@ pub struct FloorAcceleration {
     /// infinite) against 2, the earlier default, and 3: 3D 7000 and 10^4 elements 3 -> 2
     /// iterations after the floor, tips within 2.4e-11 of the reference.
     pub refine: usize,
+    /// `start_increment` where the tangent is factorised by the banded LU or faer's sparse
+    /// LU instead of the block-tridiagonal one (0.5, session 5's default). Their forward
+    /// error at the floor is larger (measured, session 6, 10^4 3D elements: with the first
+    /// floor iterate and 4 refinements 6 iterations after the floor, tips 1.6e-8 (banded)
+    /// and 2.0e-8 (sparse) from the reference; with 0.5 and 2 refinements 5, tips 2.3e-10 and
+    /// 6.0e-11; 7000 3D: 5 against 4).
+    pub other_lu_start_increment: f64,
+    /// `refine` with the banded or sparse LU (2, session 5's default; see
+    /// `other_lu_start_increment`).
+    pub other_lu_refine: usize,
     /// Also refine the Newton solves before the floor phase, from the first iteration, on
     /// meshes whose floor exceeds the tolerance (the first step's LU error of 1e-2 at 10^4
     /// elements otherwise costs 2-3 extra iterations).
@@ -166,6 +176,23 @@ pub const REFINE_ALL_FLOOR: f64 = 1e-3;
 /// with 2 (same-run ratios), 3D 10^4 1.03x and 1.13x.
 pub const REFINE_BEFORE_FLOOR: usize = 2;
 
+impl FloorAcceleration {
+    /// The settings for a tangent factorised by the block-tridiagonal LU (`block`: as they
+    /// are) or by the banded or sparse LU (`other_lu_start_increment` and `other_lu_refine`
+    /// in place of `start_increment` and `refine`).
+    pub fn for_lu(self, block: bool) -> FloorAcceleration {
+        if block {
+            self
+        } else {
+            FloorAcceleration {
+                start_increment: self.other_lu_start_increment,
+                refine: self.other_lu_refine,
+                ..self
+            }
+        }
+    }
+}
+
 impl Default for FloorAcceleration {
     fn default() -> Self {
         FloorAcceleration {
@@ -174,6 +201,8 @@ impl Default for FloorAcceleration {
             increment_tol: 1e-8,
             start_increment: f64::INFINITY,
             refine: 4,
+            other_lu_start_increment: 0.5,
+            other_lu_refine: 2,
             refine_all: true,
             estimate_floor: 1e-2,
         }
@@ -797,7 +826,8 @@ pub fn newton(
     let mut dx = vec![0.0; n];
     let mut full_steps = 0usize;
     let mut next_dx: Option<Vec<f64>> = None;
-    let accel = floor_acceleration();
+    // The system's LU is chosen at construction (`SparseSystem::new`) and kept.
+    let accel = floor_acceleration().for_lu(sys.is_block_tridiagonal());
     let chord = CHORD_FINISH.with(|f| f.get());
     let mut phases = 0usize;
     while rep.iterations < set.max_iter {

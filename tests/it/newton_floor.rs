@@ -3,7 +3,7 @@
 //! iteration at the floor is the Anderson-accelerated chord iteration (Walker & Ni 2011);
 //! coarse meshes (floor below the tolerance) are unchanged bit for bit.
 
-use enbeam::assembly::force_banded_lu;
+use enbeam::assembly::{force_banded_lu, force_sparse_lu};
 use enbeam::scene::Scene;
 use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
 use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, Theory};
@@ -177,6 +177,36 @@ fn the_floor_phase_from_the_first_floor_iterate_takes_two_iterations() {
     let after = after_floor(&new, 1e-8);
     assert!(
         after <= 3,
+        "{after} iterations after the floor: {:?}",
+        new.steps[0].increments
+    );
+    let d = tip_diff(&new, &reference);
+    assert!(d <= 1e-9, "tip {d:e} from the reference");
+}
+
+/// With faer's sparse LU (the path of non-banded patterns) the floor phase keeps session 5's
+/// start and refinements (`FloorAcceleration::for_lu`): at 7000 3D elements measured 4
+/// iterations after the floor and the tip 8.2e-12 from the reference (with the block LU's
+/// settings 5, and 2e-8 off at 10^4); the bounds: one iteration of margin, and 1e-9 the
+/// floor's precision here.
+#[test]
+fn the_sparse_lu_keeps_its_own_floor_settings() {
+    let p = cantilever(7000, true);
+    let before = force_sparse_lu(true);
+    let new = solve_with(&p, FloorAcceleration::default());
+    let reference = solve_with(
+        &p,
+        FloorAcceleration {
+            increment_tol: 1e-11,
+            estimate_floor: 0.0,
+            ..FloorAcceleration::default()
+        },
+    );
+    force_sparse_lu(before);
+    assert!(new.converged && reference.converged);
+    let after = after_floor(&new, 1e-8);
+    assert!(
+        after <= 5,
         "{after} iterations after the floor: {:?}",
         new.steps[0].increments
     );
