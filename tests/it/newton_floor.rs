@@ -156,14 +156,11 @@ fn the_contraction_estimate_ends_quadratic_steps_at_the_floor() {
     assert!(d <= 1e-9, "tip {d:e} from the reference");
 }
 
-/// The defaults (session 6: the floor phase from the first iterate at the floor, 4
-/// double-double refinements a solve) at 7000 3D elements (floor 1.5e-2), where session 5's
-/// took 4 iterations after the floor: measured 2 (increments 1.4e-2, then below 1e-8), the
-/// tip 3.5e-12 from the reference; the bounds leave one iteration of margin, and 1e-9 is the
-/// floor's precision here (the tips of the block and faer's sparse LU differ by ~1e-10).
-#[test]
-fn the_floor_phase_from_the_first_floor_iterate_takes_two_iterations() {
-    let p = cantilever(7000, true);
+/// Solves the 3D cantilever of `n` elements with the default floor settings and with the
+/// reference's (increments to 1e-11, no contraction estimate), and checks at most
+/// `max_after` iterations after the floor and the tip within `tip_tol` of the reference.
+fn check_floor_phase(n: usize, max_after: usize, tip_tol: f64) {
+    let p = cantilever(n, true);
     let new = solve_with(&p, FloorAcceleration::default());
     let reference = solve_with(
         &p,
@@ -176,12 +173,22 @@ fn the_floor_phase_from_the_first_floor_iterate_takes_two_iterations() {
     assert!(new.converged && reference.converged);
     let after = after_floor(&new, 1e-8);
     assert!(
-        after <= 3,
+        after <= max_after,
         "{after} iterations after the floor: {:?}",
         new.steps[0].increments
     );
     let d = tip_diff(&new, &reference);
-    assert!(d <= 1e-9, "tip {d:e} from the reference");
+    assert!(d <= tip_tol, "tip {d:e} from the reference");
+}
+
+/// The defaults (session 6: the floor phase from the first iterate at the floor, 4
+/// double-double refinements a solve) at 7000 3D elements (floor 1.5e-2), where session 5's
+/// took 4 iterations after the floor: measured 2 (increments 1.4e-2, then below 1e-8), the
+/// tip 3.5e-12 from the reference; the bounds leave one iteration of margin, and 1e-9 is the
+/// floor's precision here (the tips of the block and faer's sparse LU differ by ~1e-10).
+#[test]
+fn the_floor_phase_from_the_first_floor_iterate_takes_two_iterations() {
+    check_floor_phase(7000, 3, 1e-9);
 }
 
 /// With faer's sparse LU (the path of non-banded patterns) the floor phase keeps session 5's
@@ -191,27 +198,9 @@ fn the_floor_phase_from_the_first_floor_iterate_takes_two_iterations() {
 /// floor's precision here.
 #[test]
 fn the_sparse_lu_keeps_its_own_floor_settings() {
-    let p = cantilever(7000, true);
     let before = force_sparse_lu(true);
-    let new = solve_with(&p, FloorAcceleration::default());
-    let reference = solve_with(
-        &p,
-        FloorAcceleration {
-            increment_tol: 1e-11,
-            estimate_floor: 0.0,
-            ..FloorAcceleration::default()
-        },
-    );
+    check_floor_phase(7000, 5, 1e-9);
     force_sparse_lu(before);
-    assert!(new.converged && reference.converged);
-    let after = after_floor(&new, 1e-8);
-    assert!(
-        after <= 5,
-        "{after} iterations after the floor: {:?}",
-        new.steps[0].increments
-    );
-    let d = tip_diff(&new, &reference);
-    assert!(d <= 1e-9, "tip {d:e} from the reference");
 }
 
 #[test]
