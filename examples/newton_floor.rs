@@ -156,6 +156,12 @@ fn main() -> enbeam::Result<()> {
                 },
                 true,
             ),
+            v("new, refine 8", FloorAcceleration { refine: 8, ..d }, false),
+            v(
+                "new, refine 16",
+                FloorAcceleration { refine: 16, ..d },
+                false,
+            ),
             v(
                 "new, refine 8, sparse LU",
                 FloorAcceleration { refine: 8, ..d },
