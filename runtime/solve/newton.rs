@@ -132,8 +132,9 @@ pub struct FloorAcceleration {
     /// meshes (`refine_all`) made the first floor iterate's chord tangent accurate enough.
     pub start_increment: f64,
     /// Refinements of each linear solve with the residual `b - K~ dx` of the linear system
-    /// in double-double ([`refine_dd`]), in the floor phase; each stops early once a
-    /// refinement no longer halves the correction. 4 (session 6, with `start_increment`
+    /// in double-double ([`refine_dd`]), in the floor phase; each run stops early once a
+    /// refinement no longer halves the previous one or is below `REFINE_NEGLIGIBLE` (1e-13)
+    /// times `|q|`. 4 (session 6, with `start_increment`
     /// infinite) against 2, the earlier default, and 3: 3D 7000 and 10^4 elements 3 -> 2
     /// iterations after the floor, tips within 2.4e-11 of the reference.
     pub refine: usize,
