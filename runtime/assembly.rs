@@ -65,6 +65,7 @@ pub struct Discretization {
 
 impl std::ops::Deref for Discretization {
     type Target = ElementData;
+    #[inline]
     fn deref(&self) -> &ElementData {
         &self.data
     }
