@@ -102,24 +102,6 @@ pub struct InertiaCoeffs {
 }
 
 impl ElementData {
-    /// The tabulated basis of the specialised loop.
-    #[inline]
-    pub fn tables(&self) -> &BasisTables {
-        &self.tables
-    }
-
-    /// `(field, derivative order)` of each inertia jet, in the kernel's order.
-    #[inline]
-    pub fn inertia_jet_fields(&self) -> &[(usize, usize)] {
-        &self.ijets
-    }
-
-    /// Whether rotary inertia is on.
-    #[inline]
-    pub fn rotary(&self) -> bool {
-        self.rotary
-    }
-
     /// The constants the inertia kernel is called with and the polar inertia `rho (Iy +
     /// Iz)` the runtime adds itself: with rotary inertia off the kernel sees `Iy = Iz = 0`
     /// (every bending rotary term vanishes) and torsion keeps its polar inertia.
@@ -132,18 +114,6 @@ impl ElementData {
             consts.iz = 0.0;
         }
         (consts, polar)
-    }
-
-    /// `(field, derivative order)` of each stress jet, in the kernel's order.
-    #[inline]
-    pub fn jet_fields(&self) -> &[(usize, usize)] {
-        &self.jets
-    }
-
-    /// Whether admissibility is the rod's chart (else `1 + u' > 0`).
-    #[inline]
-    pub fn rod_chart(&self) -> bool {
-        self.rod_chart
     }
 
     /// The coordinate of quadrature point `iq` of element `e`.

@@ -1,8 +1,8 @@
 //! The element loop of the static assembly, specialised per kernel variant.
 //!
-//! `Discretization::assemble` (crate `enbeam`, module `assembly`) is the generic loop: it evaluates the basis
-//! at every quadrature point, holds jets and stresses in `Vec`s and calls the kernel through
-//! `&dyn PointKernel`. That costs 250-700 ns a quadrature point around a 2-11 ns kernel. This
+//! `Discretization::assemble` (crate `enbeam`, module `assembly`) is the generic loop: it
+//! evaluates the basis at every quadrature point, holds jets and stresses in `Vec`s and calls
+//! the kernel through `&dyn PointKernel`. That costs 250-700 ns a quadrature point around a 2-11 ns kernel. This
 //! module is the same sum with everything the variant fixes known at compile time:
 //! - the kernel's free functions (`generated/kernels/*::stress_tangent_block`) called
 //!   directly, one monomorphised loop per variant (no `dyn` per point, the kernel can be
@@ -180,7 +180,7 @@ pub fn fixed_assembly(d: &ElementData) -> Option<FixedAssembly> {
                     }
                     // The kernel's pattern must be the one the runtime reads from its info.
                     if k::$m::TANGENT_PATTERN[..] != info.tangent_pattern[..]
-                        || K::JETS[..] != d.jet_fields()[..]
+                        || K::JETS[..] != d.jets[..]
                     {
                         return None;
                     }
@@ -422,12 +422,12 @@ fn assemble_body<
 ) -> Result<()> {
     debug_assert_eq!(NB, NF * NF);
     r.iter_mut().for_each(|x| *x = 0.0);
-    let tables = d.tables();
+    let tables = &d.tables;
     let c = K::block(&d.consts);
     let row_len = 1 + 3 * NL;
     let pos = |want: (usize, usize)| K::JETS.iter().position(|&j| j == want);
     let (u1_jet, v1_jet, w1_jet) = (pos((0, 1)), pos((1, 1)), pos((2, 1)));
-    let rod_chart = d.rod_chart();
+    let rod_chart = d.rod_chart;
     let want_k = vals.is_some();
     let mut vals = vals;
     // The element's coefficients by local function: `cft[a][f]`.
@@ -812,7 +812,7 @@ pub fn fixed_inertia(d: &ElementData) -> Option<FixedInertiaAssembly> {
                             k::$m::inertia(qd, qv, qa, c, f, m, g, s)
                         }
                     }
-                    if K::IJETS[..] != d.inertia_jet_fields()[..]
+                    if K::IJETS[..] != d.ijets[..]
                         || K::MASS[..] != info.mass_pattern[..]
                         || K::GYRO[..] != info.gyro_pattern[..]
                         || K::STIFF[..] != info.inertia_stiffness_pattern[..]
@@ -1197,13 +1197,13 @@ fn assemble_inertia_body<
     vals: Option<&mut [f64]>,
     co: InertiaCoeffs,
 ) -> Result<()> {
-    let tables = d.tables();
+    let tables = &d.tables;
     let row_len = 1 + 3 * NL;
     let (consts, polar) = d.inertia_constants();
-    let torsion_extra = !d.rotary() && NF == 4;
+    let torsion_extra = !d.rotary && NF == 4;
     let pos = |want: (usize, usize)| K::IJETS.iter().position(|&j| j == want);
     let (u1_jet, v1_jet, w1_jet) = (pos((0, 1)), pos((1, 1)), pos((2, 1)));
-    let rod_chart = d.rod_chart();
+    let rod_chart = d.rod_chart;
     let want_k = vals.is_some();
     let mut vals = vals;
     let (mut cd, mut cv, mut ca) = ([[0.0; NL]; NF], [[0.0; NL]; NF], [[0.0; NL]; NF]);

@@ -84,7 +84,7 @@ pub fn assess(sol: &Solution, p: &Problem) -> Validity {
     let disc = &sol.disc;
     let info = disc.kernel.info();
     let axial_jet = info.jets.iter().position(|j| *j == "u1");
-    let mut jets = vec![0.0; disc.jet_fields().len()];
+    let mut jets = vec![0.0; disc.jets.len()];
     let mut stress = vec![0.0; jets.len()];
     // acos decreases: the largest angle is that of the smallest cosine.
     let mut min_cos = f64::INFINITY;
@@ -97,7 +97,7 @@ pub fn assess(sol: &Solution, p: &Problem) -> Validity {
         }
         let n = match axial_jet {
             Some(i) => {
-                for (q, &(f, k)) in jets.iter_mut().zip(disc.jet_fields()) {
+                for (q, &(f, k)) in jets.iter_mut().zip(&disc.jets) {
                     *q = d[f][k];
                 }
                 disc.kernel.stress(&jets, &disc.consts, &mut stress);

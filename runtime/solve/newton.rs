@@ -840,6 +840,7 @@ pub fn newton(
             rep.failure = Some("non-finite residual".into());
             return rep;
         }
+        let xnorm = norm(x);
         if let Some(d) = next_dx.take() {
             dx = d;
         } else {
@@ -856,21 +857,19 @@ pub fn newton(
             if accel.refine_all && set.floor > set.tol.max(REFINE_ALL_FLOOR) && accel.refine > 0 {
                 if let Some(pat) = prob.pattern() {
                     let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                    let negligible = REFINE_NEGLIGIBLE * norm(x);
                     refine_dd(
                         sys,
                         pat,
                         &b,
                         &mut dx,
                         accel.refine.min(REFINE_BEFORE_FLOOR),
-                        negligible,
+                        REFINE_NEGLIGIBLE * xnorm,
                         t,
                     );
                 }
             }
         }
         let dxnorm = norm(&dx);
-        let xnorm = norm(x);
         // Backtracking line search on the residual norm (the tangent is recomputed at each trial
         // point, so the accepted trial leaves it ready for the next iteration).
         let mut alpha = 1.0;
