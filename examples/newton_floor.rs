@@ -7,10 +7,13 @@
 //!
 //! Problems as in `examples/scaling.rs` (steel cantilever, enhanced theory, one load step,
 //! tolerance 1e-8), 3D and planar, default 1000, 5000, 10000 and 20000 elements, then the
-//! default scene (20 elements, tolerance 1e-10, 2 load steps). The reference tip is the plain
-//! iteration run to `|dq|/|q| <= 1e-11`; the floor's precision is the tip's difference
-//! between the banded and faer's sparse LU (both accelerated). `--sweep` adds the windows
-//! m = 1..5 of the chord map and the Newton map (a new tangent at each iterate).
+//! default scene (20 elements, tolerance 1e-10, 2 load steps). The reference tip is the
+//! default iteration run to `|dq|/|q| <= 1e-11` on the increments alone (no contraction
+//! estimate); the floor's precision is the tip's difference between the block and faer's
+//! sparse LU (both accelerated; the sparse LU with its own start and refinements,
+//! `FloorAcceleration::for_lu`). `--sweep` adds the windows m = 1..5 of the chord map, the
+//! Newton map (a new tangent at each iterate), session 5's start and refinements, and 1, 3, 8
+//! and 16 refinements.
 
 use std::time::Instant;
 
@@ -147,33 +150,10 @@ fn main() -> enbeam::Result<()> {
                 },
                 false,
             ),
-            v(
-                "session 5: start at inc <= 0.5, refine 2, sparse LU",
-                FloorAcceleration {
-                    start_increment: 0.5,
-                    refine: 2,
-                    ..d
-                },
-                true,
-            ),
             v("new, refine 8", FloorAcceleration { refine: 8, ..d }, false),
             v(
                 "new, refine 16",
                 FloorAcceleration { refine: 16, ..d },
-                false,
-            ),
-            v(
-                "new, refine 8, sparse LU",
-                FloorAcceleration { refine: 8, ..d },
-                true,
-            ),
-            v(
-                "new, window 5, start at the first floor iterate",
-                FloorAcceleration {
-                    start_increment: f64::INFINITY,
-                    window: 5,
-                    ..d
-                },
                 false,
             ),
             v(
@@ -182,31 +162,8 @@ fn main() -> enbeam::Result<()> {
                 false,
             ),
             v(
-                "dd refinement x4",
-                FloorAcceleration { refine: 4, ..d },
-                false,
-            ),
-            v(
                 "dd refinement x3",
                 FloorAcceleration { refine: 3, ..d },
-                false,
-            ),
-            v(
-                "dd refinement x3, start at the first floor iterate",
-                FloorAcceleration {
-                    refine: 3,
-                    start_increment: f64::INFINITY,
-                    ..d
-                },
-                false,
-            ),
-            v(
-                "dd refinement x4, start at the first floor iterate",
-                FloorAcceleration {
-                    refine: 4,
-                    start_increment: f64::INFINITY,
-                    ..d
-                },
                 false,
             ),
             v(
@@ -227,15 +184,6 @@ fn main() -> enbeam::Result<()> {
                 FloorAcceleration {
                     refine: 0,
                     chord: false,
-                    ..d
-                },
-                false,
-            ),
-            v(
-                "Anderson m=3 chord only, from the first floor iterate",
-                FloorAcceleration {
-                    refine: 0,
-                    start_increment: f64::INFINITY,
                     ..d
                 },
                 false,
