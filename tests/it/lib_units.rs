@@ -171,9 +171,26 @@ fn residual_dd_copies_agree_bit_for_bit() {
         let b: Vec<f64> = (0..n).map(|_| next()).collect();
         let xs: Vec<f64> = (0..n).map(|_| next()).collect();
         let (fast, plain) =
-            enbeam::solve::newton::residual_dd_copies(&col_ptr, &row_idx, &vals, &b, &xs);
+            enbeam::solve::newton::residual_dd_copies(&col_ptr, &row_idx, None, &vals, &b, &xs);
         for (i, (a, p)) in fast.iter().zip(&plain).enumerate() {
             assert_eq!(a.to_bits(), p.to_bits(), "gap {gap}, row {i}");
+        }
+        if !gap {
+            // Every column one run of rows: the path that reads first_row instead of row_idx
+            // gives the same bits (same operations in the same order), in both copies.
+            let first_row: Vec<usize> = (0..n).map(|c| row_idx[col_ptr[c]]).collect();
+            let (fast_c, plain_c) = enbeam::solve::newton::residual_dd_copies(
+                &col_ptr,
+                &row_idx,
+                Some(&first_row),
+                &vals,
+                &b,
+                &xs,
+            );
+            for (i, ((a, p), f)) in fast_c.iter().zip(&plain_c).zip(&fast).enumerate() {
+                assert_eq!(a.to_bits(), p.to_bits(), "contiguous, row {i}");
+                assert_eq!(a.to_bits(), f.to_bits(), "contiguous vs row_idx, row {i}");
+            }
         }
         // And against a direct f64 evaluation, whose own error is at most 7 terms of ~5e2
         // times eps, ~1e-12: 1e-9 leaves a wide margin.
