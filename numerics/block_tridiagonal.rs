@@ -151,6 +151,13 @@ pub trait BlockLoader<const B: usize> {
     /// default does nothing.
     #[inline(always)]
     fn prefetch(&self, _bj: usize) {}
+
+    /// Scales the right-hand side `b` of block row `bi` in place just before the forward
+    /// step of [`BlockTridiagonalLu::factor_solve`] reads it (called after block column `bi`
+    /// is loaded, e.g. to apply an equilibration computed while loading); the default does
+    /// nothing.
+    #[inline(always)]
+    fn scale_rhs(&self, _bi: usize, _b: &mut [f64; B]) {}
 }
 
 impl<const B: usize, F: FnMut(usize, BlockColumn<'_, B>)> BlockLoader<B> for F {
@@ -371,16 +378,24 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     /// cache saves a pass over the storage.
     pub fn factor_loading(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         self.factored = false;
+        let r = self.factor_dispatch(load, None);
+        self.factored = r.is_ok();
+        r
+    }
+
+    /// The serial factorisation (with the fused forward sweep if `rhs` is given), AVX2 or
+    /// portable kernels.
+    fn factor_dispatch(
+        &mut self,
+        load: &mut impl BlockLoader<B>,
+        rhs: Option<&mut [f64]>,
+    ) -> Result<(), Breakdown> {
         #[cfg(target_arch = "x86_64")]
         if use_avx2() {
             // SAFETY: the CPU has AVX2 (checked at run time just above).
-            let r = unsafe { self.factor_avx2(load) };
-            self.factored = r.is_ok();
-            return r;
+            return unsafe { self.factor_avx2(load, rhs) };
         }
-        let r = self.factor_portable(load);
-        self.factored = r.is_ok();
-        r
+        self.factor_portable(load, rhs)
     }
 
     /// [`BlockTridiagonalLu::factor_loading`] with the two fronts on two threads where the
@@ -398,9 +413,67 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             return self.factor_loading(load);
         }
         self.factored = false;
-        let r = self.factor_threads(load);
+        let r = self.factor_threads(load, None);
         self.factored = r.is_ok();
         r
+    }
+
+    /// [`BlockTridiagonalLu::factor_loading_parallel`] that also solves `A x = b` in place
+    /// (padded numbering, length [`BlockTridiagonalLu::order`]). From [`FUSED_MIN_BLOCKS`]
+    /// block rows on (below: factor, then [`BlockLoader::scale_rhs`] and
+    /// [`BlockTridiagonalLu::solve`]), each block row's forward step (module doc, "Algorithm": `z_i`, `y_j`, then `x_m` in the middle) runs right
+    /// after its elimination, while its blocks are in cache, on its right-hand side as
+    /// [`BlockLoader::scale_rhs`] leaves it; the outward sweep follows (on two threads from
+    /// [`PARALLEL_MIN_BLOCKS`] block rows, as [`BlockTridiagonalLu::solve`]). The same
+    /// operations per block row as `factor_loading_parallel` then `solve`, so the same factors
+    /// and solution bit for bit (`tests/it/block_tridiagonal.rs`); what it saves is the
+    /// separate forward sweep's pass over `L_i` and `D'_i` (two thirds of the storage, which
+    /// on a large mesh come from memory again). The factors stay for later
+    /// [`BlockTridiagonalLu::solve`]s. On an error `b` holds a partial result.
+    ///
+    /// # Panics
+    ///
+    /// If `b` has the wrong length.
+    pub fn factor_solve<S: SplitLoader<B>>(
+        &mut self,
+        load: &mut S,
+        b: &mut [f64],
+    ) -> Result<(), Breakdown> {
+        assert_eq!(b.len(), self.order(), "right-hand side length");
+        self.factored = false;
+        if self.nb < FUSED_MIN_BLOCKS {
+            // In cache: factor, then the separate solve, whose sweeps interleave the two
+            // fronts' dependent chains (measured faster there, `FUSED_MIN_BLOCKS`).
+            let r = self.factor_dispatch(load, None);
+            self.factored = r.is_ok();
+            r?;
+            for (i, row) in b.chunks_exact_mut(B).enumerate() {
+                let mut y: [f64; B] = std::array::from_fn(|k| row[k]);
+                load.scale_rhs(i, &mut y);
+                row.copy_from_slice(&y);
+            }
+            self.solve(b);
+            return Ok(());
+        }
+        let r = if self.nb < PARALLEL_MIN_BLOCKS || SERIAL.with(|f| f.get()) {
+            self.factor_dispatch(load, Some(&mut *b))
+        } else {
+            self.factor_threads(load, Some(&mut *b))
+        };
+        self.factored = r.is_ok();
+        r?;
+        if self.nb >= PARALLEL_MIN_BLOCKS && !SERIAL.with(|f| f.get()) {
+            self.backward_threads(b);
+            return Ok(());
+        }
+        #[cfg(target_arch = "x86_64")]
+        if use_avx2() {
+            // SAFETY: the CPU has AVX2 (checked at run time just above).
+            unsafe { self.backward_avx2(b) };
+            return Ok(());
+        }
+        self.backward_body(b);
+        Ok(())
     }
 
     /// Solves `A x = b` in place with the last factorisation (padded numbering, length
@@ -506,14 +579,62 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         });
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn factor_avx2(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
-        self.factor_body(load)
+    /// [`BlockTridiagonalLu::backward_body`] with the two outward sweeps on two threads (the
+    /// bottom one spawned): they only share `x_mid`. Memory-bound like
+    /// [`BlockTridiagonalLu::solve_threads`], so the portable kernels serve; the same bits.
+    fn backward_threads(&self, b: &mut [f64]) {
+        let nb = self.nb;
+        let mid = (nb - 1) / 2;
+        let blk = &self.blocks;
+        let get = |b: &[f64], i: usize| -> [f64; B] { std::array::from_fn(|k| b[i * B + k]) };
+        let (b_top, rest) = b.split_at_mut(mid * B);
+        let (b_mid, b_bot) = rest.split_at_mut(B);
+        let xm = get(b_mid, 0);
+        let first = mid + 1;
+        std::thread::scope(|sc| {
+            sc.spawn(move || {
+                // x_j = y_j - V_j x_{j-1}, j = mid + 1 up to nb - 1.
+                let mut xb = xm;
+                for j in first..nb {
+                    let mut y = get(b_bot, j - first);
+                    mat_vec_sub(&mut y, &blk[3 * j], &xb);
+                    b_bot[(j - first) * B..(j - first + 1) * B].copy_from_slice(&y);
+                    xb = y;
+                }
+            });
+            // x_t = z_t - W_t x_{t+1}, t = mid - 1 down to 0.
+            let mut xt = xm;
+            for t in (0..mid).rev() {
+                let mut y = get(b_top, t);
+                mat_vec_sub(&mut y, &blk[3 * t + 2], &xt);
+                b_top[t * B..(t + 1) * B].copy_from_slice(&y);
+                xt = y;
+            }
+        });
     }
 
-    fn factor_portable(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
-        self.factor_body(load)
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn factor_avx2(
+        &mut self,
+        load: &mut impl BlockLoader<B>,
+        rhs: Option<&mut [f64]>,
+    ) -> Result<(), Breakdown> {
+        self.factor_body(load, rhs)
+    }
+
+    fn factor_portable(
+        &mut self,
+        load: &mut impl BlockLoader<B>,
+        rhs: Option<&mut [f64]>,
+    ) -> Result<(), Breakdown> {
+        self.factor_body(load, rhs)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn backward_avx2(&self, b: &mut [f64]) {
+        self.backward_body(b)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -527,7 +648,11 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     }
 
     #[inline(always)]
-    fn factor_body(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
+    fn factor_body(
+        &mut self,
+        load: &mut impl BlockLoader<B>,
+        rhs: Option<&mut [f64]>,
+    ) -> Result<(), Breakdown> {
         let nb = self.nb;
         self.growth = 0.0;
         if nb == 0 {
@@ -535,11 +660,12 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         let mut g = GrowthMonitor::default();
         let mut f = Fronts { lo: 0, hi: nb };
-        self.steps_and_middle(0, load, &mut f, &mut g)
+        self.steps_and_middle(0, load, &mut f, &mut g, rhs)
     }
 
     /// The paired steps from `t0` ([`BlockTridiagonalLu::paired_steps`]), the growth so far,
-    /// then the middle row: the serial factorisation (`t0 = 0`) and the two-thread one's tail.
+    /// then the middle row: the serial factorisation (`t0 = 0`) and the two-thread one's tail;
+    /// with `rhs`, each row's forward step too ([`BlockTridiagonalLu::factor_solve`]).
     #[inline(always)]
     fn steps_and_middle(
         &mut self,
@@ -547,11 +673,12 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         load: &mut impl BlockLoader<B>,
         f: &mut Fronts,
         g: &mut GrowthMonitor,
+        mut rhs: Option<&mut [f64]>,
     ) -> Result<(), Breakdown> {
-        let r = self.paired_steps(t0, load, f, g);
+        let r = self.paired_steps(t0, load, f, g, rhs.as_deref_mut());
         self.growth = g.growth();
         r?;
-        self.middle_row(load, f, g)
+        self.middle_row(load, f, g, rhs)
     }
 
     /// Steps `t0..` of the paired fronts (module doc, "Algorithm"): step `t` factorises top
@@ -564,6 +691,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         load: &mut impl BlockLoader<B>,
         f: &mut Fronts,
         g: &mut GrowthMonitor,
+        mut rhs: Option<&mut [f64]>,
     ) -> Result<(), Breakdown> {
         let nb = self.nb;
         let mid = (nb - 1) / 2;
@@ -625,9 +753,22 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                     },
                 )?;
                 // W_t = D'_t^-1 U_t; V_j = D''_j^-1 L_j.
-                solve_rhs_block([td, bd], [pt, pb], [&mut *tu, &mut *bl]);
+                solve_rhs_block([&*td, &*bd], [&*pt, &*pb], [&mut *tu, &mut *bl]);
                 g.factors(td, tu, t)?;
                 g.factors(bd, bl, j)?;
+                if let Some(b) = rhs.as_deref_mut() {
+                    // z_t = D'_t^-1 (b_t - L_t z_{t-1}); y_j = D''_j^-1 (b_j - U_j y_{j+1}).
+                    forward_row(
+                        &*load,
+                        b,
+                        0,
+                        t,
+                        (t > 0).then_some((&*tl, t.wrapping_sub(1))),
+                        td,
+                        pt,
+                    );
+                    forward_row(&*load, b, 0, j, (t > 0).then_some((&*bu, j + 1)), bd, pb);
+                }
             } else {
                 let sub = (t > 0).then(|| (&*bu, &bnext[0]));
                 eliminate_one(bd, [sub, None], &mut pbot[0], Some(&mut *bl)).map_err(
@@ -637,6 +778,17 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                     },
                 )?;
                 g.factors(bd, bl, j)?;
+                if let Some(b) = rhs.as_deref_mut() {
+                    forward_row(
+                        &*load,
+                        b,
+                        0,
+                        j,
+                        (t > 0).then_some((&*bu, j + 1)),
+                        bd,
+                        &pbot[0],
+                    );
+                }
             }
             self.growth = g.growth();
         }
@@ -651,6 +803,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         load: &mut impl BlockLoader<B>,
         f: &mut Fronts,
         g: &mut GrowthMonitor,
+        rhs: Option<&mut [f64]>,
     ) -> Result<(), Breakdown> {
         let nb = self.nb;
         let mid = (nb - 1) / 2;
@@ -675,20 +828,49 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         )?;
         let r = g.factors(md, &[[0.0; B]; B], mid);
         self.growth = g.growth();
-        r
+        r?;
+        if let Some(b) = rhs {
+            // x_mid = D*_mid^-1 (b_mid - L_mid z_{mid-1} - U_mid y_{mid+1}).
+            let k = mid * B;
+            let mut y: [f64; B] = std::array::from_fn(|r| b[k + r]);
+            load.scale_rhs(mid, &mut y);
+            if mid > 0 {
+                let z: [f64; B] = std::array::from_fn(|r| b[k - B + r]);
+                mat_vec_sub(&mut y, ml, &z);
+            }
+            if mid + 1 < nb {
+                let z: [f64; B] = std::array::from_fn(|r| b[k + B + r]);
+                mat_vec_sub(&mut y, mu, &z);
+            }
+            lu_solve_vec(md, &self.piv[mid], &mut y);
+            b[k..k + B].copy_from_slice(&y);
+        }
+        Ok(())
     }
 
     /// [`BlockTridiagonalLu::factor_loading_parallel`]'s factorisation: steps `0..t1` of each
     /// front on its own thread (`t1 = mid - 2`, so that the top front loads block columns up
     /// to `mid - 2` and the bottom one down to `nb - t1 - 1 >= mid + 2`), then the paired
     /// steps from `t1` and the middle row here.
-    fn factor_threads<S: SplitLoader<B>>(&mut self, load: &mut S) -> Result<(), Breakdown> {
+    fn factor_threads<S: SplitLoader<B>>(
+        &mut self,
+        load: &mut S,
+        mut rhs: Option<&mut [f64]>,
+    ) -> Result<(), Breakdown> {
         let nb = self.nb;
         let mid = (nb - 1) / 2;
         let t1 = mid - 2;
         self.growth = 0.0;
         let (gt, gb) = {
             let (top_load, bottom_load) = load.split(mid);
+            // The right-hand side of each front's block rows (0..mid and mid + 1..nb).
+            let (top_rhs, bottom_rhs) = match rhs.as_deref_mut() {
+                Some(b) => {
+                    let (top, rest) = b.split_at_mut(mid * B);
+                    (Some(top), Some(&mut rest[B..]))
+                }
+                None => (None, None),
+            };
             // Top front: block rows 0..mid (it loads block columns 0..=t1, whose lower blocks
             // reach row t1 + 1 < mid); bottom front: block rows mid + 1..nb.
             let (top_blocks, rest) = self.blocks.split_at_mut(3 * mid);
@@ -703,6 +885,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                     let f = Front {
                         blocks: bottom_blocks,
                         piv: bottom_piv,
+                        rhs: bottom_rhs,
                         nb,
                         first: mid + 1,
                         t1,
@@ -713,6 +896,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 let f = Front {
                     blocks: top_blocks,
                     piv: top_piv,
+                    rhs: top_rhs,
                     nb,
                     first: 0,
                     t1,
@@ -736,7 +920,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             lo: t1 + 1,
             hi: nb - t1 - 1,
         };
-        self.steps_and_middle(t1, load, &mut f, &mut g)
+        self.steps_and_middle(t1, load, &mut f, &mut g, rhs)
     }
 
     #[inline(always)]
@@ -780,7 +964,21 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         lu_solve_vec(&blk[3 * mid + 1], &self.piv[mid], &mut xm);
         b[mid * B..(mid + 1) * B].copy_from_slice(&xm);
-        // Backward, outwards: x_t = z_t - W_t x_{t+1}, x_j = y_j - V_j x_{j-1}.
+        self.backward_body(b);
+    }
+
+    /// The outward sweep of the solve from `x_mid` (in `b`): `x_t = z_t - W_t x_{t+1}`,
+    /// `x_j = y_j - V_j x_{j-1}`, on `b` holding `z`, `x_mid` and `y`.
+    #[inline(always)]
+    fn backward_body(&self, b: &mut [f64]) {
+        let nb = self.nb;
+        if nb == 0 {
+            return;
+        }
+        let mid = (nb - 1) / 2;
+        let blk = &self.blocks;
+        let get = |b: &[f64], i: usize| -> [f64; B] { std::array::from_fn(|k| b[i * B + k]) };
+        let xm = get(b, mid);
         let (mut xt, mut xb) = (xm, xm);
         for s in 1..nb - mid {
             let j = mid + s;
@@ -833,6 +1031,9 @@ fn column<const B: usize>(
 struct Front<'a, const B: usize> {
     blocks: &'a mut [Block<B>],
     piv: &'a mut [[u8; B]],
+    /// The right-hand side of the front's block rows (from block row `first`) for the fused
+    /// forward steps ([`BlockTridiagonalLu::factor_solve`]), if any.
+    rhs: Option<&'a mut [f64]>,
     nb: usize,
     first: usize,
     t1: usize,
@@ -852,6 +1053,7 @@ fn front<const B: usize>(
     let Front {
         blocks,
         piv,
+        mut rhs,
         nb,
         first,
         t1,
@@ -890,9 +1092,12 @@ fn front<const B: usize>(
         };
         g.row_of_a(l, d, u);
         let (sub, out) = if top {
-            ((t > 0).then(|| (&*l, &before[3 * (j - first) - 1])), u)
+            (
+                (t > 0).then(|| (&*l, &before[3 * (j - first) - 1])),
+                &mut *u,
+            )
         } else {
-            ((t > 0).then(|| (&*u, &after[0])), l)
+            ((t > 0).then(|| (&*u, &after[0])), &mut *l)
         };
         let p = &mut piv[j - first];
         let r = if avx2 {
@@ -911,8 +1116,45 @@ fn front<const B: usize>(
             value,
         })?;
         g.factors(d, out, j)?;
+        if let Some(b) = rhs.as_deref_mut() {
+            // Top: z_j = D'_j^-1 (b_j - L_j z_{j-1}); bottom: y_j = D''_j^-1 (b_j - U_j y_{j+1}).
+            let coupling = match (t > 0, top) {
+                (false, _) => None,
+                (true, true) => Some((&*l, j - 1)),
+                (true, false) => Some((&*u, j + 1)),
+            };
+            forward_row(&load, b, first, j, coupling, d, p);
+        }
     }
     Ok(g)
+}
+
+/// The forward step of block row `i` of [`BlockTridiagonalLu::factor_solve`], its diagonal
+/// block just factorised (`lu`, `piv`): `b_i <- lu^-1 (s_i - C b_k)` with `s_i` the row's
+/// right-hand side after [`BlockLoader::scale_rhs`] and `coupling = (C, k)` the coupling
+/// to the block row `k` solved before it (`L_i` and `i - 1` on the top front, `U_i` and `i +
+/// 1` on the bottom one; none at the ends). `b` holds block rows from `first`. The same
+/// operations as the forward sweep of [`BlockTridiagonalLu::solve`].
+#[inline(always)]
+fn forward_row<const B: usize>(
+    load: &impl BlockLoader<B>,
+    b: &mut [f64],
+    first: usize,
+    i: usize,
+    coupling: Option<(&Block<B>, usize)>,
+    lu: &Block<B>,
+    piv: &[u8; B],
+) {
+    let k = (i - first) * B;
+    let mut y: [f64; B] = std::array::from_fn(|r| b[k + r]);
+    load.scale_rhs(i, &mut y);
+    if let Some((c, prev)) = coupling {
+        let p = (prev - first) * B;
+        let x: [f64; B] = std::array::from_fn(|r| b[p + r]);
+        mat_vec_sub(&mut y, c, &x);
+    }
+    lu_solve_vec(lu, piv, &mut y);
+    b[k..k + B].copy_from_slice(&y);
 }
 
 /// The pivot growth of a factorisation so far (module doc, "Stability guard"): the largest
@@ -959,6 +1201,13 @@ impl GrowthMonitor {
         self.fmax / self.amax
     }
 }
+
+/// Block rows from which [`BlockTridiagonalLu::factor_solve`] runs the forward steps inside
+/// the factorisation; below, where the storage stays in the caches (as
+/// [`PREFETCH_MIN_BLOCKS`]), it factorises and then solves separately. Measured
+/// (`examples/linear_solve.rs`, same run, alternating): fused at 21 block rows 7.9-8.4 ->
+/// 8.7-9.2 us (3D), 2.5 -> 3.0 us (planar); at 10^4, 3D 4.4-4.6 -> 3.8-4.0 ms.
+pub const FUSED_MIN_BLOCKS: usize = PREFETCH_MIN_BLOCKS;
 
 /// Block rows ahead of the elimination whose storage is prefetched (the loader's stores
 /// then find their lines in cache instead of waiting for them).

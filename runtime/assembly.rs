@@ -1294,6 +1294,17 @@ impl<const B: usize> BlockLoader<B> for Loader<'_, '_> {
         self.ctx.load_block_column::<B>(bj, column, &mut self.diag);
     }
 
+    /// `b <- D b` for block row `bi` (its `D` was read when block column `bi` was loaded; 1
+    /// at the fixed dofs, whose entries are zero): the product `r d` of the separate solve,
+    /// so the same bits.
+    #[inline(always)]
+    fn scale_rhs(&self, bi: usize, b: &mut [f64; B]) {
+        let base = (bi - self.diag.first) * B;
+        for (x, &d) in b.iter_mut().zip(&self.diag.d[base..base + B]) {
+            *x *= d;
+        }
+    }
+
     /// Prefetches the CSC values of block column `bj` (one block column per front and step:
     /// the two fronts read four streams, more than the hardware prefetcher follows well).
     #[inline(always)]
@@ -1463,9 +1474,9 @@ impl SparseSystem {
             self.sym = Some(sym);
             self.scaled = vec![0.0; self.vals.len()];
         }
-        // The block path computes D while it loads the blocks.
-        if self.block.is_some() && self.factor_block() {
-            match self.solve_block(rhs) {
+        // The block path computes D while it loads the blocks, and solves as it factorises.
+        if self.block.is_some() {
+            match self.factor_solve_block(rhs) {
                 Some(true) => {
                     self.factorizations += 1;
                     self.factors = Factors::Block;
@@ -1500,11 +1511,14 @@ impl SparseSystem {
     }
 
     /// Loads `D A D` into the block LU block column by block column (computing `D` on the
-    /// way) and factorises it; `false` on a breakdown (`self.diag` then is not set).
-    fn factor_block(&mut self) -> bool {
-        let Some(bp) = &mut self.block else {
-            return false;
-        };
+    /// way), factorises it and solves `A x = rhs` in place with the forward steps fused into
+    /// the factorisation ([`BlockTridiagonalLu::factor_solve`]; the loader scales each block
+    /// row of the right-hand side by `D` once it has read it): `Some(true)` done; `None`
+    /// (`rhs` untouched, `self.diag` not set on a breakdown) on a breakdown or a padded
+    /// solution that is not finite (cases for the banded LU); `Some(false)` if only the
+    /// unscaled solution is not finite (overflow).
+    fn factor_solve_block(&mut self, rhs: &mut [f64]) -> Option<bool> {
+        let bp = self.block.as_mut()?;
         if bp.reset {
             bp.reset_storage();
         }
@@ -1524,6 +1538,11 @@ impl SparseSystem {
             vals: &self.vals,
         };
         bp.d_done.iter_mut().for_each(|x| *x = false);
+        // The free entries unscaled (`Loader::scale_rhs` applies D per block row); the fixed
+        // ones stay zero.
+        for (&g, &r) in bp.global_of.iter().zip(rhs.iter()) {
+            bp.padded[g] = r;
+        }
         let mut loader = Loader {
             ctx: &ctx,
             diag: DiagWindow {
@@ -1533,17 +1552,19 @@ impl SparseSystem {
             },
         };
         let r = match &mut bp.lu {
-            BlockLu::B4(lu) => lu.factor_loading_parallel(&mut loader),
-            BlockLu::B8(lu) => lu.factor_loading_parallel(&mut loader),
+            BlockLu::B4(lu) => lu.factor_solve(&mut loader, &mut bp.padded),
+            BlockLu::B8(lu) => lu.factor_solve(&mut loader, &mut bp.padded),
         };
         if r.is_err() {
+            // The padded right-hand side must be zero at the fixed entries again.
+            bp.padded.iter_mut().for_each(|x| *x = 0.0);
             bp.reset = true;
-            return false;
+            return None;
         }
         for (d, &g) in self.diag.iter_mut().zip(&bp.global_of) {
             *d = bp.pdiag[g];
         }
-        true
+        self.unscale_block(rhs)
     }
 
     /// Solves `A x = rhs` in place with the block factors (`D` applied on the way into and
@@ -1556,6 +1577,13 @@ impl SparseSystem {
             bp.padded[g] = r * d;
         }
         bp.lu.solve(&mut bp.padded);
+        self.unscale_block(rhs)
+    }
+
+    /// `rhs = D x` from the padded solution `x` of the block path ([`SparseSystem::solve_block`]'s
+    /// outcomes).
+    fn unscale_block(&mut self, rhs: &mut [f64]) -> Option<bool> {
+        let bp = self.block.as_mut()?;
         if bp.padded.iter().any(|x| !x.is_finite()) {
             // Zero the fixed entries again (the padded right-hand side must be zero there).
             bp.padded.iter_mut().for_each(|x| *x = 0.0);

@@ -414,6 +414,25 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
 }
 
+/// The tangent's pattern as [`refine_dd`] reads it ([`NewtonProblem::pattern`] and
+/// [`NewtonProblem::contiguous_first_rows`]).
+#[derive(Clone, Copy)]
+struct DdPattern<'a> {
+    col_ptr: &'a [usize],
+    row_idx: &'a [usize],
+    first_row: Option<&'a [usize]>,
+}
+
+/// The problem's [`DdPattern`], if it exposes its pattern.
+fn dd_pattern(prob: &dyn NewtonProblem) -> Option<DdPattern<'_>> {
+    let (col_ptr, row_idx) = prob.pattern()?;
+    Some(DdPattern {
+        col_ptr,
+        row_idx,
+        first_row: prob.contiguous_first_rows(),
+    })
+}
+
 /// Iterative refinement of `K~ dx = b` (the factors of the last solve of `sys`) with the
 /// residual of the linear system in double-double ([`residual_dd`]): at the round-off floor
 /// the banded LU's forward error in the smooth modes (`eps cond`, cond ~ (L/h)^4) makes each
@@ -424,8 +443,7 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
 /// `dx`) is not applied and ends the refinement.
 fn refine_dd(
     sys: &mut SparseSystem,
-    pattern: (&[usize], &[usize]),
-    first_row: Option<&[usize]>,
+    pattern: DdPattern<'_>,
     b: &[f64],
     dx: &mut [f64],
     steps: usize,
@@ -436,9 +454,9 @@ fn refine_dd(
     let mut last = 0.5 * norm(dx);
     for _ in 0..steps {
         let a = Csc {
-            col_ptr: pattern.0,
-            row_idx: pattern.1,
-            first_row,
+            col_ptr: pattern.col_ptr,
+            row_idx: pattern.row_idx,
+            first_row: pattern.first_row,
             vals: &sys.vals,
         };
         let mut c = residual_dd(a, b, dx);
@@ -487,18 +505,9 @@ fn floor_correction(
     };
     t.1 += tl.elapsed().as_secs_f64();
     solved.map_err(|e| e.to_string())?;
-    if let Some(pat) = prob.pattern() {
+    if let Some(pat) = dd_pattern(prob) {
         let b: Vec<f64> = r.iter().map(|v| -v).collect();
-        refine_dd(
-            sys,
-            pat,
-            prob.contiguous_first_rows(),
-            &b,
-            &mut d,
-            refine,
-            negligible,
-            t,
-        );
+        refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
     }
     Ok(d)
 }
@@ -548,18 +557,9 @@ fn floor_phase(
     let negligible = REFINE_NEGLIGIBLE * norm(x);
     let mut f = match first {
         Some(mut d) => {
-            if let Some(pat) = prob.pattern() {
+            if let Some(pat) = dd_pattern(prob) {
                 let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                refine_dd(
-                    sys,
-                    pat,
-                    prob.contiguous_first_rows(),
-                    &b,
-                    &mut d,
-                    acc.refine,
-                    negligible,
-                    t,
-                );
+                refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
             }
             d
         }
@@ -899,12 +899,11 @@ pub fn newton(
                 return rep;
             }
             if accel.refine_all && set.floor > set.tol.max(REFINE_ALL_FLOOR) && accel.refine > 0 {
-                if let Some(pat) = prob.pattern() {
+                if let Some(pat) = dd_pattern(prob) {
                     let b: Vec<f64> = r.iter().map(|v| -v).collect();
                     refine_dd(
                         sys,
                         pat,
-                        prob.contiguous_first_rows(),
                         &b,
                         &mut dx,
                         accel.refine.min(REFINE_BEFORE_FLOOR),

@@ -19,8 +19,9 @@ use approx::assert_abs_diff_eq;
 use enbeam::assembly::{force_banded_lu, force_sparse_lu, Discretization, SparseSystem};
 use enbeam::banded::BandedLu;
 use enbeam::block_tridiagonal::{
-    force_portable_kernels, force_serial_factorization, BlockTridiagonalLu, Breakdown,
-    GROWTH_LIMIT, PARALLEL_MIN_BLOCKS,
+    force_portable_kernels, force_serial_factorization, BlockColumn, BlockLoader,
+    BlockTridiagonalLu, Breakdown, SplitLoader, FUSED_MIN_BLOCKS, GROWTH_LIMIT,
+    PARALLEL_MIN_BLOCKS,
 };
 use enbeam::problem::find_kernel;
 use enbeam::scene::Scene;
@@ -189,6 +190,107 @@ fn avx2_and_portable_kernels_are_bit_identical() {
         (Ok(x), Ok(y)) => assert!(x.iter().zip(&y).all(|(p, q)| p.to_bits() == q.to_bits())),
         (f, s) => assert_eq!(f.is_err(), s.is_err()),
     }
+}
+
+/// A loader for `factor_solve` on a matrix already stored: loads nothing, scales each
+/// block row of the right-hand side by `d` (as the runtime's equilibration does).
+#[derive(Clone, Copy)]
+struct ScaleOnly<'a> {
+    d: &'a [f64],
+}
+
+impl<const B: usize> BlockLoader<B> for ScaleOnly<'_> {
+    fn load(&mut self, _bj: usize, _column: BlockColumn<'_, B>) {}
+    fn scale_rhs(&self, bi: usize, b: &mut [f64; B]) {
+        for (k, x) in b.iter_mut().enumerate() {
+            *x *= self.d[bi * B + k];
+        }
+    }
+}
+
+impl<const B: usize> SplitLoader<B> for ScaleOnly<'_> {
+    type Part<'p>
+        = ScaleOnly<'p>
+    where
+        Self: 'p;
+    fn split(&mut self, _mid: usize) -> (ScaleOnly<'_>, ScaleOnly<'_>) {
+        (*self, *self)
+    }
+}
+
+/// `factor_solve` (forward steps fused into the factorisation, the right-hand side scaled
+/// by the loader) gives `factor` then `solve` of the pre-scaled right-hand side bit for bit,
+/// and leaves the same factors for later solves: in cache (factor, then solve), fused
+/// serially and on two threads, odd and even block counts, both kernel copies.
+fn fused_forward_matches<const B: usize>() {
+    let mut rng = Rng(23 + B as u64);
+    for nb in [
+        1,
+        2,
+        3,
+        8,
+        9,
+        FUSED_MIN_BLOCKS + 1,
+        PARALLEL_MIN_BLOCKS + 6,
+        PARALLEL_MIN_BLOCKS + 7,
+    ] {
+        let n = nb * B;
+        let mut lu0 = BlockTridiagonalLu::<B>::new(nb);
+        for i in 0..n {
+            for j in (i / B).saturating_sub(1) * B..((i / B + 2) * B).min(n) {
+                let v = rng.next();
+                lu0.set(
+                    i,
+                    j,
+                    if i == j {
+                        v + 3.0 * B as f64 * v.signum()
+                    } else {
+                        v
+                    },
+                );
+            }
+        }
+        let d: Vec<f64> = (0..n).map(|_| 1.0 + 0.5 * rng.next()).collect();
+        let b: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        let b2: Vec<f64> = (0..n).map(|_| rng.next()).collect();
+        for portable in [false, true] {
+            for serial in [false, true] {
+                let (p0, s0) = (
+                    force_portable_kernels(portable),
+                    force_serial_factorization(serial),
+                );
+                let mut sep = lu0.clone();
+                sep.factor_loading_parallel(&mut ScaleOnly { d: &d })
+                    .unwrap();
+                let mut x_sep: Vec<f64> = b.iter().zip(&d).map(|(r, s)| r * s).collect();
+                sep.solve(&mut x_sep);
+                let mut fused = lu0.clone();
+                let mut x_fused = b.clone();
+                fused
+                    .factor_solve(&mut ScaleOnly { d: &d }, &mut x_fused)
+                    .unwrap();
+                let (mut y_sep, mut y_fused) = (b2.clone(), b2.clone());
+                sep.solve(&mut y_sep);
+                fused.solve(&mut y_fused);
+                force_portable_kernels(p0);
+                force_serial_factorization(s0);
+                let what = format!("B {B}, nb {nb}, portable {portable}, serial {serial}");
+                assert_eq!(sep.growth().to_bits(), fused.growth().to_bits(), "{what}");
+                for (k, (x, y)) in x_sep.iter().zip(&x_fused).enumerate() {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{what}: x[{k}] {x} vs {y}");
+                }
+                for (k, (x, y)) in y_sep.iter().zip(&y_fused).enumerate() {
+                    assert_eq!(x.to_bits(), y.to_bits(), "{what}: later solve, x[{k}]");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn fused_forward_sweep_matches_factor_then_solve_bit_for_bit() {
+    fused_forward_matches::<4>();
+    fused_forward_matches::<8>();
 }
 
 #[test]
