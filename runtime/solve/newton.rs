@@ -31,7 +31,12 @@
 //!   accelerated by Anderson mixing (type II, Walker & Ni 2011, window 3), until the next
 //!   correction is at most `1e-8 |q|`; that correction is taken as the last iteration (so
 //!   the criterion above keeps its meaning: the last increment is at most 1e-8). Counted in
-//!   `iterations` and in `accelerated`. Where the floor is at most
+//!   `iterations` and in `accelerated`. The chord corrections share one set of factors: once
+//!   a refinement with them is rejected (it did not contract, [`refine_dd`]), the later ones
+//!   are not refined (measured, session 7, 10^4 3D elements: in the second load step all five
+//!   chord corrections' refinements were rejected, 4.8 ms each in residual and solve; skipping
+//!   them left every iterate and tip of `examples/newton_floor.rs` on the block LU's path the
+//!   same and the solve 1.3-2x faster). Where the floor is at most
 //!   [`FloorAcceleration::estimate_floor`] (1e-2) the phase also ends once the corrections
 //!   contract by at most 0.1 and the geometric tail estimates the error the next one leaves
 //!   below `1e-8 |q|` ([`contracted_below`]; Newton's quadratic steps: at 5000 3D elements
@@ -440,7 +445,8 @@ fn dd_pattern(prob: &dyn NewtonProblem) -> Option<DdPattern<'_>> {
 /// carries the same error); with the extra-precise residual it converges to the solution of
 /// the assembled system (mixed-precision refinement, Wilkinson; Higham, Accuracy and
 /// Stability, ch. 12). Safeguard: a correction that does not halve (or exceeds half of
-/// `dx`) is not applied and ends the refinement.
+/// `dx`) is not applied and ends the refinement; the result says whether that happened
+/// (`true`: the refinement did not contract with these factors and this right-hand side).
 fn refine_dd(
     sys: &mut SparseSystem,
     pattern: DdPattern<'_>,
@@ -449,9 +455,10 @@ fn refine_dd(
     steps: usize,
     negligible: f64,
     t: &mut (f64, f64),
-) {
+) -> bool {
     let tl = Instant::now();
     let mut last = 0.5 * norm(dx);
+    let mut rejected = false;
     for _ in 0..steps {
         let a = Csc {
             col_ptr: pattern.col_ptr,
@@ -461,10 +468,12 @@ fn refine_dd(
         };
         let mut c = residual_dd(a, b, dx);
         if sys.solve_again(&mut c).is_err() {
+            rejected = true;
             break;
         }
         let cn = norm(&c);
         if cn.is_nan() || cn > 0.5 * last {
+            rejected = true;
             break;
         }
         last = cn;
@@ -474,6 +483,7 @@ fn refine_dd(
         }
     }
     t.1 += tl.elapsed().as_secs_f64();
+    rejected
 }
 
 /// A refinement `c` of a correction with `|c| <= REFINE_NEGLIGIBLE |x|` is the last one
@@ -486,7 +496,8 @@ const REFINE_NEGLIGIBLE: f64 = 1e-13;
 
 /// The correction `-K^-1 r` of the floor phase: a new factorisation (`solve`) or the last
 /// factors (`solve_again`, the chord map), timed into `t.1`, then refined with the
-/// double-double residual ([`refine_dd`]) where the problem exposes its pattern.
+/// double-double residual ([`refine_dd`]) where the problem exposes its pattern; with
+/// whether a refinement was rejected.
 fn floor_correction(
     sys: &mut SparseSystem,
     prob: &dyn NewtonProblem,
@@ -495,7 +506,7 @@ fn floor_correction(
     refine: usize,
     negligible: f64,
     t: &mut (f64, f64),
-) -> std::result::Result<Vec<f64>, String> {
+) -> std::result::Result<(Vec<f64>, bool), String> {
     let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
     let tl = Instant::now();
     let solved = if again {
@@ -505,11 +516,12 @@ fn floor_correction(
     };
     t.1 += tl.elapsed().as_secs_f64();
     solved.map_err(|e| e.to_string())?;
+    let mut rejected = false;
     if let Some(pat) = dd_pattern(prob) {
         let b: Vec<f64> = r.iter().map(|v| -v).collect();
-        refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
+        rejected = refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
     }
-    Ok(d)
+    Ok((d, rejected))
 }
 
 /// Contraction at most this: the corrections converge fast enough (Newton's quadratic
@@ -555,13 +567,14 @@ fn floor_phase(
 ) -> FloorEnd {
     let n = x.len();
     let negligible = REFINE_NEGLIGIBLE * norm(x);
-    let mut f = match first {
+    let (mut f, rejected) = match first {
         Some(mut d) => {
+            let mut rejected = false;
             if let Some(pat) = dd_pattern(prob) {
                 let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
+                rejected = refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
             }
-            d
+            (d, rejected)
         }
         None => match floor_correction(sys, prob, r, false, acc.refine, negligible, t) {
             Ok(d) => d,
@@ -571,6 +584,9 @@ fn floor_phase(
             }
         },
     };
+    // Refinements of the chord corrections: none once one with these factors was rejected
+    // (module doc, the floor phase's refinements).
+    let mut chord_refine = if acc.chord && rejected { 0 } else { acc.refine };
     let mut dfs: std::collections::VecDeque<Vec<f64>> = Default::default();
     let mut dxs: std::collections::VecDeque<Vec<f64>> = Default::default();
     let mut xt = vec![0.0; n];
@@ -644,8 +660,14 @@ fn floor_phase(
             break;
         }
         let negligible = REFINE_NEGLIGIBLE * norm(x);
-        let fnew = match floor_correction(sys, prob, r, acc.chord, acc.refine, negligible, t) {
-            Ok(d) => d,
+        let refine = if acc.chord { chord_refine } else { acc.refine };
+        let fnew = match floor_correction(sys, prob, r, acc.chord, refine, negligible, t) {
+            Ok((d, rejected)) => {
+                if acc.chord && rejected {
+                    chord_refine = 0;
+                }
+                d
+            }
             Err(e) => {
                 rep.failure = Some(e);
                 return FloorEnd::Done;
