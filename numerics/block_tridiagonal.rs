@@ -524,6 +524,11 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 // Forward: y_j = D''_j^-1 (b_j - U_j y_{j+1}), j = nb - 1 down to mid + 1.
                 let mut yb = [0.0; B];
                 for j in (first..nb).rev() {
+                    // The sweep reads U_j and D''_j.
+                    if let Some(r) = j.checked_sub(SOLVE_PREFETCH_AHEAD) {
+                        prefetch_block(blk.get(3 * r + 1));
+                        prefetch_block(blk.get(3 * r + 2));
+                    }
                     let mut y = get(b_bot, j - first);
                     if j + 1 < nb {
                         mat_vec_sub(&mut y, &blk[3 * j + 2], &yb);
@@ -540,6 +545,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 };
                 // Backward: x_j = y_j - V_j x_{j-1}, j = mid + 1 up to nb - 1.
                 for j in first..nb {
+                    prefetch_block(blk.get(3 * (j + SOLVE_PREFETCH_AHEAD)));
                     let mut y = get(b_bot, j - first);
                     mat_vec_sub(&mut y, &blk[3 * j], &xb);
                     b_bot[(j - first) * B..(j - first + 1) * B].copy_from_slice(&y);
@@ -549,6 +555,9 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             // Forward: z_t = D'_t^-1 (b_t - L_t z_{t-1}), t = 0 up to mid - 1.
             let mut zt = [0.0; B];
             for t in 0..mid {
+                // The sweep reads L_t and D'_t.
+                prefetch_block(blk.get(3 * (t + SOLVE_PREFETCH_AHEAD)));
+                prefetch_block(blk.get(3 * (t + SOLVE_PREFETCH_AHEAD) + 1));
                 let mut y = get(b_top, t);
                 if t > 0 {
                     mat_vec_sub(&mut y, &blk[3 * t], &zt);
@@ -571,6 +580,9 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             // Backward: x_t = z_t - W_t x_{t+1}, t = mid - 1 down to 0.
             let mut xt = xm;
             for t in (0..mid).rev() {
+                if let Some(r) = t.checked_sub(SOLVE_PREFETCH_AHEAD) {
+                    prefetch_block(blk.get(3 * r + 2));
+                }
                 let mut y = get(b_top, t);
                 mat_vec_sub(&mut y, &blk[3 * t + 2], &xt);
                 b_top[t * B..(t + 1) * B].copy_from_slice(&y);
@@ -1217,6 +1229,27 @@ const PREFETCH_AHEAD: usize = 4;
 /// for `B = 8`, so 512 block rows (768 KB) stay within the 1-2 MB of L2 of a current core
 /// together with the caller's copy of the matrix.
 const PREFETCH_MIN_BLOCKS: usize = 512;
+
+/// Block rows ahead whose blocks the sweeps of [`BlockTridiagonalLu::solve`] on two threads
+/// prefetch (only the blocks each sweep reads: `L_i`, `D_i` forward, `U_i` or `L_i`
+/// backward). Measured (session 7, 10^4 3D solve, the refinements' solves, three
+/// alternating runs): 1.39-1.61 ms a solve without, 1.28-1.45 ms with 8, 1.30-1.51 ms with
+/// 16.
+const SOLVE_PREFETCH_AHEAD: usize = 8;
+
+/// Prefetches the cache lines of one block into all levels.
+#[inline(always)]
+fn prefetch_block<const B: usize>(blk: Option<&Block<B>>) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(blk) = blk {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = blk as *const Block<B> as *const i8;
+        for k in (0..B * B * 8).step_by(64) {
+            // SAFETY: a prefetch has no effect on memory; `p + k` is inside the block.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.add(k)) };
+        }
+    }
+}
 
 /// Prefetches the cache lines of a block row (`[L, D, U]` from `first`) into all levels.
 #[inline(always)]

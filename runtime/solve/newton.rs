@@ -351,6 +351,13 @@ fn residual_dd(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     residual_dd_body(a, b, x)
 }
 
+/// Values ahead of the current column whose cache lines [`residual_dd_body`] prefetches
+/// (contiguous columns). The residual streams the tangent's values once (15 MB at 10^4 3D
+/// elements) in short columns (24 values), and waiting on their loads was half of its time;
+/// measured (session 7, 10^4 3D solve, 10 refinements, three alternating runs each): a
+/// residual 2.5-3.1 ms without prefetching, 2.0-2.3 ms 128 values ahead, 1.9-2.2 ms 256.
+const DD_PREFETCH_AHEAD: usize = 256;
+
 /// [`residual_dd`] compiled for AVX2 + FMA.
 ///
 /// # Safety
@@ -388,6 +395,14 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
         for (c, &xc) in x.iter().enumerate() {
             let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
             let r0 = first_row[c];
+            #[cfg(target_arch = "x86_64")]
+            if let Some(ahead) = vals.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
+                for k in (0..ahead.len()).step_by(8) {
+                    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                    // SAFETY: a prefetch has no effect on memory; the address is inside `vals`.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
+                }
+            }
             let hs = &mut hi[r0..r0 + (p1 - p0)];
             let ls = &mut lo[r0..r0 + (p1 - p0)];
             for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(&vals[p0..p1]) {
