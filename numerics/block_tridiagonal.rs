@@ -56,6 +56,19 @@
 //! allocated at construction: [`BlockTridiagonalLu::factor`] and
 //! [`BlockTridiagonalLu::solve`] allocate nothing.
 //!
+//! # Fused forward sweep
+//!
+//! [`BlockTridiagonalLu::factor_solve`] (what a Newton iteration calls: factorise, then
+//! solve once) runs, on the two-thread path, each block row's forward step right after its
+//! elimination, while `L_i` (or `U_j`) and `D'_i` are in cache, so that only the outward
+//! sweep reads the storage again (`W_i`, `V_j`: a third of it). Measured
+//! (`examples/linear_solve.rs`, session 7, alternating with the separate solve): 10^4 3D
+//! elements 3.7-4.0 -> 3.2-3.9 ms, planar 1.58-1.61 -> 1.34-1.37 ms. On one thread fusing
+//! was slower (10^4 3D 5.1-5.3 -> 5.4-5.7 ms, planar 1.3-1.4 -> 1.65 ms; in cache, 21 block
+//! rows, 7.9-8.4 -> 8.7-9.2 us): the forward step's dependent chain then sits between the
+//! eliminations, where the separate sweeps interleave the two fronts' chains; so one thread
+//! factorises and solves separately.
+//!
 //! # Stability guard
 //!
 //! Without interchanges across block rows the factorisation is stable for block diagonally
@@ -378,24 +391,19 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     /// cache saves a pass over the storage.
     pub fn factor_loading(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         self.factored = false;
-        let r = self.factor_dispatch(load, None);
+        let r = self.factor_dispatch(load);
         self.factored = r.is_ok();
         r
     }
 
-    /// The serial factorisation (with the fused forward sweep if `rhs` is given), AVX2 or
-    /// portable kernels.
-    fn factor_dispatch(
-        &mut self,
-        load: &mut impl BlockLoader<B>,
-        rhs: Option<&mut [f64]>,
-    ) -> Result<(), Breakdown> {
+    /// The serial factorisation, AVX2 or portable kernels.
+    fn factor_dispatch(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         #[cfg(target_arch = "x86_64")]
         if use_avx2() {
             // SAFETY: the CPU has AVX2 (checked at run time just above).
-            return unsafe { self.factor_avx2(load, rhs) };
+            return unsafe { self.factor_avx2(load) };
         }
-        self.factor_portable(load, rhs)
+        self.factor_portable(load)
     }
 
     /// [`BlockTridiagonalLu::factor_loading`] with the two fronts on two threads where the
@@ -419,12 +427,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     }
 
     /// [`BlockTridiagonalLu::factor_loading_parallel`] that also solves `A x = b` in place
-    /// (padded numbering, length [`BlockTridiagonalLu::order`]). From [`FUSED_MIN_BLOCKS`]
-    /// block rows on (below: factor, then [`BlockLoader::scale_rhs`] and
-    /// [`BlockTridiagonalLu::solve`]), each block row's forward step (module doc, "Algorithm": `z_i`, `y_j`, then `x_m` in the middle) runs right
+    /// (padded numbering, length [`BlockTridiagonalLu::order`]). Where the fronts run on two
+    /// threads ([`BlockTridiagonalLu::factor_loading_parallel`]), each block row's forward
+    /// step (module doc, "Algorithm": `z_i`, `y_j`, then `x_m` in the middle) runs right
     /// after its elimination, while its blocks are in cache, on its right-hand side as
-    /// [`BlockLoader::scale_rhs`] leaves it; the outward sweep follows (on two threads from
-    /// [`PARALLEL_MIN_BLOCKS`] block rows, as [`BlockTridiagonalLu::solve`]). The same
+    /// [`BlockLoader::scale_rhs`] leaves it, and the outward sweep follows on two threads;
+    /// on one thread it factorises, scales the right-hand side and solves separately (fused
+    /// on one thread was slower, measured: module doc, "Fused forward sweep"). The same
     /// operations per block row as `factor_loading_parallel` then `solve`, so the same factors
     /// and solution bit for bit (`tests/it/block_tridiagonal.rs`); what it saves is the
     /// separate forward sweep's pass over `L_i` and `D'_i` (two thirds of the storage, which
@@ -441,10 +450,10 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     ) -> Result<(), Breakdown> {
         assert_eq!(b.len(), self.order(), "right-hand side length");
         self.factored = false;
-        if self.nb < FUSED_MIN_BLOCKS {
-            // In cache: factor, then the separate solve, whose sweeps interleave the two
-            // fronts' dependent chains (measured faster there, `FUSED_MIN_BLOCKS`).
-            let r = self.factor_dispatch(load, None);
+        if self.nb < PARALLEL_MIN_BLOCKS || SERIAL.with(|f| f.get()) {
+            // One thread: factor, then the separate solve, whose sweeps interleave the two
+            // fronts' dependent chains.
+            let r = self.factor_dispatch(load);
             self.factored = r.is_ok();
             r?;
             for (i, row) in b.chunks_exact_mut(B).enumerate() {
@@ -455,24 +464,10 @@ impl<const B: usize> BlockTridiagonalLu<B> {
             self.solve(b);
             return Ok(());
         }
-        let r = if self.nb < PARALLEL_MIN_BLOCKS || SERIAL.with(|f| f.get()) {
-            self.factor_dispatch(load, Some(&mut *b))
-        } else {
-            self.factor_threads(load, Some(&mut *b))
-        };
+        let r = self.factor_threads(load, Some(&mut *b));
         self.factored = r.is_ok();
         r?;
-        if self.nb >= PARALLEL_MIN_BLOCKS && !SERIAL.with(|f| f.get()) {
-            self.backward_threads(b);
-            return Ok(());
-        }
-        #[cfg(target_arch = "x86_64")]
-        if use_avx2() {
-            // SAFETY: the CPU has AVX2 (checked at run time just above).
-            unsafe { self.backward_avx2(b) };
-            return Ok(());
-        }
-        self.backward_body(b);
+        self.backward_threads(b);
         Ok(())
     }
 
@@ -627,26 +622,12 @@ impl<const B: usize> BlockTridiagonalLu<B> {
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn factor_avx2(
-        &mut self,
-        load: &mut impl BlockLoader<B>,
-        rhs: Option<&mut [f64]>,
-    ) -> Result<(), Breakdown> {
-        self.factor_body(load, rhs)
+    unsafe fn factor_avx2(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
+        self.factor_body(load)
     }
 
-    fn factor_portable(
-        &mut self,
-        load: &mut impl BlockLoader<B>,
-        rhs: Option<&mut [f64]>,
-    ) -> Result<(), Breakdown> {
-        self.factor_body(load, rhs)
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn backward_avx2(&self, b: &mut [f64]) {
-        self.backward_body(b)
+    fn factor_portable(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
+        self.factor_body(load)
     }
 
     #[cfg(target_arch = "x86_64")]
@@ -660,11 +641,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
     }
 
     #[inline(always)]
-    fn factor_body(
-        &mut self,
-        load: &mut impl BlockLoader<B>,
-        rhs: Option<&mut [f64]>,
-    ) -> Result<(), Breakdown> {
+    fn factor_body(&mut self, load: &mut impl BlockLoader<B>) -> Result<(), Breakdown> {
         let nb = self.nb;
         self.growth = 0.0;
         if nb == 0 {
@@ -672,7 +649,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         let mut g = GrowthMonitor::default();
         let mut f = Fronts { lo: 0, hi: nb };
-        self.steps_and_middle(0, load, &mut f, &mut g, rhs)
+        self.steps_and_middle(0, load, &mut f, &mut g, None)
     }
 
     /// The paired steps from `t0` ([`BlockTridiagonalLu::paired_steps`]), the growth so far,
@@ -1213,13 +1190,6 @@ impl GrowthMonitor {
         self.fmax / self.amax
     }
 }
-
-/// Block rows from which [`BlockTridiagonalLu::factor_solve`] runs the forward steps inside
-/// the factorisation; below, where the storage stays in the caches (as
-/// [`PREFETCH_MIN_BLOCKS`]), it factorises and then solves separately. Measured
-/// (`examples/linear_solve.rs`, same run, alternating): fused at 21 block rows 7.9-8.4 ->
-/// 8.7-9.2 us (3D), 2.5 -> 3.0 us (planar); at 10^4, 3D 4.4-4.6 -> 3.8-4.0 ms.
-pub const FUSED_MIN_BLOCKS: usize = PREFETCH_MIN_BLOCKS;
 
 /// Block rows ahead of the elimination whose storage is prefetched (the loader's stores
 /// then find their lines in cache instead of waiting for them).

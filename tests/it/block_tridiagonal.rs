@@ -20,8 +20,7 @@ use enbeam::assembly::{force_banded_lu, force_sparse_lu, Discretization, SparseS
 use enbeam::banded::BandedLu;
 use enbeam::block_tridiagonal::{
     force_portable_kernels, force_serial_factorization, BlockColumn, BlockLoader,
-    BlockTridiagonalLu, Breakdown, SplitLoader, FUSED_MIN_BLOCKS, GROWTH_LIMIT,
-    PARALLEL_MIN_BLOCKS,
+    BlockTridiagonalLu, Breakdown, SplitLoader, GROWTH_LIMIT, PARALLEL_MIN_BLOCKS,
 };
 use enbeam::problem::find_kernel;
 use enbeam::scene::Scene;
@@ -220,8 +219,8 @@ impl<const B: usize> SplitLoader<B> for ScaleOnly<'_> {
 
 /// `factor_solve` (forward steps fused into the factorisation, the right-hand side scaled
 /// by the loader) gives `factor` then `solve` of the pre-scaled right-hand side bit for bit,
-/// and leaves the same factors for later solves: in cache (factor, then solve), fused
-/// serially and on two threads, odd and even block counts, both kernel copies.
+/// and leaves the same factors for later solves: on one thread (factor, then solve) and
+/// fused on two threads, odd and even block counts, both kernel copies.
 fn fused_forward_matches<const B: usize>() {
     let mut rng = Rng(23 + B as u64);
     for nb in [
@@ -230,7 +229,6 @@ fn fused_forward_matches<const B: usize>() {
         3,
         8,
         9,
-        FUSED_MIN_BLOCKS + 1,
         PARALLEL_MIN_BLOCKS + 6,
         PARALLEL_MIN_BLOCKS + 7,
     ] {
