@@ -31,6 +31,13 @@ pub struct StepReport {
     /// step reuse the factors of the last tangent (a residual-only assembly and a solve
     /// each, no new tangent; [`crate::solve::newton`]); included in `iterations`.
     pub chord: usize,
+    /// Double-double refinements of the step's linear solves tried on a fine mesh (each a
+    /// residual of the linear system and a solve with the same factors,
+    /// [`crate::solve::newton`]), the rejected ones included.
+    pub refinements: usize,
+    /// Of `refinements`, those rejected (the correction did not halve the last one and was
+    /// not applied).
+    pub refinements_rejected: usize,
 }
 
 /// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.

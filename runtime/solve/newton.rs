@@ -460,8 +460,8 @@ fn dd_pattern(prob: &dyn NewtonProblem) -> Option<DdPattern<'_>> {
 /// carries the same error); with the extra-precise residual it converges to the solution of
 /// the assembled system (mixed-precision refinement, Wilkinson; Higham, Accuracy and
 /// Stability, ch. 12). Safeguard: a correction that does not halve (or exceeds half of
-/// `dx`) is not applied and ends the refinement; the result says whether that happened
-/// (`true`: the refinement did not contract with these factors and this right-hand side).
+/// `dx`) is not applied and ends the refinement ([`RefineRun::rejected`]: the refinement did
+/// not contract with these factors and this right-hand side).
 fn refine_dd(
     sys: &mut SparseSystem,
     pattern: DdPattern<'_>,
@@ -470,11 +470,12 @@ fn refine_dd(
     steps: usize,
     negligible: f64,
     t: &mut (f64, f64),
-) -> bool {
+) -> RefineRun {
     let tl = Instant::now();
     let mut last = 0.5 * norm(dx);
-    let mut rejected = false;
+    let mut run = RefineRun::default();
     for _ in 0..steps {
+        run.tried += 1;
         let a = Csc {
             col_ptr: pattern.col_ptr,
             row_idx: pattern.row_idx,
@@ -483,12 +484,12 @@ fn refine_dd(
         };
         let mut c = residual_dd(a, b, dx);
         if sys.solve_again(&mut c).is_err() {
-            rejected = true;
+            run.rejected = true;
             break;
         }
         let cn = norm(&c);
         if cn.is_nan() || cn > 0.5 * last {
-            rejected = true;
+            run.rejected = true;
             break;
         }
         last = cn;
@@ -498,7 +499,24 @@ fn refine_dd(
         }
     }
     t.1 += tl.elapsed().as_secs_f64();
-    rejected
+    run
+}
+
+/// What one [`refine_dd`] did: refinements tried (each a double-double residual and a solve
+/// with the same factors), and whether the last was rejected.
+#[derive(Clone, Copy, Debug, Default)]
+struct RefineRun {
+    tried: usize,
+    rejected: bool,
+}
+
+impl RefineRun {
+    /// Adds this run to the step's counts (`StepReport::refinements`, `refinements_rejected`).
+    fn record(self, rep: &mut StepReport) -> RefineRun {
+        rep.refinements += self.tried;
+        rep.refinements_rejected += usize::from(self.rejected);
+        self
+    }
 }
 
 /// A refinement `c` of a correction with `|c| <= REFINE_NEGLIGIBLE |x|` is the last one
@@ -511,8 +529,8 @@ const REFINE_NEGLIGIBLE: f64 = 1e-13;
 
 /// The correction `-K^-1 r` of the floor phase: a new factorisation (`solve`) or the last
 /// factors (`solve_again`, the chord map), timed into `t.1`, then refined with the
-/// double-double residual ([`refine_dd`]) where the problem exposes its pattern; with
-/// whether a refinement was rejected.
+/// double-double residual ([`refine_dd`]) where the problem exposes its pattern; with what
+/// the refinement did.
 fn floor_correction(
     sys: &mut SparseSystem,
     prob: &dyn NewtonProblem,
@@ -521,7 +539,7 @@ fn floor_correction(
     refine: usize,
     negligible: f64,
     t: &mut (f64, f64),
-) -> std::result::Result<(Vec<f64>, bool), String> {
+) -> std::result::Result<(Vec<f64>, RefineRun), String> {
     let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
     let tl = Instant::now();
     let solved = if again {
@@ -531,12 +549,12 @@ fn floor_correction(
     };
     t.1 += tl.elapsed().as_secs_f64();
     solved.map_err(|e| e.to_string())?;
-    let mut rejected = false;
+    let mut run = RefineRun::default();
     if let Some(pat) = dd_pattern(prob) {
         let b: Vec<f64> = r.iter().map(|v| -v).collect();
-        rejected = refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
+        run = refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
     }
-    Ok((d, rejected))
+    Ok((d, run))
 }
 
 /// Contraction at most this: the corrections converge fast enough (Newton's quadratic
@@ -582,14 +600,14 @@ fn floor_phase(
 ) -> FloorEnd {
     let n = x.len();
     let negligible = REFINE_NEGLIGIBLE * norm(x);
-    let (mut f, rejected) = match first {
+    let (mut f, run) = match first {
         Some(mut d) => {
-            let mut rejected = false;
+            let mut run = RefineRun::default();
             if let Some(pat) = dd_pattern(prob) {
                 let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                rejected = refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
+                run = refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
             }
-            (d, rejected)
+            (d, run)
         }
         None => match floor_correction(sys, prob, r, false, acc.refine, negligible, t) {
             Ok(d) => d,
@@ -601,7 +619,11 @@ fn floor_phase(
     };
     // Refinements of the chord corrections: none once one with these factors was rejected
     // (module doc, the floor phase's refinements).
-    let mut chord_refine = if acc.chord && rejected { 0 } else { acc.refine };
+    let mut chord_refine = if acc.chord && run.record(rep).rejected {
+        0
+    } else {
+        acc.refine
+    };
     let mut dfs: std::collections::VecDeque<Vec<f64>> = Default::default();
     let mut dxs: std::collections::VecDeque<Vec<f64>> = Default::default();
     let mut xt = vec![0.0; n];
@@ -677,8 +699,8 @@ fn floor_phase(
         let negligible = REFINE_NEGLIGIBLE * norm(x);
         let refine = if acc.chord { chord_refine } else { acc.refine };
         let fnew = match floor_correction(sys, prob, r, acc.chord, refine, negligible, t) {
-            Ok((d, rejected)) => {
-                if acc.chord && rejected {
+            Ok((d, run)) => {
+                if acc.chord && run.record(rep).rejected {
                     chord_refine = 0;
                 }
                 d
@@ -946,7 +968,8 @@ pub fn newton(
                         accel.refine.min(REFINE_BEFORE_FLOOR),
                         REFINE_NEGLIGIBLE * xnorm,
                         t,
-                    );
+                    )
+                    .record(&mut rep);
                 }
             }
         }

@@ -228,3 +228,34 @@ fn default_scene_is_unchanged() {
     let d = tip_diff(&new, &old);
     assert!(d <= 1e-14, "{d:e}");
 }
+
+/// The default scene's loads on 10^4 elements: two load steps, the second starting at the
+/// floor, where `eps cond` is near 1 for a right-hand side of round-off and the refinements do
+/// not contract. Measured (session 7): 8 refinements in the first step, none rejected; 2 in
+/// the second, both rejected (the Newton solve's and the floor phase's first). Once a
+/// refinement with the chord's factors is rejected no chord correction is refined again, so a
+/// step rejects at most one refinement per factorisation: its Newton solves (`iterations -
+/// accelerated`) and at most two floor phases. Without that rule the second step rejected 7,
+/// one per iteration (3 is the bound here).
+#[test]
+fn rejected_refinements_are_not_repeated_with_the_chord_factors() {
+    let text =
+        include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
+    let p = Scene::parse(&text).expect("scene").problem;
+    let sol = solve_with(&p, FloorAcceleration::default());
+    assert!(sol.converged);
+    assert!(sol.steps.iter().map(|s| s.refinements).sum::<usize>() > 0);
+    for (k, s) in sol.steps.iter().enumerate() {
+        let factorisations = s.iterations - s.accelerated + 2;
+        assert!(
+            s.refinements_rejected <= factorisations.min(s.refinements),
+            "step {k}: {} of {} refinements rejected, {} iterations, {} accelerated",
+            s.refinements_rejected,
+            s.refinements,
+            s.iterations,
+            s.accelerated
+        );
+    }
+    // The scene exercises the rule: its second step meets rejections.
+    assert!(sol.steps.len() == 2 && sol.steps[1].refinements_rejected >= 1);
+}
