@@ -586,8 +586,9 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         });
     }
 
-    /// [`BlockTridiagonalLu::backward_body`] with the two outward sweeps on two threads (the
-    /// bottom one spawned): they only share `x_mid`. Memory-bound like
+    /// The outward sweep of the solve (`x_t = z_t - W_t x_{t+1}`, `x_j = y_j - V_j x_{j-1}`,
+    /// from `x_mid`, on `b` holding `z`, `x_mid` and `y`) on two threads (the bottom one
+    /// spawned): they only share `x_mid`. Memory-bound like
     /// [`BlockTridiagonalLu::solve_threads`], so the portable kernels serve; the same bits.
     fn backward_threads(&self, b: &mut [f64]) {
         let nb = self.nb;
@@ -953,21 +954,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         lu_solve_vec(&blk[3 * mid + 1], &self.piv[mid], &mut xm);
         b[mid * B..(mid + 1) * B].copy_from_slice(&xm);
-        self.backward_body(b);
-    }
-
-    /// The outward sweep of the solve from `x_mid` (in `b`): `x_t = z_t - W_t x_{t+1}`,
-    /// `x_j = y_j - V_j x_{j-1}`, on `b` holding `z`, `x_mid` and `y`.
-    #[inline(always)]
-    fn backward_body(&self, b: &mut [f64]) {
-        let nb = self.nb;
-        if nb == 0 {
-            return;
-        }
-        let mid = (nb - 1) / 2;
-        let blk = &self.blocks;
-        let get = |b: &[f64], i: usize| -> [f64; B] { std::array::from_fn(|k| b[i * B + k]) };
-        let xm = get(b, mid);
+        // Backward, outwards: x_t = z_t - W_t x_{t+1}, x_j = y_j - V_j x_{j-1}.
         let (mut xt, mut xb) = (xm, xm);
         for s in 1..nb - mid {
             let j = mid + s;
