@@ -585,6 +585,79 @@ fn block_breakdown_falls_back_to_the_banded_lu() {
     }
 }
 
+/// Breakdowns on the two-thread path, where `SparseSystem::solve` fuses the forward sweep
+/// into the factorisation (`factor_solve`): a zero pivot in the top front's first block row
+/// and in the bottom front's first (the last block row). The matrix is the identity with two
+/// rows swapped into couplings, `A(k, k) = 0`, `A(k, m) = A(m, k) = 1` (`k` in one block row,
+/// `m` in the neighbouring one), whose solution is exact: `x_m = b_k`, `x_k = b_m - b_k`. The
+/// banded LU takes over with the caller's right-hand side untouched (same answer to a few
+/// eps, the matrix being a permutation-like one of condition ~4), its factors serve
+/// `solve_again`, and a regular tangent afterwards takes the block path again, agreeing with
+/// the banded LU (the padded right-hand side and the storage reset after the breakdown).
+#[test]
+fn breakdowns_on_the_fused_two_thread_path_fall_back() {
+    let n = PARALLEL_MIN_BLOCKS + 10;
+    let p = beam(n, true, 0);
+    let d = Discretization::new(&p, find_kernel(&p.variant_name().unwrap()).unwrap()).unwrap();
+    let nf = d.nfree();
+    // Top: free 0 (global 4, block row 0) with free 9 (global 13, block row 1); bottom: the
+    // last free dof (block row nb - 1) with the one 9 before it (block row nb - 2).
+    for (k, m) in [(0, 9), (nf - 1, nf - 10)] {
+        assert_ne!(
+            d.global_of[k] / 8,
+            d.global_of[m] / 8,
+            "different block rows"
+        );
+        let a = |r: usize, c: usize| -> f64 {
+            let coupling = (r, c) == (k, m) || (r, c) == (m, k);
+            f64::from(u8::from(coupling || (r == c && r != k)))
+        };
+        let mut sys = SparseSystem::new(&d).unwrap();
+        assert!(sys.is_block_tridiagonal());
+        for c in 0..nf {
+            for q in d.col_ptr[c]..d.col_ptr[c + 1] {
+                sys.vals[q] = a(d.row_idx[q], c);
+            }
+        }
+        let b: Vec<f64> = (0..nf).map(|i| 1.0 + (i % 7) as f64).collect();
+        let mut want = b.clone();
+        want[m] = b[k];
+        want[k] = b[m] - b[k];
+        let mut x = b.clone();
+        sys.solve(&mut x).unwrap();
+        assert_eq!(sys.block_fallbacks, 1, "pivot breakdown at free {k}");
+        for (p, q) in x.iter().zip(&want) {
+            // Entries up to 8 in size, a few operations each: 1e-13 is some 100 eps.
+            assert_abs_diff_eq!(p, q, epsilon = 1e-13);
+        }
+        let mut x2 = b.clone();
+        sys.solve_again(&mut x2).unwrap();
+        assert!(x2.iter().zip(&x).all(|(p, q)| p.to_bits() == q.to_bits()));
+        // A regular tangent next: the block path again, as the banded LU.
+        let q = vec![1e-3; d.ndof];
+        let mut r = vec![0.0; d.ndof];
+        d.assemble(&q, &mut r, Some(&mut sys.vals), 1.0).unwrap();
+        let before = force_banded_lu(true);
+        let mut band = SparseSystem::new(&d).unwrap();
+        force_banded_lu(before);
+        band.vals.copy_from_slice(&sys.vals);
+        let (mut xk, mut xb) = (b.clone(), b.clone());
+        sys.solve(&mut xk).unwrap();
+        band.solve(&mut xb).unwrap();
+        assert_eq!(
+            sys.block_fallbacks, 1,
+            "a regular tangent takes the block path"
+        );
+        let scale = norm_inf(&xb);
+        // Two LUs' forward errors on the equilibrated tangent: eps cond with cond ~ (L/h)^4
+        // = n^4 (1.1e12 here), 2.5e-4 of the largest entry; measured 1.0e-5 and 1.8e-5.
+        let bound = f64::EPSILON * (n as f64).powi(4) * scale;
+        for (p, q) in xk.iter().zip(&xb) {
+            assert_abs_diff_eq!(p, q, epsilon = bound);
+        }
+    }
+}
+
 #[test]
 fn singular_systems_are_linear_errors_on_the_block_path() {
     let p = beam(10, true, 0);
