@@ -23,7 +23,7 @@
 //! elements, none converging at 2*10^4). Two remedies ([`FloorAcceleration`], measured by
 //! `examples/newton_floor.rs`):
 //! - every linear solve of such a mesh is refined with the residual of the linear system
-//!   in double-double ([`refine_dd`]; an f64 residual does not help), which removes the
+//!   in double-double (`refine_dd`; an f64 residual does not help), which removes the
 //!   LU's error where refinement contracts;
 //! - once the residual is at the floor and an increment is at most 0.5 (or where plain
 //!   Newton would stop for stagnation at the floor), the iteration continues as the chord
@@ -32,14 +32,14 @@
 //!   correction is at most `1e-8 |q|`; that correction is taken as the last iteration (so
 //!   the criterion above keeps its meaning: the last increment is at most 1e-8). Counted in
 //!   `iterations` and in `accelerated`. The chord corrections share one set of factors: once
-//!   a refinement with them is rejected (it did not contract, [`refine_dd`]), the later ones
+//!   a refinement with them is rejected (it did not contract, `refine_dd`), the later ones
 //!   are not refined (measured, session 7, 10^4 3D elements: in the second load step all five
 //!   chord corrections' refinements were rejected, 4.8 ms each in residual and solve; skipping
 //!   them left every iterate and tip of `examples/newton_floor.rs` on the block LU's path the
 //!   same and the solve 1.3-2x faster). Where the floor is at most
 //!   [`FloorAcceleration::estimate_floor`] (1e-2) the phase also ends once the corrections
 //!   contract by at most 0.1 and the geometric tail estimates the error the next one leaves
-//!   below `1e-8 |q|` ([`contracted_below`]; Newton's quadratic steps: at 5000 3D elements
+//!   below `1e-8 |q|` (`contracted_below`; Newton's quadratic steps: at 5000 3D elements
 //!   1.4e-2, 2.7e-8, the last one then taken without a new solve: 3 iterations instead of 4).
 //!
 //! Coarse meshes (floor below the tolerance) and the dynamics (no pattern) are unchanged.
@@ -145,7 +145,7 @@ pub struct FloorAcceleration {
     /// meshes (`refine_all`) made the first floor iterate's chord tangent accurate enough.
     pub start_increment: f64,
     /// Refinements of each linear solve with the residual `b - K~ dx` of the linear system
-    /// in double-double ([`refine_dd`]), in the floor phase; each run stops early once a
+    /// in double-double (`refine_dd`), in the floor phase; each run stops early once a
     /// refinement no longer halves the previous one or is below `REFINE_NEGLIGIBLE` (1e-13)
     /// times `|q|`. 4 (session 6, with `start_increment`
     /// infinite) against 2, the earlier default, and 3: 3D 7000 and 10^4 elements 3 -> 2
@@ -166,7 +166,7 @@ pub struct FloorAcceleration {
     /// elements otherwise costs 2-3 extra iterations).
     pub refine_all: bool,
     /// The largest round-off floor at which the phase also ends on the contraction estimate
-    /// of [`contracted_below`] (1e-2, about 6000 uniform Hermite elements; 0 turns it off,
+    /// of `contracted_below` (1e-2, about 6000 uniform Hermite elements; 0 turns it off,
     /// for reference solutions). Above it the LU's forward error in the smooth modes (1e-2
     /// at 10^4 elements) breaks the estimate: measured at 10^4 3D elements, it ended the step
     /// after a correction of 6.6e-7 with the tip 1e-6 from the reference.
