@@ -36,7 +36,9 @@
 //!   are not refined (measured, session 7, 10^4 3D elements: in the second load step all five
 //!   chord corrections' refinements were rejected, 4.8 ms each in residual and solve; skipping
 //!   them left every iterate and tip of `examples/newton_floor.rs` on the block LU's path the
-//!   same and the solve 1.3-2x faster). Where the floor is at most
+//!   same and the solve 1.3-2x faster). On the block LU's path a load step refines no solve at
+//!   all once one of its refinements was rejected
+//!   ([`FloorAcceleration::stop_refining_after_rejection`]). Where the floor is at most
 //!   [`FloorAcceleration::estimate_floor`] (1e-2) the phase also ends once the corrections
 //!   contract by at most 0.1 and the geometric tail estimates the error the next one leaves
 //!   below `1e-8 |q|` (`contracted_below`; Newton's quadratic steps: at 5000 3D elements
@@ -161,6 +163,15 @@ pub struct FloorAcceleration {
     /// `refine` with the banded or sparse LU (2, session 5's default; see
     /// `other_lu_start_increment`).
     pub other_lu_refine: usize,
+    /// Once a refinement was rejected in a load step (it did not contract), refine no more
+    /// solves of that step. On by default; [`FloorAcceleration::for_lu`] turns it off for
+    /// the banded and sparse LUs. Measured (session 7, `examples/newton_floor.rs`, 5000-2*10^4
+    /// elements, 3D and planar): on the block LU's path every iteration count and tip the
+    /// same, the default scene's loads on 2*10^4 elements (every refinement after the first
+    /// step rejected) 2.19 -> 1.85 s; on faer's sparse path it cost iterations (3D 7000
+    /// elements 4 -> 5 after the floor, 10^4 5 -> 6). The chord corrections of a floor phase
+    /// stop refining after a rejection with their factors either way.
+    pub stop_refining_after_rejection: bool,
     /// Also refine the Newton solves before the floor phase, from the first iteration, on
     /// meshes whose floor exceeds the tolerance (the first step's LU error of 1e-2 at 10^4
     /// elements otherwise costs 2-3 extra iterations).
@@ -201,6 +212,7 @@ impl FloorAcceleration {
             FloorAcceleration {
                 start_increment: self.other_lu_start_increment,
                 refine: self.other_lu_refine,
+                stop_refining_after_rejection: false,
                 ..self
             }
         }
@@ -217,6 +229,7 @@ impl Default for FloorAcceleration {
             refine: 4,
             other_lu_start_increment: 0.5,
             other_lu_refine: 2,
+            stop_refining_after_rejection: true,
             refine_all: true,
             estimate_floor: 1e-2,
         }
@@ -600,16 +613,20 @@ fn floor_phase(
 ) -> FloorEnd {
     let n = x.len();
     let negligible = REFINE_NEGLIGIBLE * norm(x);
+    // `FloorAcceleration::stop_refining_after_rejection`.
+    let stopped =
+        |rep: &StepReport| acc.stop_refining_after_rejection && rep.refinements_rejected > 0;
+    let first_refine = if stopped(rep) { 0 } else { acc.refine };
     let (mut f, run) = match first {
         Some(mut d) => {
             let mut run = RefineRun::default();
             if let Some(pat) = dd_pattern(prob) {
                 let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                run = refine_dd(sys, pat, &b, &mut d, acc.refine, negligible, t);
+                run = refine_dd(sys, pat, &b, &mut d, first_refine, negligible, t);
             }
             (d, run)
         }
-        None => match floor_correction(sys, prob, r, false, acc.refine, negligible, t) {
+        None => match floor_correction(sys, prob, r, false, first_refine, negligible, t) {
             Ok(d) => d,
             Err(e) => {
                 rep.failure = Some(e);
@@ -697,7 +714,13 @@ fn floor_phase(
             break;
         }
         let negligible = REFINE_NEGLIGIBLE * norm(x);
-        let refine = if acc.chord { chord_refine } else { acc.refine };
+        let refine = if stopped(rep) {
+            0
+        } else if acc.chord {
+            chord_refine
+        } else {
+            acc.refine
+        };
         let fnew = match floor_correction(sys, prob, r, acc.chord, refine, negligible, t) {
             Ok((d, run)) => {
                 if acc.chord && run.record(rep).rejected {
@@ -957,7 +980,12 @@ pub fn newton(
                 rep.failure = Some(e.to_string());
                 return rep;
             }
-            if accel.refine_all && set.floor > set.tol.max(REFINE_ALL_FLOOR) && accel.refine > 0 {
+            let stopped = accel.stop_refining_after_rejection && rep.refinements_rejected > 0;
+            if accel.refine_all
+                && set.floor > set.tol.max(REFINE_ALL_FLOOR)
+                && accel.refine > 0
+                && !stopped
+            {
                 if let Some(pat) = dd_pattern(prob) {
                     let b: Vec<f64> = r.iter().map(|v| -v).collect();
                     refine_dd(

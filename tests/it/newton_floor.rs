@@ -231,18 +231,34 @@ fn default_scene_is_unchanged() {
 
 /// The default scene's loads on 10^4 elements: two load steps, the second starting at the
 /// floor, where `eps cond` is near 1 for a right-hand side of round-off and the refinements do
-/// not contract. Measured (session 7): 8 refinements in the first step, none rejected; 2 in
-/// the second, both rejected (the Newton solve's and the floor phase's first). Once a
-/// refinement with the chord's factors is rejected no chord correction is refined again, so a
-/// step rejects at most one refinement per factorisation: its Newton solves (`iterations -
-/// accelerated`) and at most two floor phases. Without that rule the second step rejected 7,
-/// one per iteration (3 is the bound here).
+/// not contract. Measured (session 7): 8 refinements in the first step, none rejected; in the
+/// second 2, both rejected (the Newton solve's and the floor phase's first), before the step
+/// stopped refining after a rejection (`FloorAcceleration::stop_refining_after_rejection`), 1
+/// since. Once a refinement with the chord's factors is rejected no chord correction is
+/// refined again, so even without the step's rule a step rejects at most one refinement per
+/// factorisation: its Newton solves (`iterations - accelerated`) and at most two floor phases
+/// (checked with the rule off). Without either rule the second step rejected 7, one per
+/// iteration (3 is the bound here).
 #[test]
 fn rejected_refinements_are_not_repeated_with_the_chord_factors() {
     let text =
         include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
     let p = Scene::parse(&text).expect("scene").problem;
     let sol = solve_with(&p, FloorAcceleration::default());
+    assert!(sol.converged);
+    for s in &sol.steps {
+        assert!(
+            s.refinements_rejected <= 1,
+            "the step stops refining after a rejection"
+        );
+    }
+    let sol = solve_with(
+        &p,
+        FloorAcceleration {
+            stop_refining_after_rejection: false,
+            ..FloorAcceleration::default()
+        },
+    );
     assert!(sol.converged);
     assert!(sol.steps.iter().map(|s| s.refinements).sum::<usize>() > 0);
     for (k, s) in sol.steps.iter().enumerate() {
