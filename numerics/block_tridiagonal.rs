@@ -1019,9 +1019,42 @@ struct Front<'a, const B: usize> {
 /// [`Front`]'s factorisation; its growth monitor. Each row's elimination is one call of
 /// [`eliminate_one_avx2`] (`avx2`) or [`eliminate_one`] (single-lane kernels inlined into
 /// the front would cost compile time, module doc "Kernels"). The loop itself (loading,
-/// growth sums) is compiled once, portable: an AVX2 copy of it cost compile time (lib + bin
-/// rebuild) for little (the eliminations are the work).
+/// growth sums, the fused forward steps of [`BlockTridiagonalLu::factor_solve`]) has an
+/// AVX2 copy too ([`front_avx2`], where `avx2`): session 5 had measured it worth little (the
+/// eliminations were the work); with the forward steps in the loop, measured (session 7,
+/// 10^4 3D elements, `SparseSystem::solve`, five alternating runs): 3.63-4.26 ms (median
+/// 4.08) portable, 3.38-3.87 ms (median 3.66) with the copy. Same bits (module doc,
+/// "Kernels").
 fn front<const B: usize>(
+    f: Front<'_, B>,
+    avx2: bool,
+    load: impl BlockLoader<B>,
+) -> Result<GrowthMonitor, Breakdown> {
+    #[cfg(target_arch = "x86_64")]
+    if avx2 {
+        // SAFETY: `avx2` comes from `use_avx2()`, which checked the CPU.
+        return unsafe { front_avx2(f, load) };
+    }
+    front_body(f, avx2, load)
+}
+
+/// [`front`] compiled for AVX2.
+///
+/// # Safety
+///
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn front_avx2<const B: usize>(
+    f: Front<'_, B>,
+    load: impl BlockLoader<B>,
+) -> Result<GrowthMonitor, Breakdown> {
+    front_body(f, true, load)
+}
+
+/// The body of [`front`].
+#[inline(always)]
+fn front_body<const B: usize>(
     f: Front<'_, B>,
     avx2: bool,
     mut load: impl BlockLoader<B>,
