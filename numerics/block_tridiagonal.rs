@@ -566,9 +566,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 return; // the bottom front panicked: the scope propagates it
             };
             let mut xm = get(b_mid, 0);
-            mat_vec_sub(&mut xm, &blk[3 * mid], &zt);
-            mat_vec_sub(&mut xm, &blk[3 * mid + 2], &yb);
-            lu_solve_vec(&blk[3 * mid + 1], &piv[mid], &mut xm);
+            middle_step(
+                &mut xm,
+                Some((&blk[3 * mid], &zt)),
+                Some((&blk[3 * mid + 2], &yb)),
+                &blk[3 * mid + 1],
+                &piv[mid],
+            );
             b_mid.copy_from_slice(&xm);
             // The bottom thread waits for x_mid; if it is gone, the scope propagates its panic.
             let _ = to_bottom.send(xm);
@@ -822,17 +826,20 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         if let Some(b) = rhs {
             // x_mid = D*_mid^-1 (b_mid - L_mid z_{mid-1} - U_mid y_{mid+1}).
             let k = mid * B;
-            let mut y: [f64; B] = std::array::from_fn(|r| b[k + r]);
+            let get = |i: usize| -> [f64; B] { std::array::from_fn(|r| b[i * B + r]) };
+            let (zt, zb) = (
+                (mid > 0).then(|| get(mid - 1)),
+                (mid + 1 < nb).then(|| get(mid + 1)),
+            );
+            let mut y = get(mid);
             load.scale_rhs(mid, &mut y);
-            if mid > 0 {
-                let z: [f64; B] = std::array::from_fn(|r| b[k - B + r]);
-                mat_vec_sub(&mut y, ml, &z);
-            }
-            if mid + 1 < nb {
-                let z: [f64; B] = std::array::from_fn(|r| b[k + B + r]);
-                mat_vec_sub(&mut y, mu, &z);
-            }
-            lu_solve_vec(md, &self.piv[mid], &mut y);
+            middle_step(
+                &mut y,
+                zt.as_ref().map(|z| (&*ml, z)),
+                zb.as_ref().map(|z| (&*mu, z)),
+                md,
+                &self.piv[mid],
+            );
             b[k..k + B].copy_from_slice(&y);
         }
         Ok(())
@@ -946,13 +953,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         }
         // The middle: x_mid = D*_mid^-1 (b_mid - L_mid z_{mid-1} - U_mid y_{mid+1}).
         let mut xm = get(b, mid);
-        if mid > 0 {
-            mat_vec_sub(&mut xm, &blk[3 * mid], &zt);
-        }
-        if mid + 1 < nb {
-            mat_vec_sub(&mut xm, &blk[3 * mid + 2], &zb);
-        }
-        lu_solve_vec(&blk[3 * mid + 1], &self.piv[mid], &mut xm);
+        middle_step(
+            &mut xm,
+            (mid > 0).then_some((&blk[3 * mid], &zt)),
+            (mid + 1 < nb).then_some((&blk[3 * mid + 2], &zb)),
+            &blk[3 * mid + 1],
+            &self.piv[mid],
+        );
         b[mid * B..(mid + 1) * B].copy_from_slice(&xm);
         // Backward, outwards: x_t = z_t - W_t x_{t+1}, x_j = y_j - V_j x_{j-1}.
         let (mut xt, mut xb) = (xm, xm);
@@ -1500,6 +1507,26 @@ fn mat_vec_sub<const B: usize>(y: &mut [f64; B], a: &Block<B>, x: &[f64; B]) {
         }
         y[r] = s;
     }
+}
+
+/// The middle row's step of the solve (module doc, "Algorithm"): `y <- D*^-1 (y - L z - U
+/// w)` with `(L, z)` the coupling to the top front's last row and `(U, w)` to the bottom
+/// front's (absent at the ends of the matrix); `lu`, `piv` the packed LU of `D*`.
+#[inline(always)]
+fn middle_step<const B: usize>(
+    y: &mut [f64; B],
+    from_top: Option<(&Block<B>, &[f64; B])>,
+    from_bottom: Option<(&Block<B>, &[f64; B])>,
+    lu: &Block<B>,
+    piv: &[u8; B],
+) {
+    if let Some((l, z)) = from_top {
+        mat_vec_sub(y, l, z);
+    }
+    if let Some((u, w)) = from_bottom {
+        mat_vec_sub(y, u, w);
+    }
+    lu_solve_vec(lu, piv, y);
 }
 
 /// `x = D^-1 x` for the packed LU of `D`.

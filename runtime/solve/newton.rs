@@ -339,13 +339,10 @@ fn two_sum(a: f64, b: f64) -> (f64, f64) {
     (s, (a - (s - bb)) + (b - bb))
 }
 
-/// A CSC matrix: the pattern (`col_ptr`, `row_idx`, and `first_row` where every column's
-/// rows are contiguous, [`NewtonProblem::contiguous_first_rows`]) and the values.
+/// A CSC matrix: the pattern ([`DdPattern`]) and the values.
 #[derive(Clone, Copy)]
 struct Csc<'a> {
-    col_ptr: &'a [usize],
-    row_idx: &'a [usize],
-    first_row: Option<&'a [usize]>,
+    pattern: DdPattern<'a>,
     vals: &'a [f64],
 }
 
@@ -388,9 +385,12 @@ unsafe fn residual_dd_fma(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
 #[inline(always)]
 fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     let Csc {
-        col_ptr,
-        row_idx,
-        first_row,
+        pattern:
+            DdPattern {
+                col_ptr,
+                row_idx,
+                first_row,
+            },
         vals,
     } = a;
     let mut hi = b.to_vec();
@@ -447,7 +447,8 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
 }
 
-/// The tangent's pattern as [`refine_dd`] reads it ([`NewtonProblem::pattern`] and
+/// The tangent's CSC pattern as [`refine_dd`] reads it ([`NewtonProblem::pattern`], and
+/// `first_row` where every column's rows are contiguous,
 /// [`NewtonProblem::contiguous_first_rows`]).
 #[derive(Clone, Copy)]
 struct DdPattern<'a> {
@@ -490,9 +491,7 @@ fn refine_dd(
     for _ in 0..steps {
         run.tried += 1;
         let a = Csc {
-            col_ptr: pattern.col_ptr,
-            row_idx: pattern.row_idx,
-            first_row: pattern.first_row,
+            pattern,
             vals: &sys.vals,
         };
         let mut c = residual_dd(a, b, dx);
@@ -1554,9 +1553,11 @@ pub fn residual_dd_copies(
     x: &[f64],
 ) -> (Vec<f64>, Vec<f64>) {
     let a = Csc {
-        col_ptr,
-        row_idx,
-        first_row,
+        pattern: DdPattern {
+            col_ptr,
+            row_idx,
+            first_row,
+        },
         vals,
     };
     (residual_dd(a, b, x), residual_dd_body(a, b, x))
