@@ -114,7 +114,13 @@
 //! elements, where Newton's last iterations run at the LU's round-off floor, the changed
 //! round-off took the step from 6 to 8 iterations (`tests/it/newton_floor.rs`). Vectorisation is across the
 //! columns of a block row (axpy form); no reduction is reordered. The triangular loops are
-//! written with fixed bounds and the triangle as a condition (constant after unrolling), and
+//! written with fixed bounds and the triangle as a condition, and their outer loops (the
+//! in-block LU's steps, the rows of `W = D^-1 U`) are spelled out step by step with literal
+//! indices (`unrolled_steps!`, session 8), so that every condition is a constant: in cache
+//! (B = 8, 21 block rows, callgrind) 2638 -> 2021 instructions per block row of the paired
+//! factorisation, 3835 -> 3181 for the middle row; time: `SparseSystem::solve` at 20
+//! elements 3-6 % less (minimum over batches, AMD EPYC), at 10^4 the same within the noise:
+//! the kernels are bound by their dependency chains more than by instruction throughput. And
 //! the in-block rank-1 update runs over the whole row with the pivot row's leading entries
 //! zeroed (`x - l 0 = x`, the same values). Measured (B = 8, in cache, same run, with the single
 //! front from the top that preceded the twisted order): factor 300 ns per block row with AVX2
@@ -1383,58 +1389,106 @@ fn mul_sub<const B: usize, const N: usize>(
     }
 }
 
+/// Calls `$step(k)` for `k = 0, 1, ..., B - 1` with each `k` a literal (`B <= 8`; a loop
+/// above), in `$order` (`up` or `down`): inlined into straight-line code, every `k` a
+/// constant, so that the triangle conditions of the steps fold away and their row loops
+/// unroll. Written as loops over `k`, the compiler kept the outer loops (with runtime tests
+/// of the triangle conditions, 250 of the 2640 instructions of a block row, callgrind).
+macro_rules! unrolled_steps {
+    ($b:expr, up, $k:ident => $body:block) => {{
+        if $b <= 8 {
+            unrolled_steps!(@each $k $body; 0 1 2 3 4 5 6 7);
+        } else {
+            for $k in 0..$b $body
+        }
+    }};
+    ($b:expr, down, $k:ident => $body:block) => {{
+        if $b <= 8 {
+            unrolled_steps!(@each $k $body; 7 6 5 4 3 2 1 0);
+        } else {
+            for $k in (0..$b).rev() $body
+        }
+    }};
+    (@each $k:ident $body:block; $($n:literal)*) => {
+        $({
+            let $k: usize = $n;
+            $body
+        })*
+    };
+}
+
 /// In-place LU with partial pivoting of each lane's block (`dgetf2`: whole rows interchanged,
 /// unit lower multipliers below the diagonal), the lanes interleaved step by step (two
 /// independent latency chains); `Err((lane, k, pivot))` for a zero or non-finite pivot.
 #[inline(always)]
 fn lu_in_place<const B: usize, const N: usize>(
-    c: [&mut Block<B>; N],
-    piv: [&mut [u8; B]; N],
+    mut c: [&mut Block<B>; N],
+    mut piv: [&mut [u8; B]; N],
 ) -> Result<(), (usize, usize, f64)> {
-    // Fixed loop bounds with the triangle as a condition (constants after unrolling), the
-    // same arithmetic as the loops `k + 1..B`.
-    for k in 0..B {
-        for l in 0..N {
-            let c = &mut *c[l];
-            let mut p = k;
-            let mut best = c[k][k].abs();
-            for r in 0..B {
-                if r > k {
-                    let a = c[r][k].abs();
-                    if a > best {
-                        best = a;
-                        p = r;
-                    }
+    let mut r = Ok(());
+    // Steps after a failed one are skipped (`r` is an error from then on).
+    unrolled_steps!(B, up, k => {
+        if k < B && r.is_ok() {
+            r = lu_step(&mut c, &mut piv, k);
+        }
+    });
+    r
+}
+
+/// Step `k` of [`lu_in_place`].
+#[inline(always)]
+fn lu_step<const B: usize, const N: usize>(
+    c: &mut [&mut Block<B>; N],
+    piv: &mut [&mut [u8; B]; N],
+    k: usize,
+) -> Result<(), (usize, usize, f64)> {
+    // Fixed loop bounds with the triangle as a condition (constants once `k` is), the same
+    // arithmetic as the loops `k + 1..B`.
+    for l in 0..N {
+        let c = &mut *c[l];
+        let mut p = k;
+        let mut best = c[k][k].abs();
+        for r in 0..B {
+            if r > k {
+                let a = c[r][k].abs();
+                if a > best {
+                    best = a;
+                    p = r;
                 }
             }
-            piv[l][k] = p as u8;
-            let pv = c[p][k];
-            if pv == 0.0 || !pv.is_finite() {
-                return Err((l, k, pv));
+        }
+        piv[l][k] = p as u8;
+        let pv = c[p][k];
+        if pv == 0.0 || !pv.is_finite() {
+            return Err((l, k, pv));
+        }
+        if p != k {
+            c.swap(p, k);
+        }
+        // Row k with zeros at columns <= k: the update of the whole row then leaves the
+        // multipliers (columns < k) and column k unchanged (x - l 0 = x) and runs at the
+        // full, fixed width.
+        let mut u = c[k];
+        for j in 0..B {
+            if j <= k {
+                u[j] = 0.0;
             }
-            if p != k {
-                c.swap(p, k);
-            }
-            // Row k with zeros at columns <= k: the update of the whole row then leaves the
-            // multipliers (columns < k) and column k unchanged (x - l 0 = x) and runs at the
-            // full, fixed width.
-            let mut u = c[k];
-            for j in 0..B {
-                if j <= k {
-                    u[j] = 0.0;
+        }
+        let inv = 1.0 / pv;
+        let small = pv.abs() < f64::MIN_POSITIVE;
+        for r in 0..B {
+            if r > k {
+                // The row in registers and stored once (with `k` a constant, `m` goes in by
+                // a blend): a scalar store of `m` after the row's vector store would leave the
+                // next step's vector loads of the row to wait for both stores to reach the
+                // cache (no store-to-load forwarding from two stores).
+                let mut row = c[r];
+                let m = if small { row[k] / pv } else { row[k] * inv };
+                for j in 0..B {
+                    row[j] -= m * u[j];
                 }
-            }
-            let inv = 1.0 / pv;
-            let small = pv.abs() < f64::MIN_POSITIVE;
-            for r in 0..B {
-                if r > k {
-                    let m = if small { c[r][k] / pv } else { c[r][k] * inv };
-                    let row = &mut c[r];
-                    for j in 0..B {
-                        row[j] -= m * u[j];
-                    }
-                    row[k] = m;
-                }
+                row[k] = m;
+                c[r] = row;
             }
         }
     }
@@ -1457,44 +1511,46 @@ fn solve_rhs_block<const B: usize, const N: usize>(
             }
         }
     }
-    // Fixed loop bounds with the triangle as a condition: after full unrolling the
-    // conditions are constants (straight-line code); the arithmetic is that of the
-    // triangular loops.
-    for r in 0..B {
-        for l in 0..N {
-            let w = &mut *w[l];
-            let mut row = w[r];
-            for k in 0..B {
-                if k < r {
-                    let x = lu[l][r][k];
-                    for j in 0..B {
-                        row[j] -= x * w[k][j];
+    // Row by row with each row index a constant ([`unrolled_steps`]): the conditions are
+    // constants (straight-line code); the arithmetic is that of the triangular loops.
+    unrolled_steps!(B, up, r => {
+        if r < B {
+            for l in 0..N {
+                let w = &mut *w[l];
+                let mut row = w[r];
+                for k in 0..B {
+                    if k < r {
+                        let x = lu[l][r][k];
+                        for j in 0..B {
+                            row[j] -= x * w[k][j];
+                        }
                     }
                 }
+                w[r] = row;
             }
-            w[r] = row;
         }
-    }
-    for rr in 0..B {
-        let r = B - 1 - rr;
-        for l in 0..N {
-            let w = &mut *w[l];
-            let mut row = w[r];
-            for k in 0..B {
-                if k > r {
-                    let u = lu[l][r][k];
-                    for j in 0..B {
-                        row[j] -= u * w[k][j];
+    });
+    unrolled_steps!(B, down, r => {
+        if r < B {
+            for l in 0..N {
+                let w = &mut *w[l];
+                let mut row = w[r];
+                for k in 0..B {
+                    if k > r {
+                        let u = lu[l][r][k];
+                        for j in 0..B {
+                            row[j] -= u * w[k][j];
+                        }
                     }
                 }
+                let inv = 1.0 / lu[l][r][r];
+                for x in &mut row {
+                    *x *= inv;
+                }
+                w[r] = row;
             }
-            let inv = 1.0 / lu[l][r][r];
-            for x in &mut row {
-                *x *= inv;
-            }
-            w[r] = row;
         }
-    }
+    });
 }
 
 /// `y -= a x`.
