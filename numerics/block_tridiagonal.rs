@@ -82,19 +82,27 @@
 //!
 //! - a pivot of an in-block LU that is zero or not finite ([`Breakdown::Pivot`]);
 //! - pivot growth ([`Breakdown::Growth`]): `rho = max_k f_k / max_k a_k` over the block
-//!   rows `k` factorised so far, with `a_k` the largest column sum of `|[L_k; D_k; U_k]|`
-//!   (the three blocks of block row `k` stacked) and `f_k` that of `|[D'_k; W_k]|` (`V_k` on
+//!   rows `k` factorised so far, with `a_k` the largest `|a_rr|` of the diagonal block `D_k`
+//!   and `f_k` the largest column sum of `|[D'_k; W_k]|` (`V_k` on
 //!   the bottom front, `D'_m` alone in the middle; the factors of `D'_k` packed as LAPACK
 //!   stores them, so the unit-lower multipliers, at most 1 each by partial pivoting, count
 //!   too), above [`GROWTH_LIMIT`], or not a number (a NaN or an infinity in a factor makes the
 //!   sums non-finite).
 //!
+//! Until session 8 `a_k` was the largest column sum of `|[L_k; D_k; U_k]|` (the three blocks
+//! of block row `k` stacked). That sum is never below `|a_rr|`, so the present `rho` is never
+//! below that one: the guard trips no later than before, earlier only where the diagonal is
+//! small against the couplings (for the equilibrated tangents `|a_rr| = 1`, so `rho` is `max f_k`
+//! now, the old value times the old `max a_k`). Measured (B = 8, in
+//! cache, 21 block rows, concurrent runs on the two cores, AMD EPYC): 286-293 -> 268-277 ns a
+//! block row (the whole growth check, both sides, had cost 284 -> 241 ns).
+//!
 //! The bound: the backward error of the block LU is of order `B u rho` against `u` times a
 //! small constant for the banded LU with partial pivoting (the same order for `rho = O(1)`),
 //! so `rho <= 1e4` keeps it below `1e4 * 8 * 1.1e-16 = 9e-12` relative, three to four orders
-//! above the measured growth of the equilibrated tangents of stable states (1.0 to 3.5 for
+//! above the measured growth of the equilibrated tangents of stable states (1.5 to 10.5 for
 //! 1 to 1000 elements, 3D and planar, three kinds of supports, see
-//! `tests/it/block_tridiagonal.rs`) and still far below what Newton's method needs of a step. On
+//! `tests/it/block_tridiagonal.rs`; 1.0 to 3.0 with the column sums of `A` before session 8) and still far below what Newton's method needs of a step. On
 //! a breakdown the caller (`SparseSystem` of crate `enbeam`) factorises the same matrix with
 //! the banded LU with partial pivoting (today's path, same answer); the storage then holds a
 //! partial factorisation and must be loaded again (all of it, fixed dofs included).
@@ -729,13 +737,13 @@ impl<const B: usize> BlockTridiagonalLu<B> {
                 unreachable!("three blocks per block row")
             };
             let (ptop, pbot) = self.piv.split_at_mut(j);
-            g.row_of_a(bl, bd, bu);
+            g.row_of_a(bd);
             if top {
                 let (done, rest) = upper.split_at_mut(3 * t);
                 let [tl, td, tu] = &mut rest[..3] else {
                     unreachable!("three blocks per block row")
                 };
-                g.row_of_a(tl, td, tu);
+                g.row_of_a(td);
                 if t > 0 {
                     // D'_t = D_t - L_t W_{t-1}; D''_j = D_j - U_j V_{j+1}.
                     mul_sub(
@@ -817,7 +825,7 @@ impl<const B: usize> BlockTridiagonalLu<B> {
         let [ml, md, mu] = mrow else {
             unreachable!("three blocks per block row")
         };
-        g.row_of_a(ml, md, mu);
+        g.row_of_a(md);
         let from_top = (mid > 0).then(|| (&*ml, &upper[3 * mid - 1]));
         let from_bottom = (mid + 1 < nb).then(|| (&*mu, &mnext[0]));
         eliminate_one(md, [from_top, from_bottom], &mut self.piv[mid], None).map_err(
@@ -1112,7 +1120,7 @@ fn front_body<const B: usize>(
         let [l, d, u] = row else {
             unreachable!("three blocks per block row")
         };
-        g.row_of_a(l, d, u);
+        g.row_of_a(d);
         let (sub, out) = if top {
             (
                 (t > 0).then(|| (&*l, &before[3 * (j - first) - 1])),
@@ -1188,13 +1196,13 @@ struct GrowthMonitor {
 }
 
 impl GrowthMonitor {
-    /// Column sums of `|[L; D; U]|` of a block row of `A` (the unused `L_0` and `U_{n-1}`
-    /// are zero).
+    /// The scale of a block row of `A`: the largest `|a_rr|` of its diagonal block `D`
+    /// (module doc, "Stability guard": 8 scalars a block row instead of the 3 `B^2` of the
+    /// column sums of `|[L; D; U]|`, which were 15 % of the factorisation's time in cache).
     #[inline(always)]
-    fn row_of_a<const B: usize>(&mut self, l: &Block<B>, d: &Block<B>, u: &Block<B>) {
-        let mut sa = [0.0; B];
-        add_col_abs_sums(&mut sa, [l, d, u]);
-        self.amax = nan_max(self.amax, lane_max(&sa));
+    fn row_of_a<const B: usize>(&mut self, d: &Block<B>) {
+        let diag: [f64; B] = std::array::from_fn(|r| d[r][r].abs());
+        self.amax = nan_max(self.amax, lane_max(&diag));
     }
 
     /// Column sums of `|[D'; W]|` (the packed LU of the diagonal block and its off-diagonal
