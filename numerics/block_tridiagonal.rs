@@ -1397,10 +1397,10 @@ fn mul_sub<const B: usize, const N: usize>(
     }
 }
 
-/// Calls `$step(k)` for `k = 0, 1, ..., B - 1` with each `k` a literal (`B <= 8`; a loop
-/// above), in `$order` (`up` or `down`): inlined into straight-line code, every `k` a
-/// constant, so that the triangle conditions of the steps fold away and their row loops
-/// unroll. Written as loops over `k`, the compiler kept the outer loops (with runtime tests
+/// `unrolled_steps!(B, up, k => { .. })` runs the block for `k = 0, 1, ..., 7` (`down`: `7,
+/// 6, ..., 0`), each time with `k` bound to a literal (the block skips `k >= B`; for `B > 8`
+/// it is a loop over `0..B`): straight-line code, every `k` a constant, so that the triangle
+/// conditions of the steps fold away and their row loops unroll. Written as loops over `k`, the compiler kept the outer loops (with runtime tests
 /// of the triangle conditions, 250 of the 2640 instructions of a block row, callgrind).
 macro_rules! unrolled_steps {
     ($b:expr, up, $k:ident => $body:block) => {{
