@@ -167,6 +167,13 @@ fn random_block_tridiagonal_matrices_match_the_dense_lu_b8() {
     random_matrices::<8>();
 }
 
+/// `B > 8`: the kernels' loops instead of the steps spelled out for `B <= 8`
+/// (`unrolled_steps!` in the module).
+#[test]
+fn random_block_tridiagonal_matrices_match_the_dense_lu_b12() {
+    random_matrices::<12>();
+}
+
 #[test]
 fn avx2_and_portable_kernels_are_bit_identical() {
     let mut rng = Rng(5);
