@@ -93,7 +93,9 @@
 //! of block row `k` stacked). That sum is never below `|a_rr|`, so the present `rho` is never
 //! below that one: the guard trips no later than before, earlier only where the diagonal is
 //! small against the couplings (for the equilibrated tangents `|a_rr| = 1`, so `rho` is `max f_k`
-//! now, the old value times the old `max a_k`). Measured (B = 8, in
+//! now, the old value times the old `max a_k`; of the 50 random unsymmetric, not dominant
+//! test matrices with B = 8 of `tests/it/block_tridiagonal.rs` one now breaks down, at growth
+//! 1.04e4, none before). Measured (B = 8, in
 //! cache, 21 block rows, concurrent runs on the two cores, AMD EPYC): 286-293 -> 268-277 ns a
 //! block row (the whole growth check, both sides, had cost 284 -> 241 ns).
 //!
