@@ -1190,7 +1190,8 @@ fn forward_row<const B: usize>(
 }
 
 /// The pivot growth of a factorisation so far (module doc, "Stability guard"): the largest
-/// column sum of the block rows of `A` and of the factors, over the block rows processed.
+/// `|a_rr|` of the diagonal blocks of `A` and the largest column sum of the factors, over the
+/// block rows processed.
 #[derive(Default)]
 struct GrowthMonitor {
     amax: f64,
@@ -1226,8 +1227,8 @@ impl GrowthMonitor {
         Ok(())
     }
 
-    /// `fmax / amax` (`amax >= 1` for an equilibrated matrix; a zero block row fails the
-    /// pivot test first).
+    /// `fmax / amax` (`amax = 1` for an equilibrated matrix; `amax = 0`, every diagonal entry
+    /// so far zero, gives an infinite or NaN growth, a breakdown).
     #[inline(always)]
     fn growth(&self) -> f64 {
         self.fmax / self.amax
