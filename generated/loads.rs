@@ -32,7 +32,7 @@ pub const DEAD_MOMENT_3D_PATTERN: [(u8, u8); 16] = [
     (3, 3),
 ];
 /// `f[j]` = the dead moment's generalized force on the rotation jets `q`, and its load stiffness `k` on the pattern.
-#[inline]
+#[inline(never)]
 pub fn dead_moment_3d(q: &[f64; 4], m: &[f64; 3], f: &mut [f64; 4], k: &mut [f64; 16]) {
     let mut x = [0.0f64; 762];
     let u1 = q[0];

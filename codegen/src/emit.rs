@@ -79,7 +79,17 @@ fn is_u1(i: Input, names: &Names) -> bool {
 /// Programs with more instructions than this keep their temporaries in a scratch array.
 pub const BIG: usize = 400;
 
-/// Emit one `#[inline]` function computing `prog`, writing its outputs through `params`.
+/// Functions of more instructions than this are emitted `#[inline(never)]`, the others
+/// `#[inline]`. A call costs a few instructions against hundreds here (the exact and rod 3D
+/// kernels: 582-3803 operations), so the run time is the same (callgrind of
+/// `examples/assembly_point` for `rod_3d_static`: 82.21 M instructions inlined, 82.14 M
+/// called). LLVM did not inline these functions anyway, but `#[inline]` made it compile and
+/// optimise a copy of each in every codegen unit that called it: enbeam-numerics' unit took
+/// 94 s of CPU with them `#[inline]`, 50 s without (docs/BENCHMARKS.md, "Session 9").
+pub const INLINE_LIMIT: usize = 500;
+
+/// Emit one function computing `prog`, writing its outputs through `params` (`#[inline]`
+/// up to [`INLINE_LIMIT`] instructions, `#[inline(never)]` above).
 pub fn function(
     name: &str,
     doc: &str,
@@ -91,7 +101,7 @@ pub fn function(
     function_impl(name, doc, params, prog, names, allow_many_args, None)
 }
 
-/// Emit one `#[inline]` function computing `prog` and returning its single output array
+/// Emit one function (inlined as in [`function`]) computing `prog` and returning its single output array
 /// (`-> ret`, a local `[f64; len]` named after the output).
 pub fn returning_function(
     name: &str,
@@ -328,9 +338,14 @@ fn function_impl(
     } else {
         quote!()
     };
+    let inline = if ops.len() > INLINE_LIMIT {
+        quote!(#[inline(never)])
+    } else {
+        quote!(#[inline])
+    };
     Ok(quote! {
         #[doc = #doc]
-        #[inline]
+        #inline
         #allow
         pub fn #fname(#(#ps),*) #ret_ty {
             #(#body)*

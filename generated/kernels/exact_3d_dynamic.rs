@@ -155,7 +155,7 @@ pub const STIFFNESS_PATTERN: [(u8, u8); 16] = [
     (6, 6),
 ];
 /// Inertia forces `f[j] = F_j(qd, qv, qa)` and their derivatives on `MASS_PATTERN` (`dF/dqa`), `GYRO_PATTERN` (`dF/dqv`) and `STIFFNESS_PATTERN` (`dF/dqd`).
-#[inline]
+#[inline(never)]
 #[allow(clippy::too_many_arguments)]
 pub fn inertia(
     qd: &[f64; 7],

@@ -144,7 +144,7 @@ pub fn section_block(c: &SectionConstants) -> [f64; N_SECTION] {
     b
 }
 /// `n[j] = N_j(q)`: the generalised stresses, from the section block `b = section_block(c)`.
-#[inline]
+#[inline(never)]
 pub fn stress_block(q: &[f64; 8], b: &[f64; 9], n: &mut [f64; 8]) {
     let mut x = [0.0f64; 846];
     let u1 = q[0];
@@ -1012,7 +1012,7 @@ pub fn stress_block(q: &[f64; 8], b: &[f64; 9], n: &mut [f64; 8]) {
     n[7] = x[839] + x[845];
 }
 /// `n[j] = N_j(q)` and `t[i] = dN_j/dq_k` at `TANGENT_PATTERN[i] = (j, k)`, from the section block `b = section_block(c)`.
-#[inline]
+#[inline(never)]
 pub fn stress_tangent_block(
     q: &[f64; 8],
     b: &[f64; 9],
