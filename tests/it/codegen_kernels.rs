@@ -377,3 +377,54 @@ fn section_block_form_is_the_point_call() {
         same!(rp, q4);
     }
 }
+
+/// `p^k - 1` (`p = 1 + u1`) lowered in `u1`: at `u1 = 1e-12`, where `p = u1 + 1.0`
+/// rounded leaves ~4 digits of `p^2 - 1`, the program keeps full precision. The reference
+/// values are the closed forms in `u1` (`p^2 - 1 = u1 (2 + u1)`, `p^3 - 1 = u1 (3 + 3 u1 +
+/// u1^2)`, `p^-2 - 1 = -u1 (2 + u1) / p^2`), each a few roundings from exact: the bound 8
+/// eps relative allows those and the program's own few roundings, and is ~10^8 below the
+/// cancelling form's error. (The one unit test `enbeam-codegen` had, in `lower.rs`: here,
+/// `cargo test --workspace` need not compile that crate a second time in test mode.)
+#[test]
+fn one_plus_powers_minus_one_do_not_cancel() {
+    use enbeam_codegen::lower::{Binding, Builder, Input};
+    let p = Symbol::positive("p");
+    let a = Symbol::new("A");
+    let v = Symbol::new("v");
+    let (pe, ae, ve) = (p.expr(), a.expr(), v.expr());
+    let exprs = [
+        pe.powi(2) - 1,
+        pe.powi(3) - 1,
+        pe.powi(-2) - 1,
+        ae * pe.powi(2) - ae + ve,
+    ];
+    let mut b = Builder::new(&[
+        (p, Binding::OnePlus(Input::Q(0))),
+        (a, Binding::Input(Input::Section("a"))),
+        (v, Binding::Input(Input::Q(1))),
+    ]);
+    b.output("n", &exprs).expect("lowers");
+    let prog = b.finish();
+    let u1 = 1e-12;
+    let (av, vv) = (0.75, 3e-13);
+    let got = &prog.eval(&|i| match i {
+        Input::Q(0) => u1,
+        Input::Q(_) => vv,
+        _ => av,
+    })[0];
+    let pf = 1.0 + u1;
+    let want = [
+        u1 * (2.0 + u1),
+        u1 * (3.0 + 3.0 * u1 + u1 * u1),
+        -u1 * (2.0 + u1) / (pf * pf),
+        av * u1 * (2.0 + u1) + vv,
+    ];
+    for (g, w) in got.iter().zip(want) {
+        assert!(
+            (g - w).abs() <= 8.0 * f64::EPSILON * w.abs(),
+            "{g:e} vs {w:e}"
+        );
+    }
+    // The cancelling form is far off at this state: the test can tell them apart.
+    assert!(((pf * pf - 1.0) - want[0]).abs() > 1e-6 * want[0].abs());
+}
