@@ -7,7 +7,9 @@
 //!
 //! Problems as in `examples/scaling.rs` (steel cantilever, enhanced theory, one load step,
 //! tolerance 1e-8), 3D and planar, default 1000, 5000, 10000 and 20000 elements, then the
-//! default scene (20 elements, tolerance 1e-10, 2 load steps). The reference tip is the
+//! default scene (20 elements, tolerance 1e-10, 2 load steps) and its loads on 10^4 and 2*10^4
+//! elements, with and without GMRES for the refinements that do not contract
+//! (`FloorAcceleration::gmres`). The reference tip is the
 //! default iteration run to `|dq|/|q| <= 1e-11` on the increments alone (no contraction
 //! estimate); the floor's precision is the tip's difference between the block and faer's
 //! sparse LU (both accelerated; the sparse LU with its own start and refinements,
@@ -87,6 +89,7 @@ fn main() -> enbeam::Result<()> {
     let plain = FloorAcceleration {
         window: 0,
         refine: 0,
+        gmres: false,
         ..FloorAcceleration::default()
     };
     let d = FloorAcceleration::default();
@@ -98,6 +101,11 @@ fn main() -> enbeam::Result<()> {
     let v = |name: &str, acc: FloorAcceleration, sparse: bool| (name.to_string(), acc, sparse);
     let mut variants = vec![
         v("new (default)", d, false),
+        v(
+            "new without GMRES (session 8)",
+            FloorAcceleration { gmres: false, ..d },
+            false,
+        ),
         v("new, sparse LU", d, true),
         v("plain, sparse LU", plain, true),
     ];
@@ -235,6 +243,35 @@ fn main() -> enbeam::Result<()> {
             tip_diff(sol, &a),
             incs(sol)
         );
+    }
+    // The default scene's loads on 10^4 and 2*10^4 elements (two load steps, the second
+    // starting at the floor): the case of `FloorAcceleration::gmres`. "vs plain" is against
+    // the default without GMRES here.
+    for n in [10_000, 20_000] {
+        let text = text.replace("elements = 20", &format!("elements = {n}"));
+        let p = Scene::parse(&text)?.problem;
+        let no_gmres = FloorAcceleration { gmres: false, ..d };
+        let (rsol, rt) = run(&p, reference, false)?;
+        let (a, at) = run(&p, no_gmres, false)?;
+        let (b, bt) = run(&p, d, false)?;
+        let fl = roundoff_floor(&b.disc);
+        for (name, sol, dt) in [
+            ("reference: new to |dq|/|q| <= 1e-11", &rsol, rt),
+            ("new without GMRES (session 8)", &a, at),
+            ("new (default)", &b, bt),
+        ] {
+            println!(
+                "| default scene's loads | {n} | {fl:.1e} | {name} ({} load steps) | {} | {} | {} | {} | {dt:.3} | {:.1e} | {:.1e} | {} |",
+                sol.steps.len(),
+                sol.converged,
+                after_floor(sol, 1e-10),
+                sol.newton_iterations(),
+                sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
+                tip_diff(sol, &rsol),
+                tip_diff(sol, &a),
+                incs(sol)
+            );
+        }
     }
     Ok(())
 }

@@ -38,6 +38,10 @@ pub struct StepReport {
     /// Of `refinements`, those rejected (the correction did not halve the last one and was
     /// not applied).
     pub refinements_rejected: usize,
+    /// Of `refinements`, those whose correction did not halve the last one and which GMRES
+    /// solved instead, preconditioned with the same factors (not counted in
+    /// `refinements_rejected`; [`crate::solve::newton::FloorAcceleration::gmres`]).
+    pub refinements_gmres: usize,
 }
 
 /// Kind of an eigenvalue `lambda = omega^2` of the linearised problem.

@@ -83,9 +83,11 @@ pub const BIG: usize = 400;
 /// `#[inline]`. A call costs a few instructions against hundreds here (the exact and rod 3D
 /// kernels: 582-3803 operations), so the run time is the same (callgrind of
 /// `examples/assembly_point` for `rod_3d_static`: 82.21 M instructions inlined, 82.14 M
-/// called). LLVM did not inline these functions anyway, but `#[inline]` made it compile and
-/// optimise a copy of each in every codegen unit that called it: enbeam-numerics' unit took
-/// 94 s of CPU with them `#[inline]`, 50 s without (docs/BENCHMARKS.md, "Session 9").
+/// called). LLVM kept most calls to them out of line anyway, but `#[inline]` made rustc
+/// compile and optimise a copy of each in every codegen unit and crate that called it (a
+/// binary held three identical copies of `rod_3d_static::stress_tangent_block`):
+/// enbeam-numerics' unit took 94 s of CPU with them `#[inline]`, 50 s without
+/// (docs/BENCHMARKS.md, "Session 9").
 pub const INLINE_LIMIT: usize = 500;
 
 /// Emit one function computing `prog`, writing its outputs through `params` (`#[inline]`
@@ -101,8 +103,8 @@ pub fn function(
     function_impl(name, doc, params, prog, names, allow_many_args, None)
 }
 
-/// Emit one function (inlined as in [`function`]) computing `prog` and returning its single output array
-/// (`-> ret`, a local `[f64; len]` named after the output).
+/// Emit one function (`#[inline]` or not as in [`function`]) computing `prog` and returning
+/// its single output array (`-> ret`, a local `[f64; len]` named after the output).
 pub fn returning_function(
     name: &str,
     doc: &str,

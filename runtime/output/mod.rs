@@ -74,7 +74,7 @@ pub fn summary(sol: &Solution) -> Value {
     let steps: Vec<Value> = sol
         .steps
         .iter()
-        .map(|s| json!({"at": s.at, "iterations": s.iterations, "residuals": s.residuals, "increments": s.increments, "converged": s.converged, "stagnated": s.stagnated, "failure": s.failure, "residual_only_checks": s.residual_only_checks, "accelerated": s.accelerated, "chord": s.chord, "refinements": s.refinements, "refinements_rejected": s.refinements_rejected}))
+        .map(|s| json!({"at": s.at, "iterations": s.iterations, "residuals": s.residuals, "increments": s.increments, "converged": s.converged, "stagnated": s.stagnated, "failure": s.failure, "residual_only_checks": s.residual_only_checks, "accelerated": s.accelerated, "chord": s.chord, "refinements": s.refinements, "refinements_rejected": s.refinements_rejected, "refinements_gmres": s.refinements_gmres}))
         .collect();
     let eig: Vec<Value> = sol
         .modes

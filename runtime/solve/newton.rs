@@ -64,7 +64,7 @@
 
 use std::time::Instant;
 
-use super::norm;
+use super::{gmres, norm};
 use crate::assembly::{Discretization, SparseSystem};
 use crate::error::{Error, Result};
 use crate::problem::Problem;
@@ -182,6 +182,16 @@ pub struct FloorAcceleration {
     /// at 10^4 elements) breaks the estimate: measured at 10^4 3D elements, it ended the step
     /// after a correction of 6.6e-7 with the tip 1e-6 from the reference.
     pub estimate_floor: f64,
+    /// Where a double-double refinement's correction does not contract (`eps cond(K)`
+    /// above 1 in the smoothest modes, from ~5000 elements), solve that correction equation
+    /// by GMRES preconditioned with the same factors (GMRES-IR, `gmres.rs`) instead of
+    /// rejecting it; only on the block and banded paths, whose factors are kept. On by
+    /// default (session 9); where no refinement is rejected nothing changes. Measured on the
+    /// default scene's loads (`examples/newton_floor.rs`, docs/BENCHMARKS.md, "Session 9"):
+    /// 10^4 elements 3 + 7 -> 3 + 4 iterations, the tip 5e-10 -> 1e-12 from the reference;
+    /// 2*10^4 elements 10 load steps and 107 iterations (cutbacks) -> 2 steps and 3 + 6
+    /// iterations, 2.8 -> 1.3 s.
+    pub gmres: bool,
 }
 
 /// `refine_all` refines the Newton solves before the floor phase only on meshes whose floor
@@ -202,6 +212,16 @@ pub const REFINE_ALL_FLOOR: f64 = 1e-3;
 pub const REFINE_BEFORE_FLOOR: usize = 2;
 
 impl FloorAcceleration {
+    /// The refinement of one solve: `steps` refinements at most, the last once a correction
+    /// is at most `negligible`, GMRES for corrections that do not contract if `self.gmres`.
+    fn refinement(self, steps: usize, negligible: f64) -> Refinement {
+        Refinement {
+            steps,
+            negligible,
+            gmres: self.gmres,
+        }
+    }
+
     /// The settings for a tangent factorised by the block-tridiagonal LU (`block`: as they
     /// are) or by the banded or sparse LU (`other_lu_start_increment` and `other_lu_refine`
     /// in place of `start_increment` and `refine`).
@@ -232,6 +252,7 @@ impl Default for FloorAcceleration {
             stop_refining_after_rejection: true,
             refine_all: true,
             estimate_floor: 1e-2,
+            gmres: true,
         }
     }
 }
@@ -481,10 +502,14 @@ fn refine_dd(
     pattern: DdPattern<'_>,
     b: &[f64],
     dx: &mut [f64],
-    steps: usize,
-    negligible: f64,
+    how: Refinement,
     t: &mut (f64, f64),
 ) -> RefineRun {
+    let Refinement {
+        steps,
+        negligible,
+        gmres,
+    } = how;
     let tl = Instant::now();
     let mut last = 0.5 * norm(dx);
     let mut run = RefineRun::default();
@@ -501,6 +526,17 @@ fn refine_dd(
         }
         let cn = norm(&c);
         if cn.is_nan() || cn > 0.5 * last {
+            // The correction does not contract (`eps cond` above 1 in some modes): solve the
+            // correction equation by GMRES with these factors instead (gmres.rs), where they
+            // are kept (`has_factors`: the block and banded paths; the sparse path would
+            // factorise again at each product).
+            if gmres && sys.has_factors() {
+                if let Some(c) = gmres_correction(sys, pattern, b, dx) {
+                    dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
+                    run.gmres += 1;
+                    break;
+                }
+            }
             run.rejected = true;
             break;
         }
@@ -514,19 +550,72 @@ fn refine_dd(
     run
 }
 
+/// How [`refine_dd`] refines: at most `steps` refinements, the last once a correction is
+/// at most `negligible` ([`REFINE_NEGLIGIBLE`] times `|x|`), and whether a correction that
+/// does not contract is solved by GMRES instead ([`FloorAcceleration::gmres`]).
+#[derive(Clone, Copy, Debug)]
+struct Refinement {
+    steps: usize,
+    negligible: f64,
+    gmres: bool,
+}
+
+/// The relative residual (preconditioned) to which [`gmres_correction`] solves the correction
+/// equation. The correction is then exact to about `cond(M^-1 K)` times this (the preconditioned
+/// matrix is `I + E` with `|E|` ~ `eps cond(K)` ~ 30 at 2*10^4 elements), far below the
+/// tip's precision at the floor.
+const GMRES_TOL: f64 = 1e-10;
+
+/// The most GMRES iterations of one correction (each a double-double product by `K` and a
+/// solve with the factors). Measured at 10^4 and 2*10^4 elements: 4-5 to [`GMRES_TOL`].
+const GMRES_MAX_ITER: usize = 20;
+
+/// The correction `c` of `dx` from `K c = b - K dx` (the residual in double-double), by
+/// GMRES preconditioned with the last factors of `sys` ([`gmres::gmres`]); `None` if GMRES
+/// did not converge. `sys.vals` is moved out for the products and back afterwards: the
+/// solves with kept factors (`solve_again` on the block and banded paths) do not read it.
+fn gmres_correction(
+    sys: &mut SparseSystem,
+    pattern: DdPattern<'_>,
+    b: &[f64],
+    dx: &[f64],
+) -> Option<Vec<f64>> {
+    let vals = std::mem::take(&mut sys.vals);
+    let a = Csc {
+        pattern,
+        vals: &vals,
+    };
+    let r = residual_dd(a, b, dx);
+    let zero = vec![0.0; b.len()];
+    let sol = gmres::gmres(
+        &r,
+        GMRES_MAX_ITER,
+        GMRES_TOL,
+        // K v = -(0 - K v).
+        |v| residual_dd(a, &zero, v).iter().map(|x| -x).collect(),
+        |v| sys.solve_again(v).is_ok(),
+    );
+    sys.vals = vals;
+    sol
+}
+
 /// What one [`refine_dd`] did: refinements tried (each a double-double residual and a solve
-/// with the same factors), and whether the last was rejected.
+/// with the same factors), whether the last was rejected, and how many corrections GMRES
+/// solved instead of a rejection.
 #[derive(Clone, Copy, Debug, Default)]
 struct RefineRun {
     tried: usize,
     rejected: bool,
+    gmres: usize,
 }
 
 impl RefineRun {
-    /// Adds this run to the step's counts (`StepReport::refinements`, `refinements_rejected`).
+    /// Adds this run to the step's counts (`StepReport::refinements`, `refinements_rejected`,
+    /// `refinements_gmres`).
     fn record(self, rep: &mut StepReport) -> RefineRun {
         rep.refinements += self.tried;
         rep.refinements_rejected += usize::from(self.rejected);
+        rep.refinements_gmres += self.gmres;
         self
     }
 }
@@ -548,8 +637,7 @@ fn floor_correction(
     prob: &dyn NewtonProblem,
     r: &[f64],
     again: bool,
-    refine: usize,
-    negligible: f64,
+    how: Refinement,
     t: &mut (f64, f64),
 ) -> std::result::Result<(Vec<f64>, RefineRun), String> {
     let mut d: Vec<f64> = r.iter().map(|v| -v).collect();
@@ -564,7 +652,7 @@ fn floor_correction(
     let mut run = RefineRun::default();
     if let Some(pat) = dd_pattern(prob) {
         let b: Vec<f64> = r.iter().map(|v| -v).collect();
-        run = refine_dd(sys, pat, &b, &mut d, refine, negligible, t);
+        run = refine_dd(sys, pat, &b, &mut d, how, t);
     }
     Ok((d, run))
 }
@@ -621,11 +709,25 @@ fn floor_phase(
             let mut run = RefineRun::default();
             if let Some(pat) = dd_pattern(prob) {
                 let b: Vec<f64> = r.iter().map(|v| -v).collect();
-                run = refine_dd(sys, pat, &b, &mut d, first_refine, negligible, t);
+                run = refine_dd(
+                    sys,
+                    pat,
+                    &b,
+                    &mut d,
+                    acc.refinement(first_refine, negligible),
+                    t,
+                );
             }
             (d, run)
         }
-        None => match floor_correction(sys, prob, r, false, first_refine, negligible, t) {
+        None => match floor_correction(
+            sys,
+            prob,
+            r,
+            false,
+            acc.refinement(first_refine, negligible),
+            t,
+        ) {
             Ok(d) => d,
             Err(e) => {
                 rep.failure = Some(e);
@@ -720,7 +822,8 @@ fn floor_phase(
         } else {
             acc.refine
         };
-        let fnew = match floor_correction(sys, prob, r, acc.chord, refine, negligible, t) {
+        let how = acc.refinement(refine, negligible);
+        let fnew = match floor_correction(sys, prob, r, acc.chord, how, t) {
             Ok((d, run)) => {
                 if acc.chord && run.record(rep).rejected {
                     chord_refine = 0;
@@ -992,8 +1095,10 @@ pub fn newton(
                         pat,
                         &b,
                         &mut dx,
-                        accel.refine.min(REFINE_BEFORE_FLOOR),
-                        REFINE_NEGLIGIBLE * xnorm,
+                        accel.refinement(
+                            accel.refine.min(REFINE_BEFORE_FLOOR),
+                            REFINE_NEGLIGIBLE * xnorm,
+                        ),
                         t,
                     )
                     .record(&mut rep);

@@ -13,6 +13,7 @@ fn plain() -> FloorAcceleration {
     FloorAcceleration {
         window: 0,
         refine: 0,
+        gmres: false,
         ..FloorAcceleration::default()
     }
 }
@@ -229,7 +230,8 @@ fn default_scene_is_unchanged() {
     assert!(d <= 1e-14, "{d:e}");
 }
 
-/// The default scene's loads on 10^4 elements: two load steps, the second starting at the
+/// The default scene's loads on 10^4 elements without GMRES for the rejected corrections
+/// (`FloorAcceleration::gmres` off): two load steps, the second starting at the
 /// floor, where `eps cond` is near 1 for a right-hand side of round-off and the refinements do
 /// not contract. Measured (session 7): 8 refinements in the first step, none rejected; in the
 /// second 2, both rejected (the Newton solve's and the floor phase's first), before the step
@@ -244,7 +246,13 @@ fn rejected_refinements_are_not_repeated_with_the_chord_factors() {
     let text =
         include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
     let p = Scene::parse(&text).expect("scene").problem;
-    let sol = solve_with(&p, FloorAcceleration::default());
+    // Without GMRES for the corrections that do not contract (since session 9 they are
+    // solved, not rejected: the next test).
+    let no_gmres = FloorAcceleration {
+        gmres: false,
+        ..FloorAcceleration::default()
+    };
+    let sol = solve_with(&p, no_gmres);
     assert!(sol.converged);
     for s in &sol.steps {
         assert!(
@@ -256,7 +264,7 @@ fn rejected_refinements_are_not_repeated_with_the_chord_factors() {
         &p,
         FloorAcceleration {
             stop_refining_after_rejection: false,
-            ..FloorAcceleration::default()
+            ..no_gmres
         },
     );
     assert!(sol.converged);
@@ -274,4 +282,54 @@ fn rejected_refinements_are_not_repeated_with_the_chord_factors() {
     }
     // The scene exercises the rule: its second step meets rejections.
     assert!(sol.steps.len() == 2 && sol.steps[1].refinements_rejected >= 1);
+}
+
+/// The default scene's loads on 10^4 elements, where `eps cond_1(D K D)` is 26 (1.15e17,
+/// docs/BENCHMARKS.md, "Session 9") and the refinements of the second step's corrections do
+/// not contract: GMRES preconditioned with the same factors solves those corrections
+/// (`FloorAcceleration::gmres`, on by default). Measured (session 9): without it the second
+/// step rejects its first refinement and takes 7 iterations; with it no refinement is
+/// rejected, 4 GMRES corrections, 4 iterations. The tips against the reference (iterated to
+/// `|dq|/|q| <= 1e-12`, with GMRES): 2.2e-11 with GMRES, 5e-10 without. The bounds: at most 5
+/// iterations in the step (one of margin), fewer than without GMRES, and the tip within 1e-10
+/// of the reference (5x the measured 2.2e-11, the floor's precision here) and closer to it
+/// than without GMRES.
+#[test]
+fn gmres_solves_the_corrections_the_refinement_rejects() {
+    let text =
+        include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
+    let p = Scene::parse(&text).expect("scene").problem;
+    let with = solve_with(&p, FloorAcceleration::default());
+    let without = solve_with(
+        &p,
+        FloorAcceleration {
+            gmres: false,
+            ..FloorAcceleration::default()
+        },
+    );
+    let reference = solve_with(
+        &p,
+        FloorAcceleration {
+            increment_tol: 1e-12,
+            estimate_floor: 0.0,
+            ..FloorAcceleration::default()
+        },
+    );
+    assert!(with.converged && without.converged && reference.converged);
+    assert_eq!(with.steps.len(), 2);
+    let (s, s0) = (&with.steps[1], &without.steps[1]);
+    assert!(s0.refinements_rejected >= 1, "the scene needs GMRES");
+    assert_eq!(s.refinements_rejected, 0);
+    assert!(s.refinements_gmres >= 1);
+    assert!(
+        s.iterations <= 5 && s.iterations < s0.iterations,
+        "{} iterations with GMRES, {} without",
+        s.iterations,
+        s0.iterations
+    );
+    let (d, d0) = (tip_diff(&with, &reference), tip_diff(&without, &reference));
+    assert!(
+        d <= 1e-10 && d < d0,
+        "tips {d:e} (GMRES), {d0:e} from the reference"
+    );
 }
