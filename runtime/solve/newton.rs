@@ -24,7 +24,11 @@
 //! `examples/newton_floor.rs`):
 //! - every linear solve of such a mesh is refined with the residual of the linear system
 //!   in double-double (`refine_dd`; an f64 residual does not help), which removes the
-//!   LU's error where refinement contracts;
+//!   LU's error where refinement contracts; where it does not (`eps cond_1(D K D)` is 26 at
+//!   10^4 elements, 57 at 2*10^4, so the LU's correction of the smoothest modes is wrong by
+//!   more than itself), the correction equation is solved by GMRES preconditioned with the
+//!   same factors instead ([`FloorAcceleration::gmres`], `gmres.rs`; session 9: 2*10^4 3D
+//!   elements 7 -> 3 iterations), and only if GMRES fails too is the refinement rejected;
 //! - once the residual is at the floor and an increment is at most 0.5 (or where plain
 //!   Newton would stop for stagnation at the floor), the iteration continues as the chord
 //!   iteration (the factors of the tangent at that state, residual-only assemblies)
