@@ -22,25 +22,21 @@
 
 use super::norm;
 
-/// Solves `K c = r` by GMRES on `M^-1 K c = M^-1 r`, from `c = 0`, to
-/// `|M^-1 (r - K c)| <= tol |M^-1 r|` within `m` iterations. `k(v)` returns `K v`;
-/// `precond(v)` applies `M^-1` in place (`false`: it failed). Each iteration is one product
-/// by `K` and one by `M^-1`. `None` if the tolerance is not
-/// met in `m` iterations, a preconditioner solve fails or a value is not finite: the caller
-/// keeps what it had.
+/// Solves `K c = r` by GMRES on `M^-1 K c = z`, `z = M^-1 r` (the caller's: the refinement
+/// has just computed it), from `c = 0`, to `|z - M^-1 K c| <= tol |z|` within `m`
+/// iterations. `k(v)` returns `K v`; `precond(v)` applies `M^-1` in place (`false`: it
+/// failed). Each iteration is one product by `K` and one by `M^-1`. `None` if the tolerance
+/// is not met in `m` iterations, a preconditioner solve fails or a value is not finite: the
+/// caller keeps what it had.
 pub(crate) fn gmres(
-    r: &[f64],
+    z: &[f64],
     m: usize,
     tol: f64,
     mut k: impl FnMut(&[f64]) -> Vec<f64>,
     mut precond: impl FnMut(&mut [f64]) -> bool,
 ) -> Option<Vec<f64>> {
-    let n = r.len();
-    let mut z = r.to_vec();
-    if !precond(&mut z) {
-        return None;
-    }
-    let beta = norm(&z);
+    let n = z.len();
+    let beta = norm(z);
     if !beta.is_finite() {
         return None;
     }

@@ -535,7 +535,7 @@ fn refine_dd(
             // are kept (`has_factors`: the block and banded paths; the sparse path would
             // factorise again at each product).
             if gmres && sys.has_factors() {
-                if let Some(c) = gmres_correction(sys, pattern, b, dx) {
+                if let Some(c) = gmres_correction(sys, pattern, &c) {
                     dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
                     run.gmres += 1;
                     break;
@@ -574,25 +574,21 @@ const GMRES_TOL: f64 = 1e-10;
 /// solve with the factors). Measured at 10^4 and 2*10^4 elements: 4-5 to [`GMRES_TOL`].
 const GMRES_MAX_ITER: usize = 20;
 
-/// The correction `c` of `dx` from `K c = b - K dx` (the residual in double-double), by
-/// GMRES preconditioned with the last factors of `sys` ([`gmres::gmres`]); `None` if GMRES
-/// did not converge. `sys.vals` is moved out for the products and back afterwards: the
-/// solves with kept factors (`solve_again` on the block and banded paths) do not read it.
-fn gmres_correction(
-    sys: &mut SparseSystem,
-    pattern: DdPattern<'_>,
-    b: &[f64],
-    dx: &[f64],
-) -> Option<Vec<f64>> {
+/// The correction `c` of `dx` from `K c = r` (`r = b - K dx`, the residual in
+/// double-double), by GMRES preconditioned with the last factors of `sys`
+/// ([`gmres::gmres`]), from `z = M^-1 r`: the refinement's own correction, which did not
+/// contract. `None` if GMRES did not converge. `sys.vals` is moved out for the products and
+/// back afterwards: the solves with kept factors (`solve_again` on the block and banded
+/// paths) do not read it.
+fn gmres_correction(sys: &mut SparseSystem, pattern: DdPattern<'_>, z: &[f64]) -> Option<Vec<f64>> {
     let vals = std::mem::take(&mut sys.vals);
     let a = Csc {
         pattern,
         vals: &vals,
     };
-    let r = residual_dd(a, b, dx);
-    let zero = vec![0.0; b.len()];
+    let zero = vec![0.0; z.len()];
     let sol = gmres::gmres(
-        &r,
+        z,
         GMRES_MAX_ITER,
         GMRES_TOL,
         // K v = -(0 - K v).
