@@ -28,7 +28,7 @@ use super::norm;
 /// failed). Each iteration is one product by `K` and one by `M^-1`. `None` if the tolerance
 /// is not met in `m` iterations, a preconditioner solve fails or a value is not finite: the
 /// caller keeps what it had.
-pub(crate) fn gmres(
+pub fn gmres(
     z: &[f64],
     m: usize,
     tol: f64,

@@ -3,7 +3,7 @@
 //! of the static load path (divergence and flutter, [`stability`]).
 
 pub mod dynamics;
-mod gmres;
+pub mod gmres;
 pub mod modal;
 pub mod newton;
 pub mod refine;

@@ -207,3 +207,100 @@ fn residual_dd_copies_agree_bit_for_bit() {
         }
     }
 }
+
+// runtime/solve/gmres.rs
+
+/// `K x = r` for the tridiagonal `K` of [`gmres_test_matrix`] (Thomas algorithm; `K` is
+/// diagonally dominant, so no pivoting is needed).
+fn thomas(sub: f64, diag: &[f64], sup: f64, r: &[f64]) -> Vec<f64> {
+    let n = r.len();
+    let (mut c, mut d) = (vec![0.0; n], vec![0.0; n]);
+    c[0] = sup / diag[0];
+    d[0] = r[0] / diag[0];
+    for i in 1..n {
+        let m = diag[i] - sub * c[i - 1];
+        c[i] = sup / m;
+        d[i] = (r[i] - sub * d[i - 1]) / m;
+    }
+    for i in (0..n - 1).rev() {
+        d[i] -= c[i] * d[i + 1];
+    }
+    d
+}
+
+/// The tridiagonal `K` (sub-diagonal -1, diagonal 2.5 + i / n, super-diagonal -1.2) and two
+/// orthonormal vectors `u`, `w`.
+fn gmres_test_matrix(n: usize) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let diag: Vec<f64> = (0..n).map(|i| 2.5 + i as f64 / n as f64).collect();
+    let s = (2.0 / n as f64).sqrt();
+    let u: Vec<f64> = (0..n)
+        .map(|i| s * (std::f64::consts::PI * (i as f64 + 0.5) / n as f64).cos())
+        .collect();
+    let w: Vec<f64> = (0..n)
+        .map(|i| s * (2.0 * std::f64::consts::PI * (i as f64 + 0.5) / n as f64).cos())
+        .collect();
+    (diag, u, w)
+}
+
+/// GMRES with a preconditioner whose refinement diverges: `M^-1 = (I + 29 u u^T - 2.5 w w^T)
+/// K^-1`, so `M^-1 K` has the eigenvalues 30, -1.5 and 1 (`u`, `w` orthonormal): the
+/// Richardson iteration `c += M^-1 (r - K c)` has the iteration matrix `I - M^-1 K` of
+/// spectral radius 29, while GMRES needs 3 iterations (3 distinct eigenvalues), as the
+/// refinement at `eps cond > 1` in `refine_dd` (a few outlying modes). Tolerance: GMRES runs
+/// to a preconditioned residual `|z - M^-1 K c| <= 1e-12 |z|`. `M^-1 K` is symmetric with
+/// eigenvalues of modulus >= 1, so the error `|c - x| <= 1e-12 |z|`, and `|z| = |M^-1 K x| <=
+/// 30 |x|`: at most 3e-11 relative, plus the round-off of the Thomas solves and products
+/// (`eps cond(K)`, cond < 10 here, times a few dozen operations): 1e-10 bounds both. With 2
+/// iterations allowed it cannot converge and returns `None`.
+#[test]
+fn gmres_converges_where_the_refinement_diverges() {
+    let n = 64;
+    let (diag, u, w) = gmres_test_matrix(n);
+    let (sub, sup) = (-1.0, -1.2);
+    let k = |v: &[f64]| -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                let mut s = diag[i] * v[i];
+                if i > 0 {
+                    s += sub * v[i - 1];
+                }
+                if i + 1 < n {
+                    s += sup * v[i + 1];
+                }
+                s
+            })
+            .collect()
+    };
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let precond = |v: &mut [f64]| {
+        let y = thomas(sub, &diag, sup, v);
+        let (au, aw) = (dot(&u, &y), dot(&w, &y));
+        for i in 0..v.len() {
+            v[i] = y[i] + 29.0 * au * u[i] - 2.5 * aw * w[i];
+        }
+        true
+    };
+    let exact: Vec<f64> = (0..n).map(|i| (0.3 * i as f64).sin() + 0.1).collect();
+    let r = k(&exact);
+    let mut z = r.clone();
+    precond(&mut z);
+    let err = |c: &[f64]| {
+        let d: f64 = c.iter().zip(&exact).map(|(a, b)| (a - b).powi(2)).sum();
+        (d / dot(&exact, &exact)).sqrt()
+    };
+    // The refinement from 0: its first correction is z, the second moves away.
+    let mut c1 = z.clone();
+    let res: Vec<f64> = r.iter().zip(k(&c1)).map(|(a, b)| a - b).collect();
+    let mut dz = res;
+    precond(&mut dz);
+    c1.iter_mut().zip(&dz).for_each(|(a, b)| *a += b);
+    assert!(
+        err(&z) > 0.1 && err(&c1) > err(&z),
+        "{} {}",
+        err(&z),
+        err(&c1)
+    );
+    let c = enbeam::solve::gmres::gmres(&z, 10, 1e-12, k, precond).expect("converges");
+    assert!(err(&c) <= 1e-10, "{:e}", err(&c));
+    assert!(enbeam::solve::gmres::gmres(&z, 2, 1e-12, k, precond).is_none());
+}
