@@ -192,9 +192,10 @@ pub struct FloorAcceleration {
     /// rejecting it; only on the block and banded paths, whose factors are kept. On by
     /// default (session 9); where no refinement is rejected nothing changes. Measured on the
     /// default scene's loads (`examples/newton_floor.rs`, docs/BENCHMARKS.md, "Session 9"):
-    /// 10^4 elements 3 + 7 -> 3 + 4 iterations, the tip 5e-10 -> 1e-12 from the reference;
-    /// 2*10^4 elements 10 load steps and 107 iterations (cutbacks) -> 2 steps and 3 + 6
-    /// iterations, 2.8 -> 1.3 s.
+    /// 10^4 elements 3 + 7 -> 3 + 4 iterations, the tip 5.2e-10 -> 1.9e-11 from the
+    /// reference, 0.11 -> 0.18 s; 2*10^4 elements 10 load steps and 107 iterations (cutbacks)
+    /// -> 2 steps and 3 + 6 iterations, 1.8 -> 0.6 s; the one-step 3D cantilever at 2*10^4
+    /// elements 7 -> 3 iterations.
     pub gmres: bool,
 }
 
@@ -499,8 +500,10 @@ fn dd_pattern(prob: &dyn NewtonProblem) -> Option<DdPattern<'_>> {
 /// carries the same error); with the extra-precise residual it converges to the solution of
 /// the assembled system (mixed-precision refinement, Wilkinson; Higham, Accuracy and
 /// Stability, ch. 12). Safeguard: a correction that does not halve (or exceeds half of
-/// `dx`) is not applied and ends the refinement ([`RefineRun::rejected`]: the refinement did
-/// not contract with these factors and this right-hand side).
+/// `dx`) is not applied; with `how.gmres` the correction equation is then solved by GMRES
+/// with the same factors ([`gmres_correction`]; [`RefineRun::gmres`]), and only where that
+/// fails too the refinement ends rejected ([`RefineRun::rejected`]: it did not contract
+/// with these factors and this right-hand side). Either way it ends there.
 fn refine_dd(
     sys: &mut SparseSystem,
     pattern: DdPattern<'_>,
