@@ -208,16 +208,13 @@ fn main() -> enbeam::Result<()> {
             let (psol, pt) = run(&p, plain, false)?;
             let fl = roundoff_floor(&rsol.disc);
             let row = |name: &str, sol: &Solution, dt: f64| {
-                println!(
-                    "| {case} | {n} | {fl:.1e} | {name} | {} | {} | {} | {} | {dt:.3} | {:.1e} | {:.1e} | {} |",
-                    sol.converged,
-                    after_floor(sol, 1e-8),
-                    sol.newton_iterations(),
-                    sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
-                    tip_diff(sol, &rsol),
-                    tip_diff(sol, &psol),
-                    incs(sol)
-                )
+                let case = Case {
+                    case,
+                    n,
+                    floor: fl,
+                    tol: 1e-8,
+                };
+                print_row(&case, name, sol, dt, Some(&rsol), &psol);
             };
             row("reference: new to |dq|/|q| <= 1e-11", &rsol, rt);
             row("plain (previous)", &psol, pt);
@@ -233,16 +230,14 @@ fn main() -> enbeam::Result<()> {
     let (a, at) = run(&p, plain, false)?;
     let (b, bt) = run(&p, d, false)?;
     let fl = roundoff_floor(&b.disc);
+    let case = Case {
+        case: "default scene",
+        n: 20,
+        floor: fl,
+        tol: 1e-10,
+    };
     for (name, sol, dt) in [("plain (previous)", &a, at), ("new (default)", &b, bt)] {
-        println!(
-            "| default scene | 20 | {fl:.1e} | {name} | {} | {} | {} | {} | {dt:.4} | - | {:.1e} | {} |",
-            sol.converged,
-            after_floor(sol, 1e-10),
-            sol.newton_iterations(),
-            sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
-            tip_diff(sol, &a),
-            incs(sol)
-        );
+        print_row(&case, name, sol, dt, None, &a);
     }
     // The default scene's loads on 10^4 and 2*10^4 elements (two load steps, the second
     // starting at the floor): the case of `FloorAcceleration::gmres`. "vs plain" is against
@@ -255,25 +250,56 @@ fn main() -> enbeam::Result<()> {
         let (a, at) = run(&p, no_gmres, false)?;
         let (b, bt) = run(&p, d, false)?;
         let fl = roundoff_floor(&b.disc);
+        let case = Case {
+            case: "default scene's loads",
+            n,
+            floor: fl,
+            tol: 1e-10,
+        };
         for (name, sol, dt) in [
             ("reference: new to |dq|/|q| <= 1e-11", &rsol, rt),
             ("new without GMRES (session 8)", &a, at),
             ("new (default)", &b, bt),
         ] {
-            println!(
-                "| default scene's loads | {n} | {fl:.1e} | {name} ({} load steps) | {} | {} | {} | {} | {dt:.3} | {:.1e} | {:.1e} | {} |",
-                sol.steps.len(),
-                sol.converged,
-                after_floor(sol, 1e-10),
-                sol.newton_iterations(),
-                sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
-                tip_diff(sol, &rsol),
-                tip_diff(sol, &a),
-                incs(sol)
-            );
+            let name = format!("{name} ({} load steps)", sol.steps.len());
+            print_row(&case, &name, sol, dt, Some(&rsol), &a);
         }
     }
     Ok(())
+}
+
+/// What a row of the table is about: its problem, mesh, round-off floor, and the tolerance
+/// that `after_floor` counts from.
+struct Case<'a> {
+    case: &'a str,
+    n: usize,
+    floor: f64,
+    tol: f64,
+}
+
+/// One row of the table: `sol` (variant `name`, `dt` seconds) against `reference` (`-` where
+/// there is none) and `base` (the "tip vs plain" column).
+fn print_row(
+    c: &Case<'_>,
+    name: &str,
+    sol: &Solution,
+    dt: f64,
+    reference: Option<&Solution>,
+    base: &Solution,
+) {
+    let vs_ref = reference.map_or("-".to_string(), |r| format!("{:.1e}", tip_diff(sol, r)));
+    println!(
+        "| {} | {} | {:.1e} | {name} | {} | {} | {} | {} | {dt:.4} | {vs_ref} | {:.1e} | {} |",
+        c.case,
+        c.n,
+        c.floor,
+        sol.converged,
+        after_floor(sol, c.tol),
+        sol.newton_iterations(),
+        sol.steps.iter().map(|s| s.accelerated).sum::<usize>(),
+        tip_diff(sol, base),
+        incs(sol)
+    );
 }
 
 /// The increments of all steps, `;` between steps.

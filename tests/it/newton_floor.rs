@@ -18,6 +18,16 @@ fn plain() -> FloorAcceleration {
     }
 }
 
+/// The reference iteration: the defaults run to `|dq|/|q| <= increment_tol` on the increments
+/// alone (no contraction estimate).
+fn reference_settings(increment_tol: f64) -> FloorAcceleration {
+    FloorAcceleration {
+        increment_tol,
+        estimate_floor: 0.0,
+        ..FloorAcceleration::default()
+    }
+}
+
 fn solve_with(p: &Problem, acc: FloorAcceleration) -> Solution {
     let before = set_floor_acceleration(acc);
     let sol = p.solve();
@@ -89,15 +99,7 @@ fn fine_meshes_converge_in_few_iterations_at_the_floor() {
         let p = cantilever(10_000, three_d);
         let new = solve_with(&p, FloorAcceleration::default());
         let old = solve_banded_with(&p, plain());
-        let reference = solve_with(
-            &p,
-            FloorAcceleration {
-                increment_tol: 1e-11,
-                // The reference iterates on the increment alone (no contraction estimate).
-                estimate_floor: 0.0,
-                ..FloorAcceleration::default()
-            },
-        );
+        let reference = solve_with(&p, reference_settings(1e-11));
         assert!(new.converged && old.converged && reference.converged);
         let (its, after) = (new.newton_iterations(), after_floor(&new, 1e-8));
         assert!(
@@ -163,14 +165,7 @@ fn the_contraction_estimate_ends_quadratic_steps_at_the_floor() {
 fn check_floor_phase(n: usize, max_after: usize, tip_tol: f64) {
     let p = cantilever(n, true);
     let new = solve_with(&p, FloorAcceleration::default());
-    let reference = solve_with(
-        &p,
-        FloorAcceleration {
-            increment_tol: 1e-11,
-            estimate_floor: 0.0,
-            ..FloorAcceleration::default()
-        },
-    );
+    let reference = solve_with(&p, reference_settings(1e-11));
     assert!(new.converged && reference.converged);
     let after = after_floor(&new, 1e-8);
     assert!(
@@ -307,14 +302,7 @@ fn gmres_solves_the_corrections_the_refinement_rejects() {
             ..FloorAcceleration::default()
         },
     );
-    let reference = solve_with(
-        &p,
-        FloorAcceleration {
-            increment_tol: 1e-12,
-            estimate_floor: 0.0,
-            ..FloorAcceleration::default()
-        },
-    );
+    let reference = solve_with(&p, reference_settings(1e-12));
     assert!(with.converged && without.converged && reference.converged);
     assert_eq!(with.steps.len(), 2);
     let (s, s0) = (&with.steps[1], &without.steps[1]);
