@@ -339,7 +339,7 @@ def num(row, key):
 
 
 def kernel_ns(repo, timeout):
-    """`ENBEAM_BENCH_MIN=1 cargo bench --bench kernels` in `repo` (or, if `repo` is a file, that
+    """`ENBEAM_BENCH_MIN=1 cargo bench [--features bench] --bench kernels` in `repo` (or, if `repo` is a file, that
     already built bench executable, `target/release/deps/kernels-<hash>`): ns per call of the
     enhanced 3D static stress + tangent, in cache (1e3 points), direct fn and through
     `&dyn PointKernel`."""
@@ -349,7 +349,11 @@ def kernel_ns(repo, timeout):
     else:
         if os.path.abspath(repo) != os.path.abspath(os.path.join(os.path.dirname(__file__), "..")):
             env.setdefault("CARGO_TARGET_DIR", os.path.join(repo, "target"))
-        p = subprocess.run(["nice", "cargo", "bench", "--bench", "kernels"], cwd=repo,
+        # The benches need the feature `bench` from session 10 on (criterion is optional);
+        # older commits have no such feature and build their benches without it.
+        manifest = open(os.path.join(repo, "Cargo.toml")).read()
+        feature = ["--features", "bench"] if re.search(r'^bench\s*=', manifest, re.M) else []
+        p = subprocess.run(["nice", "cargo", "bench", *feature, "--bench", "kernels"], cwd=repo,
                            capture_output=True, text=True, env=env, timeout=timeout)
     found = {}
     for line in p.stdout.splitlines():

@@ -4,7 +4,7 @@
 //! run: the CAS's tree-walking `eval_f64` of the same expressions, and a hand-written closed
 //! form of docs/THEORY.md (Eq. 13) as the practical limit.
 //!
-//! Run: `cargo bench --bench kernels` (figures in `docs/BENCHMARKS.md`).
+//! Run: `cargo bench --features bench --bench kernels` (figures in `docs/BENCHMARKS.md`).
 //! Outputs go to one reused buffer per point, black-boxed after every point (so every output
 //! is computed and stored, none is dead code), so 10^6 points measure the cost of streaming
 //! the jets, not of writing 10^6 tangents.
@@ -292,7 +292,7 @@ fn bench_cas_eval(c: &mut Criterion) {
 }
 
 /// Minimum over repeated batches, in ns per point: robust to other load on a shared machine
-/// (`ENBEAM_BENCH_MIN=1 cargo bench --bench kernels` prints this table and exits).
+/// (`ENBEAM_BENCH_MIN=1 cargo bench --features bench --bench kernels` prints this table and exits).
 fn min_ns(npts: usize, reps: usize, mut batch: impl FnMut() -> f64) -> f64 {
     let mut best = f64::INFINITY;
     for _ in 0..reps {

@@ -1,7 +1,7 @@
 //! Criterion benches: residual + tangent assembly and one Newton iteration (assembly plus
 //! equilibrated LU, block-tridiagonal for these meshes, and solve) against the number of
 //! elements (planar enhanced, Hermite), and the linear solve alone, block-tridiagonal LU
-//! against the banded LU and faer's sparse LU (3D). `cargo bench --bench solver`;
+//! against the banded LU and faer's sparse LU (3D). `cargo bench --features bench --bench solver`;
 //! `examples/scaling.rs` runs the same to 10^6 elements and prints the log-log slope;
 //! `examples/linear_solve.rs` prints the block / banded / sparse table of docs/BENCHMARKS.md.
 
