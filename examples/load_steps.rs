@@ -2,7 +2,10 @@
 //! increments `|dq|/|q|`, the double-double refinements and the GMRES corrections of each
 //! step, with the default floor iteration (`enbeam::solve::newton::FloorAcceleration`).
 //!
-//! `cargo run --release --example load_steps -- [steps] [elements ...]`
+//! `cargo run --release --example load_steps -- [--dd] [steps] [elements ...]`
+//!
+//! `--dd`: with the tangent in double-double (`FloorAcceleration::dd_tangent`), which
+//! restores the first step's quadratic convergence in the later steps.
 //!
 //! Default: 1, 2 and 4 load steps on 20, 1000, 5000, 10^4 and 2*10^4 elements. It shows
 //! where the iterations after the round-off floor go (docs/BENCHMARKS.md, "Session 10"):
@@ -13,7 +16,7 @@
 use std::time::Instant;
 
 use enbeam::scene::Scene;
-use enbeam::solve::newton::roundoff_floor;
+use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
 
 fn main() -> enbeam::Result<()> {
     let args: Vec<usize> = std::env::args()
@@ -25,6 +28,12 @@ fn main() -> enbeam::Result<()> {
         Some((&s, _)) => (vec![s], vec![20, 1000, 5000, 10_000, 20_000]),
         None => (vec![1, 2, 4], vec![20, 1000, 5000, 10_000, 20_000]),
     };
+    if std::env::args().any(|a| a == "--dd") {
+        set_floor_acceleration(FloorAcceleration {
+            dd_tangent: true,
+            ..FloorAcceleration::default()
+        });
+    }
     let text = include_str!("../scenes/default.toml");
     println!("| elements | floor | load steps (scene / taken) | solve [s] | step | iterations | after the floor | refinements | GMRES | increments |");
     println!("|---|---|---|---|---|---|---|---|---|---|");

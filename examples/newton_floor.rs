@@ -9,7 +9,8 @@
 //! tolerance 1e-8), 3D and planar, default 1000, 5000, 10000 and 20000 elements, then the
 //! default scene (20 elements, tolerance 1e-10, 2 load steps) and its loads on 10^4 and 2*10^4
 //! elements, with and without GMRES for the refinements that do not contract
-//! (`FloorAcceleration::gmres`). The reference tip is the
+//! (`FloorAcceleration::gmres`) and with the tangent in f64 or double-double
+//! (`FloorAcceleration::dd_tangent`). The reference tip is the
 //! default iteration run to `|dq|/|q| <= 1e-11` on the increments alone (no contraction
 //! estimate); the floor's precision is the tip's difference between the block and faer's
 //! sparse LU (both accelerated; the sparse LU with its own start and refinements,
@@ -101,6 +102,14 @@ fn main() -> enbeam::Result<()> {
     let v = |name: &str, acc: FloorAcceleration, sparse: bool| (name.to_string(), acc, sparse);
     let mut variants = vec![
         v("new (default)", d, false),
+        v(
+            "new with the double-double tangent",
+            FloorAcceleration {
+                dd_tangent: true,
+                ..d
+            },
+            false,
+        ),
         v(
             "new without GMRES (session 8)",
             FloorAcceleration { gmres: false, ..d },
@@ -246,9 +255,14 @@ fn main() -> enbeam::Result<()> {
         let text = text.replace("elements = 20", &format!("elements = {n}"));
         let p = Scene::parse(&text)?.problem;
         let no_gmres = FloorAcceleration { gmres: false, ..d };
+        let dd_tangent = FloorAcceleration {
+            dd_tangent: true,
+            ..d
+        };
         let (rsol, rt) = run(&p, reference, false)?;
         let (a, at) = run(&p, no_gmres, false)?;
         let (b, bt) = run(&p, d, false)?;
+        let (c, ct) = run(&p, dd_tangent, false)?;
         let fl = roundoff_floor(&b.disc);
         let case = Case {
             case: "default scene's loads",
@@ -260,6 +274,7 @@ fn main() -> enbeam::Result<()> {
             ("reference: new to |dq|/|q| <= 1e-11", &rsol, rt),
             ("new without GMRES (session 8)", &a, at),
             ("new (default)", &b, bt),
+            ("new with the double-double tangent", &c, ct),
         ] {
             let name = format!("{name} ({} load steps)", sol.steps.len());
             print_row(&case, &name, sol, dt, Some(&rsol), &a);

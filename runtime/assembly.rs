@@ -11,6 +11,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
 use crate::block_tridiagonal::{Block, BlockColumn, BlockLoader, BlockTridiagonalLu, SplitLoader};
+use crate::double_double::{two_prod, two_sum};
 use crate::element_data::{admissible, ElementData};
 #[doc(no_inline)]
 pub use crate::element_data::{rod_chart_regular, InertiaCoeffs, ROD_CHART_LIMIT};
@@ -367,9 +368,7 @@ impl Discretization {
             t: vec![0.0; info.tangent_pattern.len()],
             ..Default::default()
         };
-        let u1_jet = self.jets.iter().position(|&j| j == (0, 1));
-        let v1_jet = self.jets.iter().position(|&j| j == (1, 1));
-        let w1_jet = self.jets.iter().position(|&j| j == (2, 1));
+        let slopes = self.slope_jets();
         for e in 0..self.space.n_elements() {
             let first = self.space.first(e) * nf;
             w.c.copy_from_slice(&q[first..first + nd]);
@@ -378,15 +377,7 @@ impl Discretization {
                 w.k.iter_mut().for_each(|x| *x = 0.0);
             }
             for (s, wt) in self.quad_points(e) {
-                self.space.eval(e, s, &mut w.lb);
-                for (qj, &(f, d)) in w.q.iter_mut().zip(&self.jets) {
-                    let b = w.lb.d(d);
-                    *qj = (0..nl).map(|a| w.c[a * nf + f] * b[a]).sum();
-                }
-                if let Some(i) = u1_jet {
-                    let at = |j: Option<usize>| j.map_or(0.0, |j| w.q[j]);
-                    admissible(self.rod_chart, s, 1.0 + w.q[i], at(v1_jet), at(w1_jet))?;
-                }
+                self.point_jets(e, s, slopes, &mut w)?;
                 if want_k {
                     self.kernel
                         .stress_tangent(&w.q, &self.consts, &mut w.n, &mut w.t);
@@ -438,6 +429,180 @@ impl Discretization {
             }
         }
         Ok(())
+    }
+
+    /// The tangent `int B^T D B ds` scaled by `kscale`, in double-double: added into the
+    /// high parts `vals` and the low parts `lo` (both on the free pattern, as
+    /// [`Discretization::assemble`] writes `vals`). Every product and sum of the element
+    /// tangents and of their scatter is error-free (TwoProduct, TwoSum), so the pair holds
+    /// the tangent of the kernels' f64 point tangents and the f64 basis values to about
+    /// `eps^2`, where an f64 tangent holds each entry to `eps` of its size only. That matters
+    /// on fine meshes: forces of size `EI/L^3` meet the smooth errors, entries of size
+    /// `EI/h^3` carry them, and one ulp of rounding in the entries is a perturbation
+    /// `|K^-1 dK|` of about 2e-2 at 10^4 Hermite elements, which Newton's iteration then
+    /// converges at, linearly (docs/BENCHMARKS.md, "Session 10"). The generic element loop
+    /// only (the specialised loops are f64); the residual is left to
+    /// [`Discretization::assemble`].
+    pub fn assemble_tangent_dd(
+        &self,
+        q: &[f64],
+        vals: &mut [f64],
+        lo: &mut [f64],
+        kscale: f64,
+    ) -> Result<()> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU has AVX2 and FMA (checked just above).
+            return unsafe { self.assemble_tangent_dd_fma(q, vals, lo, kscale) };
+        }
+        self.assemble_tangent_dd_body(q, vals, lo, kscale)
+    }
+
+    /// [`Discretization::assemble_tangent_dd`] compiled for AVX2 + FMA, where TwoProduct's
+    /// `mul_add` is one instruction (elsewhere a call to the software fma per product).
+    ///
+    /// # Safety
+    ///
+    /// The CPU must have AVX2 and FMA.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn assemble_tangent_dd_fma(
+        &self,
+        q: &[f64],
+        vals: &mut [f64],
+        lo: &mut [f64],
+        kscale: f64,
+    ) -> Result<()> {
+        self.assemble_tangent_dd_body(q, vals, lo, kscale)
+    }
+
+    /// The body of [`Discretization::assemble_tangent_dd`].
+    #[inline(always)]
+    fn assemble_tangent_dd_body(
+        &self,
+        q: &[f64],
+        vals: &mut [f64],
+        lo: &mut [f64],
+        kscale: f64,
+    ) -> Result<()> {
+        if vals.len() != self.nnz() || lo.len() != self.nnz() {
+            return Err(invalid(format!(
+                "double-double tangent: {} high and {} low values for a pattern of {}",
+                vals.len(),
+                lo.len(),
+                self.nnz()
+            )));
+        }
+        let info = self.kernel.info();
+        let nf = self.nf;
+        let nl = self.space.local();
+        let nd = nl * nf;
+        let mut w = Work {
+            c: vec![0.0; nd],
+            k: vec![0.0; nd * nd],
+            q: vec![0.0; self.jets.len()],
+            n: vec![0.0; self.jets.len()],
+            t: vec![0.0; info.tangent_pattern.len()],
+            ..Default::default()
+        };
+        let mut k_lo = vec![0.0; nd * nd];
+        let slopes = self.slope_jets();
+        for e in 0..self.space.n_elements() {
+            let first = self.space.first(e) * nf;
+            w.c.copy_from_slice(&q[first..first + nd]);
+            w.k.iter_mut().for_each(|x| *x = 0.0);
+            k_lo.iter_mut().for_each(|x| *x = 0.0);
+            for (s, wt) in self.quad_points(e) {
+                self.point_jets(e, s, slopes, &mut w)?;
+                self.kernel
+                    .stress_tangent(&w.q, &self.consts, &mut w.n, &mut w.t);
+                if w.t.iter().any(|x| !x.is_finite()) {
+                    return Err(Error::Inadmissible {
+                        s,
+                        what: "non-finite tangent".into(),
+                    });
+                }
+                for (i, &(j, k)) in info.tangent_pattern.iter().enumerate() {
+                    if w.t[i] == 0.0 {
+                        continue;
+                    }
+                    // wt t kscale, then its products with the basis values, each as a pair.
+                    let (t1, t1_lo) = two_prod(wt, w.t[i]);
+                    let (tv, tv_lo) = two_prod(t1, kscale);
+                    let tv_lo = tv_lo + t1_lo * kscale;
+                    let (fj, dj) = self.jets[j as usize];
+                    let (fk, dk) = self.jets[k as usize];
+                    let bj = w.lb.d(dj);
+                    let bk = w.lb.d(dk);
+                    for a in 0..nl {
+                        let (ta, ta_lo) = two_prod(tv, bj[a]);
+                        let ta_lo = ta_lo + tv_lo * bj[a];
+                        let row = (a * nf + fj) * nd;
+                        for b in 0..nl {
+                            let (p, p_lo) = two_prod(ta, bk[b]);
+                            let idx = row + b * nf + fk;
+                            let (s, s_lo) = two_sum(w.k[idx], p);
+                            w.k[idx] = s;
+                            k_lo[idx] += s_lo + p_lo + ta_lo * bk[b];
+                        }
+                    }
+                }
+            }
+            self.scatter_dd(first, nd, (&w.k, &k_lo), vals, lo);
+        }
+        Ok(())
+    }
+
+    /// The positions of the jets `u'`, `v'`, `w'` (for the rod's chart check of each point).
+    fn slope_jets(&self) -> [Option<usize>; 3] {
+        [0, 1, 2].map(|f| self.jets.iter().position(|&j| j == (f, 1)))
+    }
+
+    /// Evaluates the local basis of element `e` at `s` into `w.lb` and the jets of the
+    /// element's dofs `w.c` there into `w.q`; checks the point against the rod's chart
+    /// ([`admissible`]) where the kernel has `u'` (`slopes`: [`Self::slope_jets`]).
+    fn point_jets(&self, e: usize, s: f64, slopes: [Option<usize>; 3], w: &mut Work) -> Result<()> {
+        let (nf, nl) = (self.nf, self.space.local());
+        self.space.eval(e, s, &mut w.lb);
+        for (qj, &(f, d)) in w.q.iter_mut().zip(&self.jets) {
+            let b = w.lb.d(d);
+            *qj = (0..nl).map(|a| w.c[a * nf + f] * b[a]).sum();
+        }
+        if let [Some(i), v1, w1] = slopes {
+            let at = |j: Option<usize>| j.map_or(0.0, |j| w.q[j]);
+            admissible(self.rod_chart, s, 1.0 + w.q[i], at(v1), at(w1))?;
+        }
+        Ok(())
+    }
+
+    /// [`Discretization::scatter`] of an element tangent in double-double `(k, k_lo)` into
+    /// `(vals, lo)`, every sum error-free.
+    #[inline(always)]
+    fn scatter_dd(
+        &self,
+        first: usize,
+        nd: usize,
+        (k, k_lo): (&[f64], &[f64]),
+        vals: &mut [f64],
+        lo: &mut [f64],
+    ) {
+        for j in 0..nd {
+            let c = self.free_of[first + j];
+            if c == usize::MAX {
+                continue;
+            }
+            let base = self.col_ptr[c] - self.first_row[c];
+            for i in 0..nd {
+                let r = self.free_of[first + i];
+                if r == usize::MAX {
+                    continue;
+                }
+                let (s, s_lo) = two_sum(vals[base + r], k[i * nd + j]);
+                vals[base + r] = s;
+                lo[base + r] += s_lo + k_lo[i * nd + j];
+            }
+        }
     }
 
     fn scatter(&self, first: usize, nd: usize, k: &[f64], vals: &mut [f64]) {

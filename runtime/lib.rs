@@ -12,6 +12,7 @@
 
 pub mod assembly;
 pub mod compare;
+mod double_double;
 pub mod output;
 pub mod problem;
 pub mod scene;

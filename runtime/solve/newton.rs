@@ -70,6 +70,7 @@ use std::time::Instant;
 
 use super::{gmres, norm};
 use crate::assembly::{Discretization, SparseSystem};
+use crate::double_double::two_sum;
 use crate::error::{Error, Result};
 use crate::problem::Problem;
 use crate::solution::{Solution, StepReport};
@@ -96,6 +97,14 @@ pub trait NewtonProblem {
     /// never reads `row_idx` (measured at 10^4 3D elements: waiting on its loads was 60 % of
     /// that residual's time); `None` (the default): the residual reads `row_idx`.
     fn contiguous_first_rows(&self) -> Option<&[usize]> {
+        None
+    }
+    /// Where the problem assembles its tangent in double-double, the low parts of the values
+    /// of its last tangent (`vals` of [`NewtonProblem::eval`] holds the high parts, which the
+    /// LU factorises): the refinement's products by the tangent and GMRES's then use the pair
+    /// ([`refine_dd`]; [`FloorAcceleration::dd_tangent`]). `None` (the default): the f64
+    /// tangent.
+    fn tangent_lo(&self) -> Option<&[f64]> {
         None
     }
 }
@@ -197,6 +206,20 @@ pub struct FloorAcceleration {
     /// -> 2 steps and 3 + 6 iterations, 1.8 -> 0.6 s; the one-step 3D cantilever at 2*10^4
     /// elements 7 -> 3 iterations.
     pub gmres: bool,
+    /// On meshes whose round-off floor exceeds [`DD_TANGENT_FLOOR`], assemble the statics'
+    /// tangent in double-double ([`Discretization::assemble_tangent_dd`]) and refine with it
+    /// ([`NewtonProblem::tangent_lo`]): the LU still factorises its f64 high parts, but the
+    /// refinement's and GMRES's products see the tangent to about `eps^2`, so Newton's
+    /// corrections are those of the assembled tangent beyond f64. With an f64 tangent the
+    /// rounding of its entries (one ulp) limits Newton, from a deformed state, to a linear
+    /// rate of about the floor estimate. Off by default: measured (session 10,
+    /// `examples/load_steps.rs` and `examples/newton_floor.rs`, docs/BENCHMARKS.md "Session
+    /// 10"), the default scene's loads in two load steps take 3 + 2 iterations instead of
+    /// 3 + 4 at 10^4 elements and 3 + 6 at 2*10^4, tips 4-6x closer to the reference, but
+    /// the solves take 2.1-2.4x as long (the double-double tangent runs the generic element
+    /// loop, ~10x the specialised f64 one, and its refinements need GMRES); the one-step
+    /// cantilevers keep their iterations and take 2.4-3x as long.
+    pub dd_tangent: bool,
 }
 
 /// `refine_all` refines the Newton solves before the floor phase only on meshes whose floor
@@ -215,6 +238,14 @@ pub const REFINE_ALL_FLOOR: f64 = 1e-3;
 /// in time, planar 10^4 elements took 0.87x of the session start's speed with 4 and 0.99x
 /// with 2 (same-run ratios), 3D 10^4 1.03x and 1.13x.
 pub const REFINE_BEFORE_FLOOR: usize = 2;
+
+/// The round-off floor above which the statics assemble their tangent in double-double
+/// ([`FloorAcceleration::dd_tangent`]): 1e-3, about 2800 uniform Hermite elements, as
+/// [`REFINE_ALL_FLOOR`] (the tangent's low parts only act through the refinement). Measured
+/// (`examples/load_steps.rs`, the default scene's loads in two steps): at 5000 elements
+/// (floor 5.6e-3) the second step 3 -> 2 iterations; at 1000 (4.4e-5) the same increments
+/// with and without, so below the limit the slower assembly would buy nothing.
+pub const DD_TANGENT_FLOOR: f64 = 1e-3;
 
 impl FloorAcceleration {
     /// The refinement of one solve: `steps` refinements at most, the last once a correction
@@ -258,6 +289,7 @@ impl Default for FloorAcceleration {
             refine_all: true,
             estimate_floor: 1e-2,
             gmres: true,
+            dd_tangent: false,
         }
     }
 }
@@ -358,13 +390,6 @@ fn anderson_step(
     None
 }
 
-/// `a + b = s + e` exactly (Knuth's TwoSum).
-fn two_sum(a: f64, b: f64) -> (f64, f64) {
-    let s = a + b;
-    let bb = s - a;
-    (s, (a - (s - bb)) + (b - bb))
-}
-
 /// A CSC matrix: the pattern ([`DdPattern`]) and the values.
 #[derive(Clone, Copy)]
 struct Csc<'a> {
@@ -416,11 +441,32 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
                 col_ptr,
                 row_idx,
                 first_row,
+                tangent_lo,
             },
         vals,
     } = a;
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
+    // A double-double tangent's low parts: `- A_lo x` in f64 into the low sums (each term is
+    // below an ulp of its high part's).
+    if let Some(vlo) = tangent_lo.filter(|v| v.len() == vals.len()) {
+        for (c, &xc) in x.iter().enumerate() {
+            let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
+            match first_row {
+                Some(fr) => {
+                    let ls = &mut lo[fr[c]..fr[c] + (p1 - p0)];
+                    ls.iter_mut()
+                        .zip(&vlo[p0..p1])
+                        .for_each(|(l, v)| *l -= v * xc);
+                }
+                None => {
+                    for (&i, v) in row_idx[p0..p1].iter().zip(&vlo[p0..p1]) {
+                        lo[i] -= v * xc;
+                    }
+                }
+            }
+        }
+    }
     #[inline(always)]
     fn update(h: &mut f64, l: &mut f64, v: f64, xc: f64) {
         let pr = -v * xc;
@@ -481,6 +527,9 @@ struct DdPattern<'a> {
     col_ptr: &'a [usize],
     row_idx: &'a [usize],
     first_row: Option<&'a [usize]>,
+    /// The low parts of the values where the tangent is in double-double
+    /// ([`NewtonProblem::tangent_lo`]).
+    tangent_lo: Option<&'a [f64]>,
 }
 
 /// The problem's [`DdPattern`], if it exposes its pattern.
@@ -490,6 +539,7 @@ fn dd_pattern(prob: &dyn NewtonProblem) -> Option<DdPattern<'_>> {
         col_ptr,
         row_idx,
         first_row: prob.contiguous_first_rows(),
+        tangent_lo: prob.tangent_lo(),
     })
 }
 
@@ -1406,17 +1456,32 @@ pub(crate) struct Statics<'a> {
     pub(crate) lambda: f64,
     pub(crate) q: Vec<f64>,
     pub(crate) rg: Vec<f64>,
+    /// The low parts of the last tangent where it is assembled in double-double
+    /// ([`Statics::with_dd_tangent`]); `None`: an f64 tangent.
+    pub(crate) tangent_lo: Option<Vec<f64>>,
 }
 
 impl<'a> Statics<'a> {
-    /// At load factor 0.
+    /// At load factor 0, with an f64 tangent.
     pub(crate) fn new(d: &'a Discretization) -> Statics<'a> {
         Statics {
             d,
             lambda: 0.0,
             q: vec![0.0; d.ndof],
             rg: vec![0.0; d.ndof],
+            tangent_lo: None,
         }
+    }
+
+    /// [`Statics::new`], with the tangent in double-double where `floor` (the mesh's
+    /// [`roundoff_floor`]) exceeds [`DD_TANGENT_FLOOR`] and
+    /// [`FloorAcceleration::dd_tangent`] is on.
+    pub(crate) fn with_dd_tangent(d: &'a Discretization, floor: f64) -> Statics<'a> {
+        let mut st = Statics::new(d);
+        if floor > DD_TANGENT_FLOOR && floor_acceleration().dd_tangent {
+            st.tangent_lo = Some(vec![0.0; d.nnz()]);
+        }
+        st
     }
 }
 
@@ -1424,8 +1489,18 @@ impl NewtonProblem for Statics<'_> {
     fn eval(&mut self, x: &[f64], r: &mut [f64], vals: Option<&mut [f64]>) -> Result<f64> {
         self.d.expand(x, self.lambda, &mut self.q);
         let mut vals = vals;
-        self.d
-            .assemble(&self.q, &mut self.rg, vals.as_deref_mut(), 1.0)?;
+        match (vals.as_deref_mut(), self.tangent_lo.as_mut()) {
+            (Some(v), Some(lo)) => {
+                // The residual by the usual loop (the same bits as without), the tangent in
+                // double-double (`v` arrives cleared, as for `assemble`).
+                self.d.assemble(&self.q, &mut self.rg, None, 1.0)?;
+                lo.iter_mut().for_each(|x| *x = 0.0);
+                self.d.assemble_tangent_dd(&self.q, v, lo, 1.0)?;
+            }
+            _ => self
+                .d
+                .assemble(&self.q, &mut self.rg, vals.as_deref_mut(), 1.0)?,
+        }
         let s_int = norm(&self.rg);
         let s_ext = self
             .d
@@ -1443,6 +1518,9 @@ impl NewtonProblem for Statics<'_> {
         // Every column of a discretisation's pattern is one run of rows from `first_row`
         // (the element couplings of a 1D mesh; `SparseSystem` relies on it as well).
         Some(&self.d.first_row)
+    }
+    fn tangent_lo(&self) -> Option<&[f64]> {
+        self.tangent_lo.as_deref()
     }
 }
 
@@ -1490,12 +1568,7 @@ pub fn statics(
     let mut sys = SparseSystem::new(d)?;
     let nfree = d.nfree();
     let mut x = vec![0.0; nfree];
-    let mut st = Statics {
-        d,
-        lambda: 0.0,
-        q: vec![0.0; d.ndof],
-        rg: vec![0.0; d.ndof],
-    };
+    let mut st = Statics::with_dd_tangent(d, floor);
     if floor >= 1.0 {
         // The residual is round-off through and through: no step could be judged converged.
         sol.converged = false;
@@ -1610,12 +1683,7 @@ pub(crate) fn static_state(
         max_iter,
     };
     let mut sys = SparseSystem::new(d)?;
-    let mut st = Statics {
-        d,
-        lambda: 0.0,
-        q: vec![0.0; d.ndof],
-        rg: vec![0.0; d.ndof],
-    };
+    let mut st = Statics::new(d);
     let mut x = vec![0.0; d.nfree()];
     let mut lam: f64 = 0.0;
     let mut dlam: f64 = 0.25;
@@ -1665,6 +1733,7 @@ pub fn residual_dd_copies(
             col_ptr,
             row_idx,
             first_row,
+            tangent_lo: None,
         },
         vals,
     };

@@ -126,6 +126,66 @@ fn specialised_loop_equals_the_generic_loop_for_every_variant() {
     assert_eq!(checked, 4 * KERNELS.len());
 }
 
+/// `Discretization::assemble_tangent_dd` (the tangent in double-double) against the generic
+/// loop's f64 tangent, every variant, Hermite and B-spline, uniform and graded: the same terms
+/// in the same order, with every product and sum error-free instead of rounded, so the pair
+/// `hi + lo` and the f64 tangent differ by the f64 loop's rounding alone (1e-13 of the largest
+/// entry, as above), and the low parts are below that too. A pattern of the wrong size is an
+/// error naming both sizes.
+#[test]
+fn double_double_tangent_rounds_to_the_f64_tangent_for_every_variant() {
+    let mut with_low_parts = 0;
+    for k in KERNELS {
+        let info = k.info();
+        let theory = Theory::ALL
+            .into_iter()
+            .find(|t| t.name() == info.theory)
+            .expect("theory of the kernel");
+        for (basis, grading) in [
+            (BasisKind::Hermite, 1.0),
+            (BasisKind::BSpline { degree: 3 }, 0.4),
+        ] {
+            let p = problem(theory, info.fields == "3d", basis, grading);
+            let (_, generic) = both(&p, info.name);
+            let q = state(generic.ndof);
+            let mut r = vec![0.0; generic.ndof];
+            let mut f = vec![0.0; generic.nnz()];
+            generic.assemble(&q, &mut r, Some(&mut f), 0.25).unwrap();
+            let (mut hi, mut lo) = (vec![0.0; generic.nnz()], vec![0.0; generic.nnz()]);
+            generic
+                .assemble_tangent_dd(&q, &mut hi, &mut lo, 0.25)
+                .unwrap();
+            let scale = max_abs(&f);
+            let d = f
+                .iter()
+                .zip(hi.iter().zip(&lo))
+                .fold(0.0f64, |m, (a, (h, l))| m.max((a - (h + l)).abs()));
+            assert!(
+                d <= 1e-13 * scale && max_abs(&lo) <= 1e-13 * scale,
+                "{} {basis:?}: double-double tangent {d:e} from the f64 one, low parts up to {:e}, of {scale:e}",
+                info.name,
+                max_abs(&lo)
+            );
+            with_low_parts += usize::from(max_abs(&lo) > 0.0);
+        }
+    }
+    // The low parts hold the rounding the f64 tangent drops: non-zero on these states.
+    assert_eq!(with_low_parts, 2 * KERNELS.len());
+    let p = problem(Theory::Enhanced, true, BasisKind::Hermite, 1.0);
+    let (_, generic) = both(&p, "enhanced_3d_static");
+    let q = state(generic.ndof);
+    let (mut hi, mut lo) = (vec![0.0; generic.nnz()], vec![0.0; generic.nnz() - 1]);
+    let e = generic
+        .assemble_tangent_dd(&q, &mut hi, &mut lo, 1.0)
+        .expect_err("short low parts");
+    let msg = e.to_string();
+    assert!(
+        msg.contains(&format!("{}", generic.nnz()))
+            && msg.contains(&format!("{}", generic.nnz() - 1)),
+        "{msg}"
+    );
+}
+
 #[test]
 fn tables_are_shared_on_uniform_meshes() {
     use enbeam::basis::{gauss_legendre, Space};

@@ -321,3 +321,49 @@ fn gmres_solves_the_corrections_the_refinement_rejects() {
         "tips {d:e} (GMRES), {d0:e} from the reference"
     );
 }
+
+/// The double-double tangent (`FloorAcceleration::dd_tangent`) on the default scene's loads
+/// at 10^4 elements (two load steps): measured (session 10, `examples/load_steps.rs`) 3 + 2
+/// iterations, increments 1.0, 4.2e-3, 4.0e-10 and 4.2e-3, 7.9e-10 (those of the 20-element
+/// scene), so 2 and 1 after the floor; with the f64 tangent 3 + 4 (the second step linear:
+/// 4.0e-3, 2.5e-4, 3.0e-6, 1.5e-9). The bounds: the 2 iterations after the floor in
+/// each step, and the f64 run's second step above them (so the test fails if the option stops
+/// acting). The tips: 2e-11 apart measured; 1e-9 is the floor's precision at 10^4 elements
+/// (the tips of the block and faer's sparse LU differ by up to ~2e-9 there).
+#[test]
+fn the_double_double_tangent_keeps_later_load_steps_quadratic() {
+    let text =
+        include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
+    let p = Scene::parse(&text).expect("scene").problem;
+    let dd = solve_with(
+        &p,
+        FloorAcceleration {
+            dd_tangent: true,
+            ..FloorAcceleration::default()
+        },
+    );
+    let f64_tangent = solve_with(&p, FloorAcceleration::default());
+    assert!(dd.converged && f64_tangent.converged);
+    assert_eq!(dd.steps.len(), 2);
+    let bound = 1e-10f64.max(roundoff_floor(&dd.disc));
+    let after = |s: &enbeam::solution::StepReport| {
+        (1..s.residuals.len())
+            .find(|&i| s.residuals[i] <= bound)
+            .map_or(0, |i| s.iterations - i)
+    };
+    for (k, s) in dd.steps.iter().enumerate() {
+        assert!(
+            after(s) <= 2,
+            "step {k}: {} after the floor: {:?}",
+            after(s),
+            s.increments
+        );
+    }
+    assert!(
+        after(&f64_tangent.steps[1]) > 2,
+        "the f64 tangent's second step: {:?}",
+        f64_tangent.steps[1].increments
+    );
+    let d = tip_diff(&dd, &f64_tangent);
+    assert!(d <= 1e-9, "tips {d:e} apart");
+}
