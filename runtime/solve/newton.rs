@@ -215,10 +215,11 @@ pub struct FloorAcceleration {
     /// rate of about the floor estimate. Off by default: measured (session 10,
     /// `examples/load_steps.rs` and `examples/newton_floor.rs`, docs/BENCHMARKS.md "Session
     /// 10"), the default scene's loads in two load steps take 3 + 2 iterations instead of
-    /// 3 + 4 at 10^4 elements and 3 + 6 at 2*10^4, tips 4-6x closer to the reference, but
-    /// the solves take 2.1-2.4x as long (the double-double tangent runs the generic element
-    /// loop, ~10x the specialised f64 one, and its refinements need GMRES); the one-step
-    /// cantilevers keep their iterations and take 2.4-3x as long.
+    /// 3 + 4 at 10^4 elements and 3 + 6 at 2*10^4, the tips 9-16x closer to the reference,
+    /// but the solves take 1.75-1.8x as long (0.16 -> 0.28 s, 0.61 -> 1.09 s: a
+    /// double-double tangent takes 38 ms at 10^4 3D elements against 5-6 ms for the
+    /// specialised loop's f64 residual and tangent, and its refinements need GMRES); the
+    /// one-step cantilevers keep their iterations and take 1.9-3x as long.
     pub dd_tangent: bool,
 }
 
