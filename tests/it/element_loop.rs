@@ -41,6 +41,14 @@ fn state(n: usize) -> Vec<f64> {
         .collect()
 }
 
+/// The theory a kernel's info names.
+fn theory_of(name: &str) -> Theory {
+    Theory::ALL
+        .into_iter()
+        .find(|t| t.name() == name)
+        .expect("theory of the kernel")
+}
+
 fn max_abs(a: &[f64]) -> f64 {
     a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
@@ -50,10 +58,7 @@ fn specialised_loop_equals_the_generic_loop_for_every_variant() {
     let mut checked = 0;
     for k in KERNELS {
         let info = k.info();
-        let theory = Theory::ALL
-            .into_iter()
-            .find(|t| t.name() == info.theory)
-            .expect("theory of the kernel");
+        let theory = theory_of(info.theory);
         let three_d = info.fields == "3d";
         for (basis, grading) in [
             (BasisKind::Hermite, 1.0),
@@ -137,10 +142,7 @@ fn double_double_tangent_rounds_to_the_f64_tangent_for_every_variant() {
     let mut with_low_parts = 0;
     for k in KERNELS {
         let info = k.info();
-        let theory = Theory::ALL
-            .into_iter()
-            .find(|t| t.name() == info.theory)
-            .expect("theory of the kernel");
+        let theory = theory_of(info.theory);
         for (basis, grading) in [
             (BasisKind::Hermite, 1.0),
             (BasisKind::BSpline { degree: 3 }, 0.4),
@@ -280,10 +282,7 @@ fn specialised_inertia_loop_equals_the_generic_loop() {
     let mut checked = 0;
     for k in KERNELS.iter().filter(|k| k.info().dynamic) {
         let info = k.info();
-        let theory = Theory::ALL
-            .into_iter()
-            .find(|t| t.name() == info.theory)
-            .expect("theory of the kernel");
+        let theory = theory_of(info.theory);
         for (basis, rotary) in [
             (BasisKind::Hermite, true),
             (BasisKind::Hermite, false),
@@ -352,10 +351,7 @@ fn avx2_and_baseline_copies_agree_bit_for_bit() {
     let mut checked = 0;
     for k in KERNELS {
         let info = k.info();
-        let theory = Theory::ALL
-            .into_iter()
-            .find(|t| t.name() == info.theory)
-            .expect("theory of the kernel");
+        let theory = theory_of(info.theory);
         let p = problem(theory, info.fields == "3d", BasisKind::Hermite, 3.0);
         let d = Discretization::new(&p, *k).expect("discretise");
         let q = state(d.ndof);
