@@ -398,6 +398,11 @@ pub struct Problem {
     pub load_fn: Option<LoadFn>,
     /// The analysis.
     pub analysis: Analysis,
+    /// Assemble the static tangent in double-double on fine meshes (`[analysis] tangent =
+    /// "double-double"`; [`crate::solve::newton::FloorAcceleration::dd_tangent`] has the
+    /// measurements): later load steps converge quadratically to the floor, at 1.75-3x the
+    /// time. `false` (the default): f64.
+    pub dd_tangent: bool,
 }
 
 impl std::fmt::Debug for Problem {
@@ -438,6 +443,7 @@ impl Problem {
             distributed_torque: 0.0,
             load_fn: None,
             analysis: Analysis::statics(),
+            dd_tangent: false,
         }
     }
 
@@ -580,6 +586,11 @@ impl Problem {
     /// The analysis.
     pub fn analysis(mut self, a: Analysis) -> Self {
         self.analysis = a;
+        self
+    }
+    /// The static tangent in double-double on fine meshes ([`Problem::dd_tangent`]).
+    pub fn dd_tangent(mut self, on: bool) -> Self {
+        self.dd_tangent = on;
         self
     }
 

@@ -1475,11 +1475,11 @@ impl<'a> Statics<'a> {
     }
 
     /// [`Statics::new`], with the tangent in double-double where `floor` (the mesh's
-    /// [`roundoff_floor`]) exceeds [`DD_TANGENT_FLOOR`] and
-    /// [`FloorAcceleration::dd_tangent`] is on.
-    pub(crate) fn with_dd_tangent(d: &'a Discretization, floor: f64) -> Statics<'a> {
+    /// [`roundoff_floor`]) exceeds [`DD_TANGENT_FLOOR`] and `asked` (the problem's
+    /// [`Problem::dd_tangent`]) or [`FloorAcceleration::dd_tangent`] is on.
+    pub(crate) fn with_dd_tangent(d: &'a Discretization, floor: f64, asked: bool) -> Statics<'a> {
         let mut st = Statics::new(d);
-        if floor > DD_TANGENT_FLOOR && floor_acceleration().dd_tangent {
+        if floor > DD_TANGENT_FLOOR && (asked || floor_acceleration().dd_tangent) {
             st.tangent_lo = Some(vec![0.0; d.nnz()]);
         }
         st
@@ -1550,7 +1550,7 @@ pub fn secant_predictor(
 /// fast convergence). Fills `sol` (state, steps, convergence).
 pub fn statics(
     sol: &mut Solution,
-    _p: &Problem,
+    p: &Problem,
     steps: usize,
     tol: f64,
     max_iter: usize,
@@ -1569,7 +1569,12 @@ pub fn statics(
     let mut sys = SparseSystem::new(d)?;
     let nfree = d.nfree();
     let mut x = vec![0.0; nfree];
-    let mut st = Statics::with_dd_tangent(d, floor);
+    let mut st = Statics::with_dd_tangent(d, floor, p.dd_tangent);
+    if st.tangent_lo.is_some() {
+        sol.criterion.push_str(
+            "; the tangent assembled in double-double (its low parts in the refinement's products)",
+        );
+    }
     if floor >= 1.0 {
         // The residual is round-off through and through: no step could be judged converged.
         sol.converged = false;

@@ -50,6 +50,28 @@ fn errors_name_the_key_and_the_allowed_values() {
     assert!(e.contains("section.Iz"), "{e}");
 }
 
+/// `[analysis] tangent` (static only): "f64" (the default) or "double-double" sets
+/// `Problem::dd_tangent`; another value names the allowed ones, and the key in a dynamic
+/// analysis is an unknown key.
+#[test]
+fn the_tangent_precision_is_a_static_analysis_key() {
+    let parse = |extra: &str| {
+        Scene::parse(&format!("{BASE}{extra}"))
+            .expect("scene")
+            .problem
+    };
+    assert!(!parse("").dd_tangent);
+    assert!(!parse("[analysis]\ntangent = \"f64\"\n").dd_tangent);
+    assert!(parse("[analysis]\nkind = \"static\"\ntangent = \"double-double\"\n").dd_tangent);
+    let e = err("[analysis]\ntangent = \"quad\"\n");
+    assert!(
+        e.contains("analysis.tangent") && e.contains("\"f64\", \"double-double\""),
+        "{e}"
+    );
+    let e = err("[analysis]\nkind = \"dynamic\"\ndt = 0.1\nt_end = 1.0\ntangent = \"f64\"\n");
+    assert!(e.contains("tangent"), "{e}");
+}
+
 #[test]
 fn every_shipped_scene_parses_and_solves() {
     for name in [
