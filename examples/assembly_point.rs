@@ -15,8 +15,10 @@
 //! scatter. "baseline copy" is the same specialised loop forced to its SSE2 copy
 //! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 copy runs, "copies' diff."
 //! the largest difference between the two copies' residual and tangent over the largest
-//! entry (0: no FMA, the copies give the same bits). Median of `repeats` batches of about
-//! 50 ms.
+//! entry (0: no FMA, the copies give the same bits). "double-double K" is the tangent alone
+//! in double-double (`Discretization::assemble_tangent_dd`, the generic loop with error-free
+//! products and sums; `[analysis] tangent = "double-double"`). Median of `repeats` batches of
+//! about 50 ms.
 
 use std::time::Instant;
 
@@ -65,8 +67,8 @@ fn main() -> enbeam::Result<()> {
         std::thread::available_parallelism().map_or(0, |x| x.get())
     );
     println!();
-    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | copies' diff. | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | copies' diff. | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. | double-double K [ns/point] | ratio to specialised R+K |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for three_d in [true, false] {
         for theory in Theory::ALL {
             let mut p = Problem::new(1.0, sec)
@@ -152,6 +154,12 @@ fn main() -> enbeam::Result<()> {
             let t_generic_r = time(repeats, || {
                 generic.assemble(&q, &mut r2, None, 1.0).ok();
             }) / points;
+            let (mut hi, mut lo) = (vec![0.0; fixed.nnz()], vec![0.0; fixed.nnz()]);
+            let t_dd = time(repeats, || {
+                hi.iter_mut().for_each(|x| *x = 0.0);
+                lo.iter_mut().for_each(|x| *x = 0.0);
+                fixed.assemble_tangent_dd(&q, &mut hi, &mut lo, 1.0).ok();
+            }) / points;
             // The kernel alone at the jets of the first 64 points (in cache).
             let info = kernel.info();
             let jets: Vec<Vec<f64>> = (0..64)
@@ -195,7 +203,7 @@ fn main() -> enbeam::Result<()> {
                 );
             }
             println!(
-                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {copies:.1e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {diff:.1e} |",
+                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {copies:.1e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {diff:.1e} | {:.1} | {:.1} |",
                 t_kernel * 1e9,
                 t_fixed * 1e9,
                 t_fixed / t_kernel,
@@ -207,6 +215,8 @@ fn main() -> enbeam::Result<()> {
                 t_kernel_r * 1e9,
                 t_fixed_r * 1e9,
                 t_generic_r * 1e9,
+                t_dd * 1e9,
+                t_dd / t_fixed,
             );
         }
     }
