@@ -431,43 +431,39 @@ unsafe fn residual_dd_fma(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     residual_dd_body(a, b, x)
 }
 
-/// The body of [`residual_dd`]: per column, its rows as one contiguous range where they are
-/// (the pattern of a 1D mesh), else one by one. The rows of a column must be sorted and
+/// The body of [`residual_dd`]: `b - A x` with the values and, for a double-double tangent,
+/// its low parts ([`subtract_product_dd`] for each). The rows of a column must be sorted and
 /// distinct (a canonical CSC pattern, as [`NewtonProblem::pattern`] gives).
 #[inline(always)]
 fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
-    let Csc {
-        pattern:
-            DdPattern {
-                col_ptr,
-                row_idx,
-                first_row,
-                tangent_lo,
-            },
-        vals,
-    } = a;
+    let Csc { pattern, vals } = a;
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
-    // A double-double tangent's low parts: `- A_lo x` in f64 into the low sums (each term is
-    // below an ulp of its high part's).
-    if let Some(vlo) = tangent_lo.filter(|v| v.len() == vals.len()) {
-        for (c, &xc) in x.iter().enumerate() {
-            let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
-            match first_row {
-                Some(fr) => {
-                    let ls = &mut lo[fr[c]..fr[c] + (p1 - p0)];
-                    ls.iter_mut()
-                        .zip(&vlo[p0..p1])
-                        .for_each(|(l, v)| *l -= v * xc);
-                }
-                None => {
-                    for (&i, v) in row_idx[p0..p1].iter().zip(&vlo[p0..p1]) {
-                        lo[i] -= v * xc;
-                    }
-                }
-            }
-        }
+    subtract_product_dd(pattern, vals, x, &mut hi, &mut lo);
+    // A double-double tangent's low parts: `- A_lo x` into the same sums, the same way.
+    if let Some(vlo) = pattern.tangent_lo.filter(|v| v.len() == vals.len()) {
+        subtract_product_dd(pattern, vlo, x, &mut hi, &mut lo);
     }
+    hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
+}
+
+/// `(hi, lo) -= A x` in double-double for the CSC matrix of `pattern` with the values `vals`
+/// (the body of [`residual_dd_body`]): per column, its rows as one contiguous range where they
+/// are (the pattern of a 1D mesh), else one by one.
+#[inline(always)]
+fn subtract_product_dd(
+    pattern: DdPattern<'_>,
+    vals: &[f64],
+    x: &[f64],
+    hi: &mut [f64],
+    lo: &mut [f64],
+) {
+    let DdPattern {
+        col_ptr,
+        row_idx,
+        first_row,
+        ..
+    } = pattern;
     #[inline(always)]
     fn update(h: &mut f64, l: &mut f64, v: f64, xc: f64) {
         let pr = -v * xc;
@@ -495,7 +491,7 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
                 update(h, l, v, xc);
             }
         }
-        return hi.iter().zip(&lo).map(|(a, b)| a + b).collect();
+        return;
     }
     for (c, &xc) in x.iter().enumerate() {
         let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
@@ -517,7 +513,6 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
             }
         }
     }
-    hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
 }
 
 /// The tangent's CSC pattern as [`refine_dd`] reads it ([`NewtonProblem::pattern`], and
