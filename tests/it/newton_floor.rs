@@ -5,6 +5,7 @@
 
 use enbeam::assembly::{force_banded_lu, force_sparse_lu};
 use enbeam::scene::Scene;
+use enbeam::solution::StepReport;
 use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
 use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, Theory};
 
@@ -72,15 +73,15 @@ fn tip_diff(a: &Solution, b: &Solution) -> f64 {
 /// Iterations after the first whose relative residual is at most `max(tol, floor)`.
 fn after_floor(sol: &Solution, tol: f64) -> usize {
     let bound = tol.max(roundoff_floor(&sol.disc));
-    sol.steps
-        .iter()
-        .map(
-            |s| match (1..s.residuals.len()).find(|&i| s.residuals[i] <= bound) {
-                Some(i) => s.iterations - i,
-                None => 0,
-            },
-        )
-        .sum()
+    sol.steps.iter().map(|s| step_after_floor(s, bound)).sum()
+}
+
+/// [`after_floor`] of one step: its iterations after the first whose relative residual is at
+/// most `bound` (0 if none is).
+fn step_after_floor(s: &StepReport, bound: f64) -> usize {
+    (1..s.residuals.len())
+        .find(|&i| s.residuals[i] <= bound)
+        .map_or(0, |i| s.iterations - i)
 }
 
 /// 10^4 Hermite elements (floor 4.4e-2): measured (examples/newton_floor.rs, session 6
@@ -346,11 +347,7 @@ fn the_double_double_tangent_keeps_later_load_steps_quadratic() {
     assert!(dd.converged && f64_tangent.converged);
     assert_eq!(dd.steps.len(), 2);
     let bound = 1e-10f64.max(roundoff_floor(&dd.disc));
-    let after = |s: &enbeam::solution::StepReport| {
-        (1..s.residuals.len())
-            .find(|&i| s.residuals[i] <= bound)
-            .map_or(0, |i| s.iterations - i)
-    };
+    let after = |s: &StepReport| step_after_floor(s, bound);
     for (k, s) in dd.steps.iter().enumerate() {
         assert!(
             after(s) <= 2,
