@@ -15,9 +15,9 @@
 //! scatter. "baseline copy" is the same specialised loop forced to its SSE2 copy
 //! (`element_loop::force_baseline_simd`) on a CPU where the AVX2 copy runs, "copies' diff."
 //! the largest difference between the two copies' residual and tangent over the largest
-//! entry (0: no FMA, the copies give the same bits). "double-double K" is the tangent alone
-//! in double-double (`Discretization::assemble_tangent_dd`, the generic loop with error-free
-//! products and sums; `[analysis] tangent = "double-double"`). Median of `repeats` batches of
+//! entry (0: no FMA, the copies give the same bits). "compensated R+K" is the specialised
+//! loop with its tangent's scatter compensated (`Discretization::assemble_compensated`: the
+//! low parts of `[analysis] tangent = "double-double"`). Median of `repeats` batches of
 //! about 50 ms.
 
 use std::time::Instant;
@@ -67,7 +67,7 @@ fn main() -> enbeam::Result<()> {
         std::thread::available_parallelism().map_or(0, |x| x.get())
     );
     println!();
-    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | copies' diff. | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. | double-double K [ns/point] | ratio to specialised R+K |");
+    println!("| variant | kernel R+K [ns] | specialised R+K [ns/point] | ratio | baseline copy R+K [ns/point] | ratio | copies' diff. | generic R+K [ns/point] | ratio | speed-up | kernel R [ns] | specialised R [ns/point] | generic R [ns/point] | max rel. diff. | compensated R+K [ns/point] | ratio to specialised R+K |");
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for three_d in [true, false] {
         for theory in Theory::ALL {
@@ -158,7 +158,9 @@ fn main() -> enbeam::Result<()> {
             let t_dd = time(repeats, || {
                 hi.iter_mut().for_each(|x| *x = 0.0);
                 lo.iter_mut().for_each(|x| *x = 0.0);
-                fixed.assemble_tangent_dd(&q, &mut hi, &mut lo, 1.0).ok();
+                fixed
+                    .assemble_compensated(&q, &mut r, Some(&mut hi), Some(&mut lo), 1.0)
+                    .ok();
             }) / points;
             // The kernel alone at the jets of the first 64 points (in cache).
             let info = kernel.info();

@@ -2,16 +2,18 @@
 //! increments `|dq|/|q|`, the double-double refinements and the GMRES corrections of each
 //! step, with the default floor iteration (`enbeam::solve::newton::FloorAcceleration`).
 //!
-//! `cargo run --release --example load_steps -- [--dd] [steps] [elements ...]`
+//! `cargo run --release --example load_steps -- [--f64] [steps] [elements ...]`
 //!
-//! `--dd`: with the tangent in double-double (`FloorAcceleration::dd_tangent`), which
-//! restores the first step's quadratic convergence in the later steps.
+//! `--f64`: with the f64 tangent alone (`FloorAcceleration::dd_tangent` off; session 10's
+//! default): without the low parts of the compensated scatter the later steps converge
+//! linearly.
 //!
 //! Default: 1, 2 and 4 load steps on 20, 1000, 5000, 10^4 and 2*10^4 elements. It shows
-//! where the iterations after the round-off floor go (docs/BENCHMARKS.md, "Session 10"):
-//! the first load step starts from the undeformed state and converges quadratically to the
-//! floor on every mesh; the later ones start from a deformed state (the secant predictor)
-//! and, from about 1000 elements, converge only linearly.
+//! where the iterations after the round-off floor go (docs/BENCHMARKS.md, "Session 10" and
+//! "Session 11"): with the f64 tangent alone the first load step converges quadratically to
+//! the floor on every mesh and the later ones (from the secant predictor) from about 1000
+//! elements only linearly; with the default (the low parts on meshes above
+//! `DD_TANGENT_FLOOR`) every step converges quadratically.
 
 use std::time::Instant;
 
@@ -28,9 +30,9 @@ fn main() -> enbeam::Result<()> {
         Some((&s, _)) => (vec![s], vec![20, 1000, 5000, 10_000, 20_000]),
         None => (vec![1, 2, 4], vec![20, 1000, 5000, 10_000, 20_000]),
     };
-    if std::env::args().any(|a| a == "--dd") {
+    if std::env::args().any(|a| a == "--f64") {
         set_floor_acceleration(FloorAcceleration {
-            dd_tangent: true,
+            dd_tangent: false,
             ..FloorAcceleration::default()
         });
     }

@@ -9,8 +9,8 @@
 //! tolerance 1e-8), 3D and planar, default 1000, 5000, 10000 and 20000 elements, then the
 //! default scene (20 elements, tolerance 1e-10, 2 load steps) and its loads on 10^4 and 2*10^4
 //! elements, with and without GMRES for the refinements that do not contract
-//! (`FloorAcceleration::gmres`) and with the tangent in f64 or double-double
-//! (`FloorAcceleration::dd_tangent`). The reference tip is the
+//! (`FloorAcceleration::gmres`) and with the tangent in double-double (the default on
+//! meshes above `DD_TANGENT_FLOOR`) or in f64 alone (`FloorAcceleration::dd_tangent`). The reference tip is the
 //! default iteration run to `|dq|/|q| <= 1e-11` on the increments alone (no contraction
 //! estimate); the floor's precision is the tip's difference between the block and faer's
 //! sparse LU (both accelerated; the sparse LU with its own start and refinements,
@@ -103,16 +103,20 @@ fn main() -> enbeam::Result<()> {
     let mut variants = vec![
         v("new (default)", d, false),
         v(
-            "new with the double-double tangent",
+            "new with the f64 tangent alone (session 10)",
             FloorAcceleration {
-                dd_tangent: true,
+                dd_tangent: false,
                 ..d
             },
             false,
         ),
         v(
             "new without GMRES (session 8)",
-            FloorAcceleration { gmres: false, ..d },
+            FloorAcceleration {
+                gmres: false,
+                dd_tangent: false,
+                ..d
+            },
             false,
         ),
         v("new, sparse LU", d, true),
@@ -254,15 +258,19 @@ fn main() -> enbeam::Result<()> {
     for n in [10_000, 20_000] {
         let text = text.replace("elements = 20", &format!("elements = {n}"));
         let p = Scene::parse(&text)?.problem;
-        let no_gmres = FloorAcceleration { gmres: false, ..d };
-        let dd_tangent = FloorAcceleration {
-            dd_tangent: true,
+        let no_gmres = FloorAcceleration {
+            gmres: false,
+            dd_tangent: false,
+            ..d
+        };
+        let f64_tangent = FloorAcceleration {
+            dd_tangent: false,
             ..d
         };
         let (rsol, rt) = run(&p, reference, false)?;
         let (a, at) = run(&p, no_gmres, false)?;
         let (b, bt) = run(&p, d, false)?;
-        let (c, ct) = run(&p, dd_tangent, false)?;
+        let (c, ct) = run(&p, f64_tangent, false)?;
         let fl = roundoff_floor(&b.disc);
         let case = Case {
             case: "default scene's loads",
@@ -274,7 +282,7 @@ fn main() -> enbeam::Result<()> {
             ("reference: new to |dq|/|q| <= 1e-11", &rsol, rt),
             ("new without GMRES (session 8)", &a, at),
             ("new (default)", &b, bt),
-            ("new with the double-double tangent", &c, ct),
+            ("new with the f64 tangent alone (session 10)", &c, ct),
         ] {
             let name = format!("{name} ({} load steps)", sol.steps.len());
             print_row(&case, &name, sol, dt, Some(&rsol), &a);

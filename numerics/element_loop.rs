@@ -18,6 +18,7 @@
 //! (tests/it/element_loop.rs compares both paths on every variant).
 
 use crate::basis::{BasisKind, LocalBasis, Space};
+use crate::double_double::two_sum;
 use crate::element_data::{admissible, ElementData, InertiaCoeffs};
 use crate::error::{Error, Result};
 use crate::generated::kernels as k;
@@ -134,9 +135,11 @@ pub trait FixedKernel<const NJ: usize, const NT: usize> {
     fn stress_tangent(q: &[f64; NJ], b: &Self::Block, n: &mut [f64; NJ], t: &mut [f64; NT]);
 }
 
-/// The specialised assembly: same contract as `Discretization::assemble`.
+/// The specialised assembly: same contract as `Discretization::assemble_compensated` (the
+/// residual, and the tangent into the values and, if given, its scatter's rounding errors
+/// into the low parts).
 pub type FixedAssembly =
-    fn(&ElementData, &[f64], &mut [f64], Option<&mut [f64]>, f64) -> Result<()>;
+    fn(&ElementData, &[f64], &mut [f64], Option<&mut [f64]>, Option<&mut [f64]>, f64) -> Result<()>;
 
 /// The specialised loop of the discretisation's kernel and basis, if there is one (Hermite
 /// or any basis with 4 local functions, i.e. cubic B-splines, for every emitted variant).
@@ -400,10 +403,11 @@ multiversioned! {
     fn assemble / assemble_avx2 => assemble_body
     [const NJ: usize, const NT: usize, const NL: usize, const NF: usize, const NB: usize, K: FixedKernel<NJ, NT>]
     [NJ, NT, NL, NF, NB, K]
-    (d: &ElementData, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, kscale: f64) -> Result<()>
+    (d: &ElementData, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, lo: Option<&mut [f64]>, kscale: f64) -> Result<()>
 }
 
-/// The element loop's body. `NB = NF * NF` field blocks.
+/// The element loop's body. `NB = NF * NF` field blocks. With `lo` (and `vals`), the
+/// scatter is compensated ([`scatter`]).
 #[inline(always)]
 fn assemble_body<
     const NJ: usize,
@@ -418,6 +422,7 @@ fn assemble_body<
     q: &[f64],
     r: &mut [f64],
     vals: Option<&mut [f64]>,
+    lo: Option<&mut [f64]>,
     kscale: f64,
 ) -> Result<()> {
     debug_assert_eq!(NB, NF * NF);
@@ -430,6 +435,7 @@ fn assemble_body<
     let rod_chart = d.rod_chart;
     let want_k = vals.is_some();
     let mut vals = vals;
+    let mut lo = lo;
     // The element's coefficients by local function: `cft[a][f]`.
     let mut cft = [[0.0; NF]; NL];
     let mut kb = [[[0.0; NL]; NL]; NB];
@@ -576,7 +582,7 @@ fn assemble_body<
             }
         }
         if let Some(v) = vals.as_deref_mut() {
-            scatter::<NL, NF, NB, M>(d, first, &kb, v);
+            scatter::<NL, NF, NB, M>(d, first, &kb, v, lo.as_deref_mut());
         }
     }
     Ok(())
@@ -626,13 +632,22 @@ fn non_finite_point<const NJ: usize, const NT: usize>(
 /// global dof `first` into the free pattern's values. An element without fixed dofs (all but
 /// the ends) has contiguous free rows, written without lookups (with `NL = NF = 4`, four
 /// columns at a time, [`scatter_columns`]).
+///
+/// With `lo`, compensated: every sum into `vals` is a TwoSum, its rounding error added to
+/// `lo`, so `vals` gets the same bits as without and `vals + lo` holds the sum of the element
+/// matrices to about `eps^2` (the element matrices themselves stay f64). An entry at a node
+/// is the sum of its neighbours' contributions, and rounding that sum to f64 is what limits
+/// Newton from a deformed state on a fine mesh (docs/BENCHMARKS.md, "Session 11"): one ulp of
+/// an entry of size `EI/h^3` against forces of size `EI/L^3` in the smooth modes.
 #[inline(always)]
 fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
     d: &ElementData,
     first: usize,
     kb: &[[[f64; NL]; NL]; NB],
     vals: &mut [f64],
+    lo: Option<&mut [f64]>,
 ) {
+    let mut lo = lo.filter(|l| l.len() == vals.len());
     let nd = NL * NF;
     let fr0 = d.free_of[first];
     // The free dofs are numbered in increasing global order (`Discretization::new`), so the
@@ -645,7 +660,7 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
     );
     if contiguous {
         if let Ok(flat) = <&[f64; 256]>::try_from(kb.as_flattened().as_flattened()) {
-            if scatter_columns::<M>(d, fr0, flat, vals) {
+            if scatter_columns::<M>(d, fr0, flat, vals, lo.as_deref_mut()) {
                 return;
             }
         }
@@ -657,19 +672,28 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
                 continue;
             }
             let base = d.column_base(col);
-            if contiguous {
+            if contiguous && lo.is_none() {
                 let out = &mut vals[base + fr0..base + fr0 + nd];
                 for a in 0..NL {
                     for fj in 0..NF {
                         out[a * NF + fj] += kb[fj * NF + fk][a][b];
                     }
                 }
-            } else {
-                for a in 0..NL {
-                    for fj in 0..NF {
-                        let row = d.free_of[first + a * NF + fj];
-                        if row != usize::MAX {
-                            vals[base + row] += kb[fj * NF + fk][a][b];
+                continue;
+            }
+            for a in 0..NL {
+                for fj in 0..NF {
+                    let row = d.free_of[first + a * NF + fj];
+                    if row == usize::MAX {
+                        continue;
+                    }
+                    let x = kb[fj * NF + fk][a][b];
+                    match lo.as_deref_mut() {
+                        None => vals[base + row] += x,
+                        Some(l) => {
+                            let (s, e) = two_sum(vals[base + row], x);
+                            vals[base + row] = s;
+                            l[base + row] += e;
                         }
                     }
                 }
@@ -686,7 +710,13 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
 /// entries of rows `fr0..fr0 + 16` lie in `vals` in increasing order without overlap (always
 /// the case in the banded CSC pattern).
 #[inline(always)]
-fn scatter_columns<M: Mac>(d: &ElementData, fr0: usize, kb: &[f64; 256], vals: &mut [f64]) -> bool {
+fn scatter_columns<M: Mac>(
+    d: &ElementData,
+    fr0: usize,
+    kb: &[f64; 256],
+    vals: &mut [f64],
+    lo: Option<&mut [f64]>,
+) -> bool {
     // pos[c]: the entry of row fr0 in the element's column c (free column fr0 + c).
     let mut pos = [0usize; 16];
     for (c, p) in pos.iter_mut().enumerate() {
@@ -699,25 +729,49 @@ fn scatter_columns<M: Mac>(d: &ElementData, fr0: usize, kb: &[f64; 256], vals: &
         let start = (blk * 4 + a) * 4;
         kb[start..start + 4].try_into().expect("4 entries")
     };
+    let mut lo = lo;
     for fk in 0..4 {
         // The element's columns (b, fk), b = 0..4, are free columns fr0 + 4 b + fk.
-        let (c0, rest) = vals[pos[fk]..].split_at_mut(pos[4 + fk] - pos[fk]);
-        let (c1, rest) = rest.split_at_mut(pos[8 + fk] - pos[4 + fk]);
-        let (c2, c3) = rest.split_at_mut(pos[12 + fk] - pos[8 + fk]);
-        let mut cols = [&mut c0[..16], &mut c1[..16], &mut c2[..16], &mut c3[..16]];
+        let mut cols = four_columns(vals, &pos, fk);
+        let mut lcols = lo.as_deref_mut().map(|l| four_columns(l, &pos, fk));
         for a in 0..4 {
             // SAFETY: `M` is `Avx2` only in the AVX2 copy, which runs after `use_avx2`.
             let t = unsafe {
                 M::transpose4([row(fk, a), row(4 + fk, a), row(8 + fk, a), row(12 + fk, a)])
             };
-            for (col, tb) in cols.iter_mut().zip(&t) {
-                for fj in 0..4 {
-                    col[a * 4 + fj] += tb[fj];
+            for (k, (col, tb)) in cols.iter_mut().zip(&t).enumerate() {
+                let out = &mut col[a * 4..a * 4 + 4];
+                match lcols.as_mut() {
+                    None => {
+                        for fj in 0..4 {
+                            out[fj] += tb[fj];
+                        }
+                    }
+                    Some(lc) => {
+                        // Compensated ([`scatter`]): four independent TwoSums (vector code).
+                        let lout = &mut lc[k][a * 4..a * 4 + 4];
+                        for fj in 0..4 {
+                            let (s, e) = two_sum(out[fj], tb[fj]);
+                            out[fj] = s;
+                            lout[fj] += e;
+                        }
+                    }
                 }
             }
         }
     }
     true
+}
+
+/// The 16-entry runs of rows `fr0..fr0 + 16` of the element's columns `(b, fk)`, `b = 0..4`
+/// (free columns `fr0 + 4 b + fk`), in `vals` (or its low parts) at the positions `pos`
+/// ([`scatter_columns`], which has checked that they increase by at least 16).
+#[inline(always)]
+fn four_columns<'v>(vals: &'v mut [f64], pos: &[usize; 16], fk: usize) -> [&'v mut [f64]; 4] {
+    let (c0, rest) = vals[pos[fk]..].split_at_mut(pos[4 + fk] - pos[fk]);
+    let (c1, rest) = rest.split_at_mut(pos[8 + fk] - pos[4 + fk]);
+    let (c2, c3) = rest.split_at_mut(pos[12 + fk] - pos[8 + fk]);
+    [&mut c0[..16], &mut c1[..16], &mut c2[..16], &mut c3[..16]]
 }
 
 /// A dynamic variant's inertia function at fixed sizes: `NI` inertia jets and the mass,
@@ -1403,7 +1457,7 @@ fn assemble_inertia_body<
             }
         }
         if let Some(v) = vals.as_deref_mut() {
-            scatter::<NL, NF, NB, M>(d, first, &kb, v);
+            scatter::<NL, NF, NB, M>(d, first, &kb, v, None);
         }
     }
     Ok(())

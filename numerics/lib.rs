@@ -14,6 +14,7 @@
 pub mod banded;
 pub mod basis;
 pub mod block_tridiagonal;
+pub mod double_double;
 pub mod element_data;
 pub mod element_loop;
 pub mod error;

@@ -11,7 +11,6 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use crate::banded::BandedLu;
 use crate::basis::{gauss_legendre, BasisKind, LocalBasis, Space};
 use crate::block_tridiagonal::{Block, BlockColumn, BlockLoader, BlockTridiagonalLu, SplitLoader};
-use crate::double_double::{two_prod, two_sum};
 use crate::element_data::{admissible, ElementData};
 #[doc(no_inline)]
 pub use crate::element_data::{rod_chart_regular, InertiaCoeffs, ROD_CHART_LIMIT};
@@ -22,6 +21,7 @@ use crate::error::{invalid, Error, Result};
 use crate::kernel::PointKernel;
 use crate::mesh::Mesh;
 use crate::problem::{Field, MomentKind, Problem};
+use enbeam_numerics::double_double::two_sum;
 
 /// `(field index, derivative order)` of a jet name such as `v2`, `g0` or `u`.
 pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
@@ -349,9 +349,41 @@ impl Discretization {
         vals: Option<&mut [f64]>,
         kscale: f64,
     ) -> Result<()> {
-        if let Some(f) = self.fixed_loop {
-            return f(&self.data, q, r, vals, kscale);
+        self.assemble_compensated(q, r, vals, None, kscale)
+    }
+
+    /// [`Discretization::assemble`], and with `lo` the tangent's scatter compensated: each
+    /// element matrix is added into `vals` by TwoSums, their rounding errors into `lo` (both
+    /// on the free pattern). `vals` gets the same bits as without `lo`, and `vals + lo` holds
+    /// the sum of the f64 element matrices to about `eps^2`. That sum is what a fine mesh
+    /// needs beyond f64: a global entry at a node is the sum of its neighbours' contributions
+    /// of size `EI/h^3`, the smooth errors meet forces of size `EI/L^3`, and one ulp of the
+    /// rounded sum is a perturbation `|K^-1 dK|` of about 2e-2 at 10^4 Hermite elements, which
+    /// Newton's iteration from a deformed state then converges at, linearly; the element
+    /// matrices' own rounding does not matter (measured: docs/BENCHMARKS.md, "Session 11").
+    /// A `lo` of another length than `vals` is an error naming both.
+    pub fn assemble_compensated(
+        &self,
+        q: &[f64],
+        r: &mut [f64],
+        vals: Option<&mut [f64]>,
+        lo: Option<&mut [f64]>,
+        kscale: f64,
+    ) -> Result<()> {
+        if let (Some(v), Some(l)) = (vals.as_deref(), lo.as_deref()) {
+            if v.len() != l.len() {
+                return Err(invalid(format!(
+                    "compensated tangent: {} values and {} low parts (the pattern has {})",
+                    v.len(),
+                    l.len(),
+                    self.nnz()
+                )));
+            }
         }
+        if let Some(f) = self.fixed_loop {
+            return f(&self.data, q, r, vals, lo, kscale);
+        }
+        let mut lo = lo;
         r.iter_mut().for_each(|x| *x = 0.0);
         let info = self.kernel.info();
         let nf = self.nf;
@@ -425,131 +457,8 @@ impl Discretization {
                 r[first + i] += x;
             }
             if let Some(v) = vals.as_deref_mut() {
-                self.scatter(first, nd, &w.k, v);
+                self.scatter(first, nd, &w.k, v, lo.as_deref_mut());
             }
-        }
-        Ok(())
-    }
-
-    /// The tangent `int B^T D B ds` scaled by `kscale`, in double-double: added into the
-    /// high parts `vals` and the low parts `lo` (both on the free pattern, as
-    /// [`Discretization::assemble`] writes `vals`). Every product and sum of the element
-    /// tangents and of their scatter is error-free (TwoProduct, TwoSum), so the pair holds
-    /// the tangent of the kernels' f64 point tangents and the f64 basis values to about
-    /// `eps^2`, where an f64 tangent holds each entry to `eps` of its size only. That matters
-    /// on fine meshes: forces of size `EI/L^3` meet the smooth errors, entries of size
-    /// `EI/h^3` carry them, and one ulp of rounding in the entries is a perturbation
-    /// `|K^-1 dK|` of about 2e-2 at 10^4 Hermite elements, which Newton's iteration then
-    /// converges at, linearly (docs/BENCHMARKS.md, "Session 10"). The generic element loop
-    /// only (the specialised loops are f64); the residual is left to
-    /// [`Discretization::assemble`].
-    pub fn assemble_tangent_dd(
-        &self,
-        q: &[f64],
-        vals: &mut [f64],
-        lo: &mut [f64],
-        kscale: f64,
-    ) -> Result<()> {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            // SAFETY: the CPU has AVX2 and FMA (checked just above).
-            return unsafe { self.assemble_tangent_dd_fma(q, vals, lo, kscale) };
-        }
-        self.assemble_tangent_dd_body(q, vals, lo, kscale)
-    }
-
-    /// [`Discretization::assemble_tangent_dd`] compiled for AVX2 + FMA, where TwoProduct's
-    /// `mul_add` is one instruction (elsewhere a call to the software fma per product).
-    ///
-    /// # Safety
-    ///
-    /// The CPU must have AVX2 and FMA.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    unsafe fn assemble_tangent_dd_fma(
-        &self,
-        q: &[f64],
-        vals: &mut [f64],
-        lo: &mut [f64],
-        kscale: f64,
-    ) -> Result<()> {
-        self.assemble_tangent_dd_body(q, vals, lo, kscale)
-    }
-
-    /// The body of [`Discretization::assemble_tangent_dd`].
-    #[inline(always)]
-    fn assemble_tangent_dd_body(
-        &self,
-        q: &[f64],
-        vals: &mut [f64],
-        lo: &mut [f64],
-        kscale: f64,
-    ) -> Result<()> {
-        if vals.len() != self.nnz() || lo.len() != self.nnz() {
-            return Err(invalid(format!(
-                "double-double tangent: {} high and {} low values for a pattern of {}",
-                vals.len(),
-                lo.len(),
-                self.nnz()
-            )));
-        }
-        let info = self.kernel.info();
-        let nf = self.nf;
-        let nl = self.space.local();
-        let nd = nl * nf;
-        let mut w = Work {
-            c: vec![0.0; nd],
-            k: vec![0.0; nd * nd],
-            q: vec![0.0; self.jets.len()],
-            n: vec![0.0; self.jets.len()],
-            t: vec![0.0; info.tangent_pattern.len()],
-            ..Default::default()
-        };
-        let mut k_lo = vec![0.0; nd * nd];
-        let slopes = self.slope_jets();
-        for e in 0..self.space.n_elements() {
-            let first = self.space.first(e) * nf;
-            w.c.copy_from_slice(&q[first..first + nd]);
-            w.k.iter_mut().for_each(|x| *x = 0.0);
-            k_lo.iter_mut().for_each(|x| *x = 0.0);
-            for (s, wt) in self.quad_points(e) {
-                self.point_jets(e, s, slopes, &mut w)?;
-                self.kernel
-                    .stress_tangent(&w.q, &self.consts, &mut w.n, &mut w.t);
-                if w.t.iter().any(|x| !x.is_finite()) {
-                    return Err(Error::Inadmissible {
-                        s,
-                        what: "non-finite tangent".into(),
-                    });
-                }
-                for (i, &(j, k)) in info.tangent_pattern.iter().enumerate() {
-                    if w.t[i] == 0.0 {
-                        continue;
-                    }
-                    // wt t kscale, then its products with the basis values, each as a pair.
-                    let (t1, t1_lo) = two_prod(wt, w.t[i]);
-                    let (tv, tv_lo) = two_prod(t1, kscale);
-                    let tv_lo = tv_lo + t1_lo * kscale;
-                    let (fj, dj) = self.jets[j as usize];
-                    let (fk, dk) = self.jets[k as usize];
-                    let bj = w.lb.d(dj);
-                    let bk = w.lb.d(dk);
-                    for a in 0..nl {
-                        let (ta, ta_lo) = two_prod(tv, bj[a]);
-                        let ta_lo = ta_lo + tv_lo * bj[a];
-                        let row = (a * nf + fj) * nd;
-                        for b in 0..nl {
-                            let (p, p_lo) = two_prod(ta, bk[b]);
-                            let idx = row + b * nf + fk;
-                            let (s, s_lo) = two_sum(w.k[idx], p);
-                            w.k[idx] = s;
-                            k_lo[idx] += s_lo + p_lo + ta_lo * bk[b];
-                        }
-                    }
-                }
-            }
-            self.scatter_dd(first, nd, (&w.k, &k_lo), vals, lo);
         }
         Ok(())
     }
@@ -576,36 +485,18 @@ impl Discretization {
         Ok(())
     }
 
-    /// [`Discretization::scatter`] of an element tangent in double-double `(k, k_lo)` into
-    /// `(vals, lo)`, every sum error-free.
-    #[inline(always)]
-    fn scatter_dd(
+    /// Adds the element matrix `k` (`nd x nd`, row-major) at the element's first global dof
+    /// `first` into the free pattern's values `vals`; with `lo`, compensated
+    /// ([`Discretization::assemble_compensated`]).
+    fn scatter(
         &self,
         first: usize,
         nd: usize,
-        (k, k_lo): (&[f64], &[f64]),
+        k: &[f64],
         vals: &mut [f64],
-        lo: &mut [f64],
+        lo: Option<&mut [f64]>,
     ) {
-        for j in 0..nd {
-            let c = self.free_of[first + j];
-            if c == usize::MAX {
-                continue;
-            }
-            let base = self.col_ptr[c] - self.first_row[c];
-            for i in 0..nd {
-                let r = self.free_of[first + i];
-                if r == usize::MAX {
-                    continue;
-                }
-                let (s, s_lo) = two_sum(vals[base + r], k[i * nd + j]);
-                vals[base + r] = s;
-                lo[base + r] += s_lo + k_lo[i * nd + j];
-            }
-        }
-    }
-
-    fn scatter(&self, first: usize, nd: usize, k: &[f64], vals: &mut [f64]) {
+        let mut lo = lo;
         // Free indices of the element's dofs (looked up once, not per entry).
         let mut fr = [usize::MAX; 64];
         let mut fr_vec;
@@ -627,8 +518,16 @@ impl Discretization {
             for i in 0..nd {
                 let r = fr[i];
                 let x = k[i * nd + j];
-                if r != usize::MAX && x != 0.0 {
-                    vals[base + r] += x;
+                if r == usize::MAX || x == 0.0 {
+                    continue;
+                }
+                match lo.as_deref_mut() {
+                    None => vals[base + r] += x,
+                    Some(l) => {
+                        let (s, e) = two_sum(vals[base + r], x);
+                        vals[base + r] = s;
+                        l[base + r] += e;
+                    }
                 }
             }
         }
@@ -781,7 +680,7 @@ impl Discretization {
                 r[first + i] += x;
             }
             if let Some(v) = vals.as_deref_mut() {
-                self.scatter(first, nd, &w.k, v);
+                self.scatter(first, nd, &w.k, v, None);
             }
         }
         Ok(())
@@ -894,7 +793,7 @@ impl Discretization {
                         }
                     }
                 }
-                self.scatter(first, nd, &kl, v);
+                self.scatter(first, nd, &kl, v, None);
             }
         }
         Ok(s2.max(0.0).sqrt())

@@ -12,7 +12,6 @@
 
 pub mod assembly;
 pub mod compare;
-mod double_double;
 pub mod output;
 pub mod problem;
 pub mod scene;
@@ -23,12 +22,13 @@ pub mod validity;
 // The faer-free numerical core (crate `enbeam-numerics`, compiled in parallel with faer on
 // a cold build), re-exported under the paths it has always had here.
 pub use enbeam_numerics::{
-    banded, basis, block_tridiagonal, element_data, element_loop, error, generated, kernel, mesh,
-    BUILD_REPORT,
+    banded, basis, block_tridiagonal, double_double, element_data, element_loop, error, generated,
+    kernel, mesh, BUILD_REPORT,
 };
 
 pub use error::{Error, Result};
 pub use problem::{
-    Analysis, End, Field, FieldsChoice, Initial, MomentKind, PointLoad, Problem, Section, Theory,
+    Analysis, End, Field, FieldsChoice, Initial, MomentKind, PointLoad, Problem, Section,
+    TangentPrecision, Theory,
 };
 pub use solution::Solution;

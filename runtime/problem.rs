@@ -398,11 +398,27 @@ pub struct Problem {
     pub load_fn: Option<LoadFn>,
     /// The analysis.
     pub analysis: Analysis,
-    /// Assemble the static tangent in double-double on fine meshes (`[analysis] tangent =
-    /// "double-double"`; [`crate::solve::newton::FloorAcceleration::dd_tangent`] has the
-    /// measurements): later load steps converge quadratically to the floor, at 1.75-3x the
-    /// time. `false` (the default): f64.
-    pub dd_tangent: bool,
+    /// The precision of the static tangent (`[analysis] tangent`; [`TangentPrecision`]).
+    pub tangent: TangentPrecision,
+}
+
+/// The precision of the static tangent: its f64 values alone, or with the low parts of its
+/// compensated scatter (`crate::assembly::Discretization::assemble_compensated`), which
+/// the refinement's and GMRES's products read, so that Newton's corrections are those of the
+/// assembled tangent beyond f64. On fine meshes that keeps the load steps after the first
+/// quadratic down to the round-off floor (docs/BENCHMARKS.md, "Session 11";
+/// [`crate::solve::newton::FloorAcceleration::dd_tangent`] has the measurements).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TangentPrecision {
+    /// `"auto"`, the default: double-double where the mesh's round-off floor exceeds
+    /// [`crate::solve::newton::DD_TANGENT_FLOOR`] (about 2800 uniform Hermite elements), f64
+    /// below it, where the low parts would change nothing.
+    #[default]
+    Auto,
+    /// `"f64"`: the f64 values alone on every mesh.
+    F64,
+    /// `"double-double"`: the low parts on every mesh.
+    DoubleDouble,
 }
 
 impl std::fmt::Debug for Problem {
@@ -443,7 +459,7 @@ impl Problem {
             distributed_torque: 0.0,
             load_fn: None,
             analysis: Analysis::statics(),
-            dd_tangent: false,
+            tangent: TangentPrecision::Auto,
         }
     }
 
@@ -588,9 +604,9 @@ impl Problem {
         self.analysis = a;
         self
     }
-    /// The static tangent in double-double on fine meshes ([`Problem::dd_tangent`]).
-    pub fn dd_tangent(mut self, on: bool) -> Self {
-        self.dd_tangent = on;
+    /// The precision of the static tangent ([`TangentPrecision`]).
+    pub fn tangent(mut self, precision: TangentPrecision) -> Self {
+        self.tangent = precision;
         self
     }
 

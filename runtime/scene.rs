@@ -13,7 +13,8 @@
 //! [[load]]   at = "end"  force = [0.0, 0.0, -100.0]  moment = [0.0, 0.0, 0.0]  moment_kind = "dead" # | "paper"
 //! [[load]]   distributed = [0.0, 0.0, -1.0]          # per unit length; distributed_torque = 0.0
 //! [analysis] kind = "static"  steps = 10  tolerance = 1e-10  max_iterations = 30
-//!            tangent = "f64" | "double-double" (static: the tangent's precision on fine meshes)
+//!            tangent = "auto" | "f64" | "double-double" (static: the tangent's precision;
+//!                      "auto", the default: double-double on fine meshes)
 //!            # dynamic: dt, t_end, rho_inf = 0.9, initial = "rest" | "static"; modal: modes = 6, prestress = false
 //!            # stability: max_load_factor = 1.0, steps = 20, tolerance = 1e-10 (divergence / flutter on the path)
 //! [output]   dir = "out"
@@ -50,7 +51,7 @@ use crate::basis::BasisKind;
 use crate::error::{invalid, Error, Result};
 use crate::problem::{
     Analysis, Constraint, End, Field, FieldsChoice, Initial, MomentKind, PointLoad, Problem,
-    Section, Theory,
+    Section, TangentPrecision, Theory,
 };
 
 /// A parsed scene: the problem and the output settings.
@@ -579,8 +580,11 @@ impl Scene {
         p.analysis = match kind {
             "static" => {
                 an.allow(&["kind", "steps", "tolerance", "max_iterations", "tangent"])?;
-                p.dd_tangent =
-                    an.choice("tangent", &["f64", "double-double"], "f64")? == "double-double";
+                p.tangent = match an.choice("tangent", &["auto", "f64", "double-double"], "auto")? {
+                    "f64" => TangentPrecision::F64,
+                    "double-double" => TangentPrecision::DoubleDouble,
+                    _ => TangentPrecision::Auto,
+                };
                 Analysis::Static {
                     steps: an.usize_or("steps", 1)?,
                     tolerance: an.f64_or("tolerance", 1e-10)?,

@@ -70,10 +70,10 @@ use std::time::Instant;
 
 use super::{gmres, norm};
 use crate::assembly::{Discretization, SparseSystem};
-use crate::double_double::two_sum;
 use crate::error::{Error, Result};
-use crate::problem::Problem;
+use crate::problem::{Problem, TangentPrecision};
 use crate::solution::{Solution, StepReport};
+use enbeam_numerics::double_double::two_sum;
 
 /// What the Newton loop needs from a problem.
 pub trait NewtonProblem {
@@ -206,20 +206,22 @@ pub struct FloorAcceleration {
     /// -> 2 steps and 3 + 6 iterations, 1.8 -> 0.6 s; the one-step 3D cantilever at 2*10^4
     /// elements 7 -> 3 iterations.
     pub gmres: bool,
-    /// On meshes whose round-off floor exceeds [`DD_TANGENT_FLOOR`], assemble the statics'
-    /// tangent in double-double ([`Discretization::assemble_tangent_dd`]) and refine with it
-    /// ([`NewtonProblem::tangent_lo`]): the LU still factorises its f64 high parts, but the
-    /// refinement's and GMRES's products see the tangent to about `eps^2`, so Newton's
-    /// corrections are those of the assembled tangent beyond f64. With an f64 tangent the
-    /// rounding of its entries (one ulp) limits Newton, from a deformed state, to a linear
-    /// rate of about the floor estimate. Off by default: measured (session 10,
-    /// `examples/load_steps.rs` and `examples/newton_floor.rs`, docs/BENCHMARKS.md "Session
-    /// 10"), the default scene's loads in two load steps take 3 + 2 iterations instead of
-    /// 3 + 4 at 10^4 elements and 3 + 6 at 2*10^4, the tips 9-16x closer to the reference,
-    /// but the solves take 1.75-1.8x as long (0.16 -> 0.28 s, 0.61 -> 1.09 s: a
-    /// double-double tangent takes 38 ms at 10^4 3D elements against 5-6 ms for the
-    /// specialised loop's f64 residual and tangent, and its refinements need GMRES); the
-    /// one-step cantilevers keep their iterations and take 1.9-3x as long.
+    /// On meshes whose round-off floor exceeds [`DD_TANGENT_FLOOR`] (and where the problem
+    /// leaves the precision to [`TangentPrecision::Auto`]), assemble the statics' tangent
+    /// with its scatter compensated ([`Discretization::assemble_compensated`]) and refine
+    /// with the low parts ([`NewtonProblem::tangent_lo`]): the LU factorises the same f64
+    /// values as without, but the refinement's and GMRES's products see the sum of the
+    /// element matrices to about `eps^2`, so Newton's corrections are those of the assembled
+    /// tangent beyond f64. With the f64 sum alone its rounding (one ulp of entries of size
+    /// `EI/h^3`) limits Newton, from a deformed state, to a linear rate of about the floor
+    /// estimate (session 10). On by default since session 11, when the compensated scatter
+    /// in the specialised loop replaced session 10's fully double-double generic loop (38 ms
+    /// a tangent at 10^4 3D elements, 1.75-3x the solve time): measured
+    /// (`examples/newton_floor.rs`, docs/BENCHMARKS.md "Session 11"), the default scene's
+    /// loads in two load steps take 3 + 2 iterations instead of 3 + 4 at 10^4 elements and
+    /// 3 + 6 at 2*10^4, in 0.92x and 0.75x the time, the tips 10-14x closer to the
+    /// reference; the one-step cantilevers keep their iterations and take 1.1-1.3x as long.
+    /// `false`: the f64 tangent alone (for comparisons).
     pub dd_tangent: bool,
 }
 
@@ -290,7 +292,7 @@ impl Default for FloorAcceleration {
             refine_all: true,
             estimate_floor: 1e-2,
             gmres: true,
-            dd_tangent: false,
+            dd_tangent: true,
         }
     }
 }
@@ -1469,12 +1471,23 @@ impl<'a> Statics<'a> {
         }
     }
 
-    /// [`Statics::new`], with the tangent in double-double where `floor` (the mesh's
-    /// [`roundoff_floor`]) exceeds [`DD_TANGENT_FLOOR`] and `asked` (the problem's
-    /// [`Problem::dd_tangent`]) or [`FloorAcceleration::dd_tangent`] is on.
-    pub(crate) fn with_dd_tangent(d: &'a Discretization, floor: f64, asked: bool) -> Statics<'a> {
+    /// [`Statics::new`], with the tangent in double-double as `precision` (the problem's
+    /// [`Problem::tangent`]) says: always for [`TangentPrecision::DoubleDouble`], never for
+    /// [`TangentPrecision::F64`], and for [`TangentPrecision::Auto`] where `floor` (the
+    /// mesh's [`roundoff_floor`]) exceeds [`DD_TANGENT_FLOOR`] and
+    /// [`FloorAcceleration::dd_tangent`] is on (the default).
+    pub(crate) fn with_tangent(
+        d: &'a Discretization,
+        floor: f64,
+        precision: TangentPrecision,
+    ) -> Statics<'a> {
         let mut st = Statics::new(d);
-        if floor > DD_TANGENT_FLOOR && (asked || floor_acceleration().dd_tangent) {
+        let dd = match precision {
+            TangentPrecision::DoubleDouble => true,
+            TangentPrecision::F64 => false,
+            TangentPrecision::Auto => floor > DD_TANGENT_FLOOR && floor_acceleration().dd_tangent,
+        };
+        if dd {
             st.tangent_lo = Some(vec![0.0; d.nnz()]);
         }
         st
@@ -1487,11 +1500,12 @@ impl NewtonProblem for Statics<'_> {
         let mut vals = vals;
         match (vals.as_deref_mut(), self.tangent_lo.as_mut()) {
             (Some(v), Some(lo)) => {
-                // The residual by the usual loop (the same bits as without), the tangent in
-                // double-double (`v` arrives cleared, as for `assemble`).
-                self.d.assemble(&self.q, &mut self.rg, None, 1.0)?;
+                // The residual and the tangent's values as without (the same bits), the
+                // scatter's rounding errors into the low parts (`v` arrives cleared, as for
+                // `assemble`).
                 lo.iter_mut().for_each(|x| *x = 0.0);
-                self.d.assemble_tangent_dd(&self.q, v, lo, 1.0)?;
+                self.d
+                    .assemble_compensated(&self.q, &mut self.rg, Some(v), Some(lo), 1.0)?;
             }
             _ => self
                 .d
@@ -1564,10 +1578,10 @@ pub fn statics(
     let mut sys = SparseSystem::new(d)?;
     let nfree = d.nfree();
     let mut x = vec![0.0; nfree];
-    let mut st = Statics::with_dd_tangent(d, floor, p.dd_tangent);
+    let mut st = Statics::with_tangent(d, floor, p.tangent);
     if st.tangent_lo.is_some() {
         sol.criterion.push_str(
-            "; the tangent assembled in double-double (its low parts in the refinement's products)",
+            "; the tangent's scatter compensated (double-double: its low parts in the refinement's products)",
         );
     }
     if floor >= 1.0 {

@@ -131,14 +131,18 @@ fn specialised_loop_equals_the_generic_loop_for_every_variant() {
     assert_eq!(checked, 4 * KERNELS.len());
 }
 
-/// `Discretization::assemble_tangent_dd` (the tangent in double-double) against the generic
-/// loop's f64 tangent, every variant, Hermite and B-spline, uniform and graded: the same terms
-/// in the same order, with every product and sum error-free instead of rounded, so the pair
-/// `hi + lo` and the f64 tangent differ by the f64 loop's rounding alone (1e-13 of the largest
-/// entry, as above), and the low parts are below that too. A pattern of the wrong size is an
-/// error naming both sizes.
+/// `Discretization::assemble_compensated` (the tangent's scatter by TwoSums, the rounding
+/// errors into the low parts) against `assemble`, every variant, Hermite and B-spline,
+/// uniform and graded, in both loops (specialised and generic): the residual and the values
+/// are the same bits (TwoSum's sum is the rounded sum, in the same order), and the low parts
+/// hold one TwoSum error per element contribution after the first: at most `eps / 2` of a
+/// partial sum each, and an entry has at most 4 contributions (cubic B-splines), so below
+/// `2 eps` of the largest entry. On these states every case has non-zero low parts (the f64
+/// sum drops them) except the linear theory's on a uniform Hermite mesh in the specialised
+/// loop, whose sums are exact. Low parts of the wrong length are an error naming both
+/// lengths.
 #[test]
-fn double_double_tangent_rounds_to_the_f64_tangent_for_every_variant() {
+fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
     let mut with_low_parts = 0;
     for k in KERNELS {
         let info = k.info();
@@ -148,42 +152,60 @@ fn double_double_tangent_rounds_to_the_f64_tangent_for_every_variant() {
             (BasisKind::BSpline { degree: 3 }, 0.4),
         ] {
             let p = problem(theory, info.fields == "3d", basis, grading);
-            let (_, generic) = both(&p, info.name);
-            let q = state(generic.ndof);
-            let mut r = vec![0.0; generic.ndof];
-            let mut f = vec![0.0; generic.nnz()];
-            generic.assemble(&q, &mut r, Some(&mut f), 0.25).unwrap();
-            let (mut hi, mut lo) = (vec![0.0; generic.nnz()], vec![0.0; generic.nnz()]);
-            generic
-                .assemble_tangent_dd(&q, &mut hi, &mut lo, 0.25)
-                .unwrap();
-            let scale = max_abs(&f);
-            let d = f
-                .iter()
-                .zip(hi.iter().zip(&lo))
-                .fold(0.0f64, |m, (a, (h, l))| m.max((a - (h + l)).abs()));
-            assert!(
-                d <= 1e-13 * scale && max_abs(&lo) <= 1e-13 * scale,
-                "{} {basis:?}: double-double tangent {d:e} from the f64 one, low parts up to {:e}, of {scale:e}",
-                info.name,
-                max_abs(&lo)
-            );
-            with_low_parts += usize::from(max_abs(&lo) > 0.0);
+            let (fixed, generic) = both(&p, info.name);
+            for (which, d) in [("specialised", &fixed), ("generic", &generic)] {
+                let q = state(d.ndof);
+                let (mut r, mut f) = (vec![0.0; d.ndof], vec![0.0; d.nnz()]);
+                d.assemble(&q, &mut r, Some(&mut f), 0.25).unwrap();
+                let (mut r2, mut hi, mut lo) =
+                    (vec![0.0; d.ndof], vec![0.0; d.nnz()], vec![0.0; d.nnz()]);
+                d.assemble_compensated(&q, &mut r2, Some(&mut hi), Some(&mut lo), 0.25)
+                    .unwrap();
+                let same =
+                    |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+                assert!(
+                    same(&r, &r2) && same(&f, &hi),
+                    "{} {basis:?} {which}: the compensated assembly changed the f64 values",
+                    info.name
+                );
+                let bound = 2.0 * f64::EPSILON * max_abs(&f);
+                assert!(
+                    max_abs(&lo) <= bound,
+                    "{} {basis:?} {which}: low parts up to {:e}, bound {bound:e}",
+                    info.name,
+                    max_abs(&lo)
+                );
+                // The linear theory's element matrices on a uniform Hermite mesh are the
+                // specialised loop's one table times the same section constants: equal in
+                // every element, whose sums at the nodes are exact (no low parts). Every
+                // other case is state- or length-dependent and has rounding to record.
+                let exact_sums = info.theory == "linear"
+                    && basis == BasisKind::Hermite
+                    && which == "specialised";
+                assert_eq!(
+                    max_abs(&lo) == 0.0,
+                    exact_sums,
+                    "{} {basis:?} {which}: low parts up to {:e}",
+                    info.name,
+                    max_abs(&lo)
+                );
+                with_low_parts += usize::from(!exact_sums);
+            }
         }
     }
-    // The low parts hold the rounding the f64 tangent drops: non-zero on these states.
-    assert_eq!(with_low_parts, 2 * KERNELS.len());
+    let linear = KERNELS.iter().filter(|k| k.info().theory == "linear").count();
+    assert!(linear >= 2 && with_low_parts == 4 * KERNELS.len() - linear);
     let p = problem(Theory::Enhanced, true, BasisKind::Hermite, 1.0);
-    let (_, generic) = both(&p, "enhanced_3d_static");
-    let q = state(generic.ndof);
-    let (mut hi, mut lo) = (vec![0.0; generic.nnz()], vec![0.0; generic.nnz() - 1]);
-    let e = generic
-        .assemble_tangent_dd(&q, &mut hi, &mut lo, 1.0)
+    let (fixed, _) = both(&p, "enhanced_3d_static");
+    let q = state(fixed.ndof);
+    let mut r = vec![0.0; fixed.ndof];
+    let (mut hi, mut lo) = (vec![0.0; fixed.nnz()], vec![0.0; fixed.nnz() - 1]);
+    let e = fixed
+        .assemble_compensated(&q, &mut r, Some(&mut hi), Some(&mut lo), 1.0)
         .expect_err("short low parts");
     let msg = e.to_string();
     assert!(
-        msg.contains(&format!("{}", generic.nnz()))
-            && msg.contains(&format!("{}", generic.nnz() - 1)),
+        msg.contains(&format!("{}", fixed.nnz())) && msg.contains(&format!("{}", fixed.nnz() - 1)),
         "{msg}"
     );
 }

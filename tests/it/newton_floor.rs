@@ -7,7 +7,7 @@ use enbeam::assembly::{force_banded_lu, force_sparse_lu};
 use enbeam::scene::Scene;
 use enbeam::solution::StepReport;
 use enbeam::solve::newton::{roundoff_floor, set_floor_acceleration, FloorAcceleration};
-use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, Theory};
+use enbeam::{Analysis, End, FieldsChoice, Problem, Section, Solution, TangentPrecision, Theory};
 
 /// The previous behaviour: plain Newton at the floor, no refinement.
 fn plain() -> FloorAcceleration {
@@ -323,27 +323,33 @@ fn gmres_solves_the_corrections_the_refinement_rejects() {
     );
 }
 
-/// The double-double tangent (`FloorAcceleration::dd_tangent`) on the default scene's loads
-/// at 10^4 elements (two load steps): measured (session 10, `examples/load_steps.rs`) 3 + 2
-/// iterations, increments 1.0, 4.2e-3, 4.0e-10 and 4.2e-3, 7.9e-10 (those of the 20-element
-/// scene), so 2 and 1 after the floor; with the f64 tangent 3 + 4 (the second step linear:
-/// 4.0e-3, 2.5e-4, 3.0e-6, 1.5e-9). The bounds: the 2 iterations after the floor in
-/// each step, and the f64 run's second step above them (so the test fails if the option stops
-/// acting). The tips: 2e-11 apart measured; 1e-9 is the floor's precision at 10^4 elements
-/// (the tips of the block and faer's sparse LU differ by up to ~2e-9 there).
+/// The double-double tangent (the compensated scatter's low parts, `FloorAcceleration::
+/// dd_tangent`, on by default on this mesh) on the default scene's loads at 10^4 elements (two
+/// load steps): measured (session 11, `examples/load_steps.rs`) 3 + 2 iterations, increments
+/// 1.0, 4.2e-3, 3.2e-10 and 4.2e-3, 6.7e-10 (as the 20-element scene's), so 2 and 1 after the
+/// floor; with the f64 tangent alone 3 + 4 (the second step linear: 4.0e-3, 2.5e-4, 3.0e-6,
+/// 1.5e-9). The bounds: the 2 iterations after the floor in each step, and the f64
+/// run's second step above them (so the test fails if the low parts stop acting). The tips:
+/// 2e-11 apart measured; 1e-9 is the floor's precision at 10^4 elements (the tips of the
+/// block and faer's sparse LU differ by up to ~2e-9 there). `[analysis] tangent = "f64"`
+/// gives the f64 run's bits, and "double-double" the default's.
 #[test]
 fn the_double_double_tangent_keeps_later_load_steps_quadratic() {
     let text =
         include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
     let p = Scene::parse(&text).expect("scene").problem;
-    let dd = solve_with(
+    let dd = solve_with(&p, FloorAcceleration::default());
+    let f64_tangent = solve_with(
         &p,
         FloorAcceleration {
-            dd_tangent: true,
+            dd_tangent: false,
             ..FloorAcceleration::default()
         },
     );
-    let f64_tangent = solve_with(&p, FloorAcceleration::default());
+    let by_key =
+        |t: TangentPrecision| solve_with(&p.clone().tangent(t), FloorAcceleration::default()).q;
+    assert!(by_key(TangentPrecision::F64) == f64_tangent.q);
+    assert!(by_key(TangentPrecision::DoubleDouble) == dd.q);
     assert!(dd.converged && f64_tangent.converged);
     assert_eq!(dd.steps.len(), 2);
     let bound = 1e-10f64.max(roundoff_floor(&dd.disc));

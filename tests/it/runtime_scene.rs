@@ -1,7 +1,7 @@
 //! Scene validation and dynamics.
 
 use enbeam::scene::Scene;
-use enbeam::{Analysis, End, Initial, Problem, Section, Theory};
+use enbeam::{Analysis, End, Initial, Problem, Section, TangentPrecision, Theory};
 
 const BASE: &str = "[beam]\nlength = 1.0\n[section]\nE = 2.1e11\nG = 8.1e10\nrho = 7850.0\nshape = \"circle\"\nradius = 0.01\n";
 
@@ -50,8 +50,8 @@ fn errors_name_the_key_and_the_allowed_values() {
     assert!(e.contains("section.Iz"), "{e}");
 }
 
-/// `[analysis] tangent` (static only): "f64" (the default) or "double-double" sets
-/// `Problem::dd_tangent`; another value names the allowed ones, and the key in a dynamic
+/// `[analysis] tangent` (static only): "auto" (the default), "f64" or "double-double" sets
+/// `Problem::tangent`; another value names the allowed ones, and the key in a dynamic
 /// analysis is an unknown key.
 #[test]
 fn the_tangent_precision_is_a_static_analysis_key() {
@@ -60,12 +60,22 @@ fn the_tangent_precision_is_a_static_analysis_key() {
             .expect("scene")
             .problem
     };
-    assert!(!parse("").dd_tangent);
-    assert!(!parse("[analysis]\ntangent = \"f64\"\n").dd_tangent);
-    assert!(parse("[analysis]\nkind = \"static\"\ntangent = \"double-double\"\n").dd_tangent);
+    assert_eq!(parse("").tangent, TangentPrecision::Auto);
+    assert_eq!(
+        parse("[analysis]\ntangent = \"auto\"\n").tangent,
+        TangentPrecision::Auto
+    );
+    assert_eq!(
+        parse("[analysis]\ntangent = \"f64\"\n").tangent,
+        TangentPrecision::F64
+    );
+    assert_eq!(
+        parse("[analysis]\nkind = \"static\"\ntangent = \"double-double\"\n").tangent,
+        TangentPrecision::DoubleDouble
+    );
     let e = err("[analysis]\ntangent = \"quad\"\n");
     assert!(
-        e.contains("analysis.tangent") && e.contains("\"f64\", \"double-double\""),
+        e.contains("analysis.tangent") && e.contains("\"auto\", \"f64\", \"double-double\""),
         "{e}"
     );
     let e = err("[analysis]\nkind = \"dynamic\"\ndt = 0.1\nt_end = 1.0\ntangent = \"f64\"\n");

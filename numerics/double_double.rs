@@ -1,13 +1,13 @@
 //! Error-free transformations of f64 arithmetic (Knuth's TwoSum, TwoProduct by a fused
 //! multiply-add; Ogita, Rump & Oishi, "Accurate sum and dot product", SIAM J. Sci. Comput.
 //! 26, 2005): the building blocks of the double-double residual of the refinement
-//! ([`crate::solve::newton`]) and of the double-double tangent
-//! ([`crate::assembly::Discretization::assemble_tangent_dd`]). Written here: two
-//! three-line functions, which no crate of the dependency tree exports.
+//! (`enbeam::solve::newton`) and of the compensated tangent scatter of the element loops
+//! ([`crate::element_loop`], `enbeam::assembly::Discretization::assemble_compensated`).
+//! Written here: two three-line functions, which no crate of the dependency tree exports.
 
 /// `a + b = s + e` exactly (Knuth's TwoSum), `s` the rounded sum.
 #[inline(always)]
-pub(crate) fn two_sum(a: f64, b: f64) -> (f64, f64) {
+pub fn two_sum(a: f64, b: f64) -> (f64, f64) {
     let s = a + b;
     let bb = s - a;
     (s, (a - (s - bb)) + (b - bb))
@@ -16,7 +16,7 @@ pub(crate) fn two_sum(a: f64, b: f64) -> (f64, f64) {
 /// `a b = p + e` exactly (TwoProduct by `mul_add`), `p` the rounded product. Exact where
 /// `mul_add` is a fused multiply-add (hardware FMA, or the correctly rounded software one).
 #[inline(always)]
-pub(crate) fn two_prod(a: f64, b: f64) -> (f64, f64) {
+pub fn two_prod(a: f64, b: f64) -> (f64, f64) {
     let p = a * b;
     (p, a.mul_add(b, -p))
 }
