@@ -434,28 +434,33 @@ unsafe fn residual_dd_fma(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
 }
 
 /// The body of [`residual_dd`]: `b - A x` with the values and, for a double-double tangent,
-/// its low parts ([`subtract_product_dd`] for each). The rows of a column must be sorted and
-/// distinct (a canonical CSC pattern, as [`NewtonProblem::pattern`] gives).
+/// its low parts, in one pass ([`subtract_product_dd`]). The rows of a column must be sorted
+/// and distinct (a canonical CSC pattern, as [`NewtonProblem::pattern`] gives).
 #[inline(always)]
 fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     let Csc { pattern, vals } = a;
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
-    subtract_product_dd(pattern, vals, x, &mut hi, &mut lo);
-    // A double-double tangent's low parts: `- A_lo x` into the same sums, the same way.
-    if let Some(vlo) = pattern.tangent_lo.filter(|v| v.len() == vals.len()) {
-        subtract_product_dd(pattern, vlo, x, &mut hi, &mut lo);
+    let vlo = pattern.tangent_lo.filter(|v| v.len() == vals.len());
+    match vlo {
+        Some(vlo) => subtract_product_dd::<true>(pattern, vals, vlo, x, &mut hi, &mut lo),
+        None => subtract_product_dd::<false>(pattern, vals, vals, x, &mut hi, &mut lo),
     }
     hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
 }
 
 /// `(hi, lo) -= A x` in double-double for the CSC matrix of `pattern` with the values `vals`
-/// (the body of [`residual_dd_body`]): per column, its rows as one contiguous range where they
-/// are (the pattern of a 1D mesh), else one by one.
+/// and, with `LOW`, their low parts `vlo` (the body of [`residual_dd_body`]): per column, its
+/// rows as one contiguous range where they are (the pattern of a 1D mesh), else one by one.
+/// A low part is at most an ulp of its value, so its product is added to `lo` in f64: its
+/// own rounding is `eps^2` of the value's product, below what the pair holds anyway (one
+/// pass over both arrays instead of a second double-double pass for the low parts: measured
+/// in docs/BENCHMARKS.md, "Session 11").
 #[inline(always)]
-fn subtract_product_dd(
+fn subtract_product_dd<const LOW: bool>(
     pattern: DdPattern<'_>,
     vals: &[f64],
+    vlo: &[f64],
     x: &[f64],
     hi: &mut [f64],
     lo: &mut [f64],
@@ -467,12 +472,16 @@ fn subtract_product_dd(
         ..
     } = pattern;
     #[inline(always)]
-    fn update(h: &mut f64, l: &mut f64, v: f64, xc: f64) {
+    fn update<const LOW: bool>(h: &mut f64, l: &mut f64, v: f64, vl: f64, xc: f64) {
         let pr = -v * xc;
         let e = (-v).mul_add(xc, -pr);
         let (s, t) = two_sum(*h, pr);
         *h = s;
-        *l += t + e;
+        if LOW {
+            *l += (t + e) - vl * xc;
+        } else {
+            *l += t + e;
+        }
     }
     if let Some(first_row) = first_row {
         // Contiguous columns: the rows of column c are first_row[c].. (no row_idx read).
@@ -480,17 +489,21 @@ fn subtract_product_dd(
             let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
             let r0 = first_row[c];
             #[cfg(target_arch = "x86_64")]
-            if let Some(ahead) = vals.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
-                for k in (0..ahead.len()).step_by(8) {
-                    use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-                    // SAFETY: a prefetch has no effect on memory; the address is inside `vals`.
-                    unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
+            for arr in [Some(vals), LOW.then_some(vlo)].into_iter().flatten() {
+                if let Some(ahead) = arr.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
+                    for k in (0..ahead.len()).step_by(8) {
+                        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                        // SAFETY: a prefetch has no effect on memory; the address is inside
+                        // the array.
+                        unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
+                    }
                 }
             }
             let hs = &mut hi[r0..r0 + (p1 - p0)];
             let ls = &mut lo[r0..r0 + (p1 - p0)];
-            for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(&vals[p0..p1]) {
-                update(h, l, v, xc);
+            let vs = vals[p0..p1].iter().zip(&vlo[p0..p1]);
+            for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
+                update::<LOW>(h, l, v, vl, xc);
             }
         }
         return;
@@ -501,17 +514,17 @@ fn subtract_product_dd(
             continue;
         }
         let (r0, r1) = (row_idx[p0], row_idx[p1 - 1]);
-        let vs = &vals[p0..p1];
+        let vs = vals[p0..p1].iter().zip(&vlo[p0..p1]);
         if r1 >= r0 && r1 - r0 == p1 - p0 - 1 && r1 < hi.len() {
             // Sorted, distinct rows spanning exactly p1 - p0 indices: contiguous r0..=r1.
             let hs = &mut hi[r0..=r1];
             let ls = &mut lo[r0..=r1];
-            for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
-                update(h, l, v, xc);
+            for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
+                update::<LOW>(h, l, v, vl, xc);
             }
         } else {
-            for (&i, &v) in row_idx[p0..p1].iter().zip(vs) {
-                update(&mut hi[i], &mut lo[i], v, xc);
+            for (&i, (&v, &vl)) in row_idx[p0..p1].iter().zip(vs) {
+                update::<LOW>(&mut hi[i], &mut lo[i], v, vl, xc);
             }
         }
     }
@@ -1733,13 +1746,14 @@ pub(crate) fn static_state(
 /// Both copies of the double-double residual `b - A x` (the dispatching one, AVX2 + FMA
 /// where the CPU has them, and the portable body), for tests/it/lib_units.rs (the library
 /// has no unit-test build, `[lib] test = false`). `A` is CSC: `col_ptr`, `row_idx`, `vals`,
-/// and `first_row` for the contiguous-column path ([`NewtonProblem::contiguous_first_rows`]).
+/// and `first_row` for the contiguous-column path ([`NewtonProblem::contiguous_first_rows`]);
+/// `vlo` the values' low parts of a double-double tangent ([`NewtonProblem::tangent_lo`]).
 #[doc(hidden)]
 pub fn residual_dd_copies(
     col_ptr: &[usize],
     row_idx: &[usize],
     first_row: Option<&[usize]>,
-    vals: &[f64],
+    (vals, vlo): (&[f64], Option<&[f64]>),
     b: &[f64],
     x: &[f64],
 ) -> (Vec<f64>, Vec<f64>) {
@@ -1748,7 +1762,7 @@ pub fn residual_dd_copies(
             col_ptr,
             row_idx,
             first_row,
-            tangent_lo: None,
+            tangent_lo: vlo,
         },
         vals,
     };

@@ -193,7 +193,10 @@ fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
             }
         }
     }
-    let linear = KERNELS.iter().filter(|k| k.info().theory == "linear").count();
+    let linear = KERNELS
+        .iter()
+        .filter(|k| k.info().theory == "linear")
+        .count();
     assert!(linear >= 2 && with_low_parts == 4 * KERNELS.len() - linear);
     let p = problem(Theory::Enhanced, true, BasisKind::Hermite, 1.0);
     let (fixed, _) = both(&p, "enhanced_3d_static");

@@ -170,8 +170,14 @@ fn residual_dd_copies_agree_bit_for_bit() {
         }
         let b: Vec<f64> = (0..n).map(|_| next()).collect();
         let xs: Vec<f64> = (0..n).map(|_| next()).collect();
-        let (fast, plain) =
-            enbeam::solve::newton::residual_dd_copies(&col_ptr, &row_idx, None, &vals, &b, &xs);
+        let (fast, plain) = enbeam::solve::newton::residual_dd_copies(
+            &col_ptr,
+            &row_idx,
+            None,
+            (&vals, None),
+            &b,
+            &xs,
+        );
         for (i, (a, p)) in fast.iter().zip(&plain).enumerate() {
             assert_eq!(a.to_bits(), p.to_bits(), "gap {gap}, row {i}");
         }
@@ -183,7 +189,7 @@ fn residual_dd_copies_agree_bit_for_bit() {
                 &col_ptr,
                 &row_idx,
                 Some(&first_row),
-                &vals,
+                (&vals, None),
                 &b,
                 &xs,
             );
@@ -205,6 +211,63 @@ fn residual_dd_copies_agree_bit_for_bit() {
             }
             assert!((a - r).abs() <= 1e-9, "gap {gap}, row {i}: {a} vs {r}");
         }
+    }
+}
+
+/// The double-double residual with the low parts of a double-double tangent
+/// (`NewtonProblem::tangent_lo`, one pass over both arrays), exactly: integer values `v` up
+/// to 2^20, low parts `k 2^-40` (`|k| <= 2^10`, below an ulp of `v`), integer `x` up to 100
+/// and `b = V x` (exact in f64: each row's sum is below 2^30), so `b - (V + V_lo) x = -V_lo x`,
+/// a sum of multiples of 2^-40 below 2^53 of them, which the residual must give bit for bit
+/// (the f64 product by `V` alone would give 0), in both copies, on both paths.
+#[test]
+fn residual_dd_reads_the_low_parts_of_a_double_double_tangent() {
+    let n: usize = 40;
+    let mut seed = 12345u64;
+    let mut next = |m: i64| {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 33) as i64 % (2 * m + 1)) - m
+    };
+    let (mut col_ptr, mut row_idx, mut vals, mut vlo) = (vec![0], vec![], vec![], vec![]);
+    for c in 0..n {
+        for r in c.saturating_sub(3)..(c + 4).min(n) {
+            row_idx.push(r);
+            vals.push(next(1 << 20) as f64);
+            vlo.push(next(1 << 10) as f64 * 2f64.powi(-40));
+        }
+        col_ptr.push(row_idx.len());
+    }
+    let xs: Vec<f64> = (0..n).map(|_| next(100) as f64).collect();
+    let (mut b, mut want) = (vec![0.0; n], vec![0i64; n]);
+    for c in 0..n {
+        for p in col_ptr[c]..col_ptr[c + 1] {
+            b[row_idx[p]] += vals[p] * xs[c];
+            want[row_idx[p]] -= (vlo[p] * 2f64.powi(40)) as i64 * xs[c] as i64;
+        }
+    }
+    let first_row: Vec<usize> = (0..n).map(|c| row_idx[col_ptr[c]]).collect();
+    for fr in [None, Some(&first_row[..])] {
+        let (fast, plain) = enbeam::solve::newton::residual_dd_copies(
+            &col_ptr,
+            &row_idx,
+            fr,
+            (&vals, Some(&vlo)),
+            &b,
+            &xs,
+        );
+        for i in 0..n {
+            let w = want[i] as f64 * 2f64.powi(-40);
+            assert_eq!(
+                fast[i].to_bits(),
+                w.to_bits(),
+                "row {i}: {} vs {w}",
+                fast[i]
+            );
+            assert_eq!(plain[i].to_bits(), w.to_bits(), "row {i} (portable copy)");
+        }
+        assert!(want.iter().any(|&w| w != 0));
     }
 }
 
