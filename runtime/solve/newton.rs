@@ -258,6 +258,19 @@ impl FloorAcceleration {
             steps,
             negligible,
             gmres: self.gmres,
+            extend_above: f64::INFINITY,
+        }
+    }
+
+    /// [`FloorAcceleration::refinement`] for a correction of the floor phase at the state `x`
+    /// (norm `xnorm`): up to [`REFINE_EXTENDED`] times `steps` refinements while the last
+    /// one still exceeds [`REFINE_EXTEND`] times the increment tolerance (`|c| >
+    /// REFINE_EXTEND increment_tol |x|`): the solve's error would otherwise be the next
+    /// increment itself.
+    fn floor_refinement(self, steps: usize, xnorm: f64) -> Refinement {
+        Refinement {
+            extend_above: REFINE_EXTEND * self.increment_tol * xnorm,
+            ..self.refinement(steps, REFINE_NEGLIGIBLE * xnorm)
         }
     }
 
@@ -577,11 +590,15 @@ fn refine_dd(
         steps,
         negligible,
         gmres,
+        extend_above,
     } = how;
     let tl = Instant::now();
     let mut last = 0.5 * norm(dx);
     let mut run = RefineRun::default();
-    for _ in 0..steps {
+    for k in 0..steps * REFINE_EXTENDED {
+        if k >= steps && last <= extend_above {
+            break;
+        }
         run.tried += 1;
         let a = Csc {
             pattern,
@@ -618,15 +635,33 @@ fn refine_dd(
     run
 }
 
-/// How [`refine_dd`] refines: at most `steps` refinements, the last once a correction is
-/// at most `negligible` ([`REFINE_NEGLIGIBLE`] times `|x|`), and whether a correction that
+/// How [`refine_dd`] refines: `steps` refinements, the last once a correction is at most
+/// `negligible` ([`REFINE_NEGLIGIBLE`] times `|x|`), more (up to [`REFINE_EXTENDED`] times
+/// `steps`) while the last correction exceeds `extend_above`
+/// ([`FloorAcceleration::floor_refinement`]; infinite: none), and whether a correction that
 /// does not contract is solved by GMRES instead ([`FloorAcceleration::gmres`]).
 #[derive(Clone, Copy, Debug)]
 struct Refinement {
     steps: usize,
     negligible: f64,
     gmres: bool,
+    extend_above: f64,
 }
+
+/// A floor-phase refinement run continues past its `refine` budget while its last correction
+/// exceeds this fraction of the increment tolerance times `|x|`
+/// ([`FloorAcceleration::floor_refinement`]). On the finest meshes the refinement with the
+/// f64 factors of a double-double tangent contracts by only 0.05-0.1 a refinement (the LU's
+/// error in the smoothest modes, `eps cond` ~ 57 at 2*10^4 elements, differs from tangent
+/// to tangent), so 4 refinements can leave a correction's error above the tolerance and cost
+/// a Newton iteration: measured (session 11, the default scene's loads on 2*10^4 elements,
+/// two load steps) 1.9e-3, 1.6e-4, 1.5e-5, 1.3e-6 of a correction of 3.1e-2 at `|x|` = 7.3,
+/// and the next increment 1.4e-8, one above 1e-8.
+const REFINE_EXTEND: f64 = 0.1;
+
+/// At most this many times the `refine` budget of refinements in one run
+/// ([`REFINE_EXTEND`]).
+const REFINE_EXTENDED: usize = 2;
 
 /// The relative residual (preconditioned) to which [`gmres_correction`] solves the correction
 /// equation. The correction is then exact to about `cond(M^-1 K)` times this (the preconditioned
@@ -763,7 +798,7 @@ fn floor_phase(
     rep: &mut StepReport,
 ) -> FloorEnd {
     let n = x.len();
-    let negligible = REFINE_NEGLIGIBLE * norm(x);
+    let xn = norm(x);
     // `FloorAcceleration::stop_refining_after_rejection`.
     let stopped =
         |rep: &StepReport| acc.stop_refining_after_rejection && rep.refinements_rejected > 0;
@@ -778,7 +813,7 @@ fn floor_phase(
                     pat,
                     &b,
                     &mut d,
-                    acc.refinement(first_refine, negligible),
+                    acc.floor_refinement(first_refine, xn),
                     t,
                 );
             }
@@ -789,7 +824,7 @@ fn floor_phase(
             prob,
             r,
             false,
-            acc.refinement(first_refine, negligible),
+            acc.floor_refinement(first_refine, xn),
             t,
         ) {
             Ok(d) => d,
@@ -878,7 +913,6 @@ fn floor_phase(
         if rel > 10.0 * bound {
             break;
         }
-        let negligible = REFINE_NEGLIGIBLE * norm(x);
         let refine = if stopped(rep) {
             0
         } else if acc.chord {
@@ -886,7 +920,7 @@ fn floor_phase(
         } else {
             acc.refine
         };
-        let how = acc.refinement(refine, negligible);
+        let how = acc.floor_refinement(refine, norm(x));
         let fnew = match floor_correction(sys, prob, r, acc.chord, how, t) {
             Ok((d, run)) => {
                 if acc.chord && run.record(rep).rejected {
