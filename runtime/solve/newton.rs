@@ -219,8 +219,8 @@ pub struct FloorAcceleration {
     /// a tangent at 10^4 3D elements, 1.75-3x the solve time): measured
     /// (`examples/newton_floor.rs`, docs/BENCHMARKS.md "Session 11"), the default scene's
     /// loads in two load steps take 3 + 2 iterations instead of 3 + 4 at 10^4 elements and
-    /// 3 + 6 at 2*10^4, in 0.92x and 0.75x the time, the tips 10-14x closer to the
-    /// reference; the one-step cantilevers keep their iterations and take 1.1-1.3x as long.
+    /// 3 + 5 at 2*10^4, in 1.01x and 0.77x the time, the tips 3-300x closer to the
+    /// reference; the one-step cantilevers keep their iterations and take 1.1-1.4x as long.
     /// `false`: the f64 tangent alone (for comparisons).
     pub dd_tangent: bool,
 }
