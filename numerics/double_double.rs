@@ -20,3 +20,18 @@ pub fn two_prod(a: f64, b: f64) -> (f64, f64) {
     let p = a * b;
     (p, a.mul_add(b, -p))
 }
+
+/// `v += x`, compensated where `lo` is given: `v` gets the rounded sum (the same bits as
+/// without), its rounding error is added to `lo` (TwoSum), so `v + lo` keeps the exact sum
+/// of everything added (the tangent scatter of the element loops).
+#[inline(always)]
+pub fn add_compensated(v: &mut f64, lo: Option<&mut f64>, x: f64) {
+    match lo {
+        None => *v += x,
+        Some(l) => {
+            let (s, e) = two_sum(*v, x);
+            *v = s;
+            *l += e;
+        }
+    }
+}

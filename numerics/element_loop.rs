@@ -18,7 +18,7 @@
 //! (tests/it/element_loop.rs compares both paths on every variant).
 
 use crate::basis::{BasisKind, LocalBasis, Space};
-use crate::double_double::two_sum;
+use crate::double_double::{add_compensated, two_sum};
 use crate::element_data::{admissible, ElementData, InertiaCoeffs};
 use crate::error::{Error, Result};
 use crate::generated::kernels as k;
@@ -688,14 +688,8 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
                         continue;
                     }
                     let x = kb[fj * NF + fk][a][b];
-                    match lo.as_deref_mut() {
-                        None => vals[base + row] += x,
-                        Some(l) => {
-                            let (s, e) = two_sum(vals[base + row], x);
-                            vals[base + row] = s;
-                            l[base + row] += e;
-                        }
-                    }
+                    let l = lo.as_deref_mut().map(|l| &mut l[base + row]);
+                    add_compensated(&mut vals[base + row], l, x);
                 }
             }
         }

@@ -21,7 +21,7 @@ use crate::error::{invalid, Error, Result};
 use crate::kernel::PointKernel;
 use crate::mesh::Mesh;
 use crate::problem::{Field, MomentKind, Problem};
-use enbeam_numerics::double_double::two_sum;
+use enbeam_numerics::double_double::add_compensated;
 
 /// `(field index, derivative order)` of a jet name such as `v2`, `g0` or `u`.
 pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
@@ -521,14 +521,8 @@ impl Discretization {
                 if r == usize::MAX || x == 0.0 {
                     continue;
                 }
-                match lo.as_deref_mut() {
-                    None => vals[base + r] += x,
-                    Some(l) => {
-                        let (s, e) = two_sum(vals[base + r], x);
-                        vals[base + r] = s;
-                        l[base + r] += e;
-                    }
-                }
+                let l = lo.as_deref_mut().map(|l| &mut l[base + r]);
+                add_compensated(&mut vals[base + r], l, x);
             }
         }
     }
