@@ -139,8 +139,8 @@ fn specialised_loop_equals_the_generic_loop_for_every_variant() {
 /// partial sum each, and an entry has at most 4 contributions (cubic B-splines), so below
 /// `2 eps` of the largest entry. On these states every case has non-zero low parts (the f64
 /// sum drops them) except the linear theory's on a uniform Hermite mesh in the specialised
-/// loop, whose sums are exact. Low parts of the wrong length are an error naming both
-/// lengths.
+/// loop, whose sums are exact. The specialised loop's baseline copy gives the same bits.
+/// Low parts of the wrong length are an error naming both lengths.
 #[test]
 fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
     let mut with_low_parts = 0;
@@ -190,6 +190,18 @@ fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
                     max_abs(&lo)
                 );
                 with_low_parts += usize::from(!exact_sums);
+                // The baseline copy of the specialised loop (no AVX2) gives the same bits for
+                // the low parts too (the same IEEE operations lane by lane).
+                let old = force_baseline_simd(true);
+                let (mut hi2, mut lo2) = (vec![0.0; d.nnz()], vec![0.0; d.nnz()]);
+                d.assemble_compensated(&q, &mut r2, Some(&mut hi2), Some(&mut lo2), 0.25)
+                    .unwrap();
+                force_baseline_simd(old);
+                assert!(
+                    same(&hi, &hi2) && same(&lo, &lo2),
+                    "{} {basis:?} {which}: the baseline copy's compensated tangent differs",
+                    info.name
+                );
             }
         }
     }
