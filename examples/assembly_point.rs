@@ -154,12 +154,17 @@ fn main() -> enbeam::Result<()> {
             let t_generic_r = time(repeats, || {
                 generic.assemble(&q, &mut r2, None, 1.0).ok();
             }) / points;
-            let (mut hi, mut lo) = (vec![0.0; fixed.nnz()], vec![0.0; fixed.nnz()]);
+            let (mut hi, mut lo) = (vec![0.0; fixed.nnz()], vec![0f32; fixed.nnz()]);
+            let scale = fixed.low_part_scale();
             let t_dd = time(repeats, || {
                 hi.iter_mut().for_each(|x| *x = 0.0);
                 lo.iter_mut().for_each(|x| *x = 0.0);
+                let low = enbeam::double_double::LowParts {
+                    values: &mut lo,
+                    scale,
+                };
                 fixed
-                    .assemble_compensated(&q, &mut r, Some(&mut hi), Some(&mut lo), 1.0)
+                    .assemble_compensated(&q, &mut r, Some(&mut hi), Some(low), 1.0)
                     .ok();
             }) / points;
             // The kernel alone at the jets of the first 64 points (in cache).

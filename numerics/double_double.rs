@@ -21,17 +21,30 @@ pub fn two_prod(a: f64, b: f64) -> (f64, f64) {
     (p, a.mul_add(b, -p))
 }
 
+/// The low parts of a compensated tangent (`enbeam::assembly::Discretization::
+/// assemble_compensated`): f32 multiples of a power-of-two `scale`, the low part of entry `i`
+/// being `values[i] as f64 * scale`. Each low part is the sum of a few TwoSum errors, each at
+/// most half an ulp of its entry, so it needs no more than f32's 24 bits (6e-8 of itself,
+/// about `eps^2 / 10^8` of the entry) and half the memory traffic of f64; the scale, fixed
+/// before the assembly from the section's stiffnesses, keeps them inside f32's exponent range.
+pub struct LowParts<'a> {
+    /// The scaled low parts, one per value of the tangent's pattern.
+    pub values: &'a mut [f32],
+    /// The power of two they are multiples of.
+    pub scale: f64,
+}
+
 /// `v += x`, compensated where `lo` is given: `v` gets the rounded sum (the same bits as
-/// without), its rounding error is added to `lo` (TwoSum), so `v + lo` keeps the exact sum
-/// of everything added (the tangent scatter of the element loops).
+/// without), its rounding error divided by the low parts' scale (`inv_scale` = 1 / scale, a
+/// power of two) is added to `lo` (TwoSum; [`LowParts`]).
 #[inline(always)]
-pub fn add_compensated(v: &mut f64, lo: Option<&mut f64>, x: f64) {
+pub fn add_compensated(v: &mut f64, lo: Option<&mut f32>, inv_scale: f64, x: f64) {
     match lo {
         None => *v += x,
         Some(l) => {
             let (s, e) = two_sum(*v, x);
             *v = s;
-            *l += e;
+            *l += (e * inv_scale) as f32;
         }
     }
 }

@@ -18,7 +18,7 @@
 //! (tests/it/element_loop.rs compares both paths on every variant).
 
 use crate::basis::{BasisKind, LocalBasis, Space};
-use crate::double_double::{add_compensated, two_sum};
+use crate::double_double::{add_compensated, two_sum, LowParts};
 use crate::element_data::{admissible, ElementData, InertiaCoeffs};
 use crate::error::{Error, Result};
 use crate::generated::kernels as k;
@@ -138,8 +138,14 @@ pub trait FixedKernel<const NJ: usize, const NT: usize> {
 /// The specialised assembly: same contract as `Discretization::assemble_compensated` (the
 /// residual, and the tangent into the values and, if given, its scatter's rounding errors
 /// into the low parts).
-pub type FixedAssembly =
-    fn(&ElementData, &[f64], &mut [f64], Option<&mut [f64]>, Option<&mut [f64]>, f64) -> Result<()>;
+pub type FixedAssembly = fn(
+    &ElementData,
+    &[f64],
+    &mut [f64],
+    Option<&mut [f64]>,
+    Option<LowParts<'_>>,
+    f64,
+) -> Result<()>;
 
 /// The specialised loop of the discretisation's kernel and basis, if there is one (Hermite
 /// or any basis with 4 local functions, i.e. cubic B-splines, for every emitted variant).
@@ -403,7 +409,7 @@ multiversioned! {
     fn assemble / assemble_avx2 => assemble_body
     [const NJ: usize, const NT: usize, const NL: usize, const NF: usize, const NB: usize, K: FixedKernel<NJ, NT>]
     [NJ, NT, NL, NF, NB, K]
-    (d: &ElementData, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, lo: Option<&mut [f64]>, kscale: f64) -> Result<()>
+    (d: &ElementData, q: &[f64], r: &mut [f64], vals: Option<&mut [f64]>, lo: Option<LowParts<'_>>, kscale: f64) -> Result<()>
 }
 
 /// The element loop's body. `NB = NF * NF` field blocks. With `lo` (and `vals`), the
@@ -422,7 +428,7 @@ fn assemble_body<
     q: &[f64],
     r: &mut [f64],
     vals: Option<&mut [f64]>,
-    lo: Option<&mut [f64]>,
+    lo: Option<LowParts<'_>>,
     kscale: f64,
 ) -> Result<()> {
     debug_assert_eq!(NB, NF * NF);
@@ -582,7 +588,7 @@ fn assemble_body<
             }
         }
         if let Some(v) = vals.as_deref_mut() {
-            scatter::<NL, NF, NB, M>(d, first, &kb, v, lo.as_deref_mut());
+            scatter::<NL, NF, NB, M>(d, first, &kb, v, lo.as_mut());
         }
     }
     Ok(())
@@ -634,8 +640,8 @@ fn non_finite_point<const NJ: usize, const NT: usize>(
 /// columns at a time, [`scatter_columns`]).
 ///
 /// With `lo`, compensated: every sum into `vals` is a TwoSum, its rounding error added to
-/// `lo`, so `vals` gets the same bits as without and `vals + lo` holds the sum of the element
-/// matrices to about `eps^2` (the element matrices themselves stay f64). An entry at a node
+/// `lo` ([`LowParts`]), so `vals` gets the same bits as without and `vals + lo` holds the sum
+/// of the element matrices far beyond f64 (the element matrices themselves stay f64). An entry at a node
 /// is the sum of its neighbours' contributions, and rounding that sum to f64 is what limits
 /// Newton from a deformed state on a fine mesh (docs/BENCHMARKS.md, "Session 11"): one ulp of
 /// an entry of size `EI/h^3` against forces of size `EI/L^3` in the smooth modes.
@@ -645,9 +651,9 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
     first: usize,
     kb: &[[[f64; NL]; NL]; NB],
     vals: &mut [f64],
-    lo: Option<&mut [f64]>,
+    lo: Option<&mut LowParts<'_>>,
 ) {
-    let mut lo = lo.filter(|l| l.len() == vals.len());
+    let mut lo = lo.filter(|l| l.values.len() == vals.len());
     let nd = NL * NF;
     let fr0 = d.free_of[first];
     // The free dofs are numbered in increasing global order (`Discretization::new`), so the
@@ -688,8 +694,15 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
                         continue;
                     }
                     let x = kb[fj * NF + fk][a][b];
-                    let l = lo.as_deref_mut().map(|l| &mut l[base + row]);
-                    add_compensated(&mut vals[base + row], l, x);
+                    match lo.as_deref_mut() {
+                        None => vals[base + row] += x,
+                        Some(l) => add_compensated(
+                            &mut vals[base + row],
+                            Some(&mut l.values[base + row]),
+                            1.0 / l.scale,
+                            x,
+                        ),
+                    }
                 }
             }
         }
@@ -709,7 +722,7 @@ fn scatter_columns<M: Mac>(
     fr0: usize,
     kb: &[f64; 256],
     vals: &mut [f64],
-    lo: Option<&mut [f64]>,
+    lo: Option<&mut LowParts<'_>>,
 ) -> bool {
     // pos[c]: the entry of row fr0 in the element's column c (free column fr0 + c).
     let mut pos = [0usize; 16];
@@ -727,7 +740,9 @@ fn scatter_columns<M: Mac>(
     for fk in 0..4 {
         // The element's columns (b, fk), b = 0..4, are free columns fr0 + 4 b + fk.
         let mut cols = four_columns(vals, &pos, fk);
-        let mut lcols = lo.as_deref_mut().map(|l| four_columns(l, &pos, fk));
+        let mut lcols = lo
+            .as_deref_mut()
+            .map(|l| (four_columns(l.values, &pos, fk), 1.0 / l.scale));
         for a in 0..4 {
             // SAFETY: `M` is `Avx2` only in the AVX2 copy, which runs after `use_avx2`.
             let t = unsafe {
@@ -741,13 +756,13 @@ fn scatter_columns<M: Mac>(
                             out[fj] += tb[fj];
                         }
                     }
-                    Some(lc) => {
+                    Some((lc, inv)) => {
                         // Compensated ([`scatter`]): four independent TwoSums (vector code).
                         let lout = &mut lc[k][a * 4..a * 4 + 4];
                         for fj in 0..4 {
                             let (s, e) = two_sum(out[fj], tb[fj]);
                             out[fj] = s;
-                            lout[fj] += e;
+                            lout[fj] += (e * *inv) as f32;
                         }
                     }
                 }
@@ -761,7 +776,7 @@ fn scatter_columns<M: Mac>(
 /// (free columns `fr0 + 4 b + fk`), in `vals` (or its low parts) at the positions `pos`
 /// ([`scatter_columns`], which has checked that they increase by at least 16).
 #[inline(always)]
-fn four_columns<'v>(vals: &'v mut [f64], pos: &[usize; 16], fk: usize) -> [&'v mut [f64]; 4] {
+fn four_columns<'v, T>(vals: &'v mut [T], pos: &[usize; 16], fk: usize) -> [&'v mut [T]; 4] {
     let (c0, rest) = vals[pos[fk]..].split_at_mut(pos[4 + fk] - pos[fk]);
     let (c1, rest) = rest.split_at_mut(pos[8 + fk] - pos[4 + fk]);
     let (c2, c3) = rest.split_at_mut(pos[12 + fk] - pos[8 + fk]);

@@ -21,7 +21,7 @@ use crate::error::{invalid, Error, Result};
 use crate::kernel::PointKernel;
 use crate::mesh::Mesh;
 use crate::problem::{Field, MomentKind, Problem};
-use enbeam_numerics::double_double::add_compensated;
+use enbeam_numerics::double_double::{add_compensated, LowParts};
 
 /// `(field index, derivative order)` of a jet name such as `v2`, `g0` or `u`.
 pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
@@ -71,6 +71,12 @@ impl std::ops::Deref for Discretization {
         &self.data
     }
 }
+
+/// How many binary orders [`Discretization::low_part_scale`] puts the low parts' unit below
+/// `eps` times the largest linear tangent entry: 60, so a low part (at most a few `eps` of its
+/// entry) is at most about 2^61 units, far inside f32's range (2^128), even for entries 2^66
+/// times the linear ones.
+pub const LOW_PART_HEADROOM: i32 = 60;
 
 thread_local! {
     static FORCE_GENERIC_LOOP: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
@@ -354,29 +360,40 @@ impl Discretization {
 
     /// [`Discretization::assemble`], and with `lo` the tangent's scatter compensated: each
     /// element matrix is added into `vals` by TwoSums, their rounding errors into `lo` (both
-    /// on the free pattern). `vals` gets the same bits as without `lo`, and `vals + lo` holds
-    /// the sum of the f64 element matrices to about `eps^2`. That sum is what a fine mesh
+    /// on the free pattern; [`LowParts`], f32 multiples of a power of two such as
+    /// [`Discretization::low_part_scale`]). `vals` gets the same bits as without `lo`, and
+    /// `vals + lo` holds the sum of the f64 element matrices to about `eps^2 / 10^7`. That sum is what a fine mesh
     /// needs beyond f64: a global entry at a node is the sum of its neighbours' contributions
     /// of size `EI/h^3`, the smooth errors meet forces of size `EI/L^3`, and one ulp of the
     /// rounded sum is a perturbation `|K^-1 dK|` of about 2e-2 at 10^4 Hermite elements, which
     /// Newton's iteration from a deformed state then converges at, linearly; the element
     /// matrices' own rounding does not matter (measured: docs/BENCHMARKS.md, "Session 11").
-    /// A `lo` of another length than `vals` is an error naming both.
+    /// A `lo` of another length than `vals`, or whose scale is not a positive finite power
+    /// of two, is an error naming what was wrong.
     pub fn assemble_compensated(
         &self,
         q: &[f64],
         r: &mut [f64],
         vals: Option<&mut [f64]>,
-        lo: Option<&mut [f64]>,
+        lo: Option<LowParts<'_>>,
         kscale: f64,
     ) -> Result<()> {
-        if let (Some(v), Some(l)) = (vals.as_deref(), lo.as_deref()) {
-            if v.len() != l.len() {
+        if let (Some(v), Some(l)) = (vals.as_deref(), lo.as_ref()) {
+            if v.len() != l.values.len() {
                 return Err(invalid(format!(
                     "compensated tangent: {} values and {} low parts (the pattern has {})",
                     v.len(),
-                    l.len(),
+                    l.values.len(),
                     self.nnz()
+                )));
+            }
+            // A positive normal power of two: no mantissa bits.
+            let power_of_two =
+                l.scale.is_normal() && l.scale > 0.0 && l.scale.to_bits() & ((1u64 << 52) - 1) == 0;
+            if !power_of_two {
+                return Err(invalid(format!(
+                    "compensated tangent: the low parts' scale {:e} is not a positive power of two",
+                    l.scale
                 )));
             }
         }
@@ -457,7 +474,7 @@ impl Discretization {
                 r[first + i] += x;
             }
             if let Some(v) = vals.as_deref_mut() {
-                self.scatter(first, nd, &w.k, v, lo.as_deref_mut());
+                self.scatter(first, nd, &w.k, v, lo.as_mut());
             }
         }
         Ok(())
@@ -494,7 +511,7 @@ impl Discretization {
         nd: usize,
         k: &[f64],
         vals: &mut [f64],
-        lo: Option<&mut [f64]>,
+        lo: Option<&mut LowParts<'_>>,
     ) {
         let mut lo = lo;
         // Free indices of the element's dofs (looked up once, not per entry).
@@ -521,8 +538,15 @@ impl Discretization {
                 if r == usize::MAX || x == 0.0 {
                     continue;
                 }
-                let l = lo.as_deref_mut().map(|l| &mut l[base + r]);
-                add_compensated(&mut vals[base + r], l, x);
+                match lo.as_deref_mut() {
+                    None => vals[base + r] += x,
+                    Some(l) => add_compensated(
+                        &mut vals[base + r],
+                        Some(&mut l.values[base + r]),
+                        1.0 / l.scale,
+                        x,
+                    ),
+                }
             }
         }
     }
@@ -678,6 +702,35 @@ impl Discretization {
             }
         }
         Ok(())
+    }
+
+    /// The scale of the compensated tangent's low parts ([`LowParts`],
+    /// [`Discretization::assemble_compensated`]): a power of two [`LOW_PART_HEADROOM`]
+    /// binary orders below `eps` times the largest entry of the linear tangent (bending
+    /// `E I / h_min^3`, axial `E A / h_min`, torsion `G (Iy + Iz) / h_min`). A low part is a
+    /// few rounding errors of its entry, at most about `eps` times it, so in these units it
+    /// stays below 2^61 (f32 overflows at 2^128) unless an entry exceeds the linear ones by
+    /// 2^66, and low parts of entries down to 2^-200 of the largest stay normal f32 numbers.
+    pub fn low_part_scale(&self) -> f64 {
+        let h = self
+            .space
+            .nodes
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(f64::INFINITY, f64::min);
+        let c = &self.consts;
+        let i = c.iy.max(c.iz);
+        // The largest entries of the linear part of the tangent: bending `E I / h^3`, axial
+        // `E A / h`, torsion `G (Iy + Iz) / h`.
+        let u = (c.e * i / h.powi(3))
+            .max(c.e * c.a / h)
+            .max(c.g * (c.iy + c.iz) / h);
+        let k = if u.is_finite() && u > 0.0 {
+            (f64::EPSILON * u).log2().floor() as i32 - LOW_PART_HEADROOM
+        } else {
+            0
+        };
+        2f64.powi(k.clamp(-1000, 1000))
     }
 
     /// Absolute round-off floor of the residual norm set by the stretch of the `rod` and

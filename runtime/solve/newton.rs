@@ -73,7 +73,7 @@ use crate::assembly::{Discretization, SparseSystem};
 use crate::error::{Error, Result};
 use crate::problem::{Problem, TangentPrecision};
 use crate::solution::{Solution, StepReport};
-use enbeam_numerics::double_double::two_sum;
+use enbeam_numerics::double_double::{two_sum, LowParts};
 
 /// What the Newton loop needs from a problem.
 pub trait NewtonProblem {
@@ -102,9 +102,10 @@ pub trait NewtonProblem {
     /// Where the problem assembles its tangent in double-double, the low parts of the values
     /// of its last tangent (`vals` of [`NewtonProblem::eval`] holds the high parts, which the
     /// LU factorises): the refinement's products by the tangent and GMRES's then use the pair
-    /// ([`refine_dd`]; [`FloorAcceleration::dd_tangent`]). `None` (the default): the f64
-    /// tangent.
-    fn tangent_lo(&self) -> Option<&[f64]> {
+    /// ([`refine_dd`]; [`FloorAcceleration::dd_tangent`]), as f32 multiples of the power of
+    /// two returned with them (`enbeam_numerics::double_double::LowParts`). `None` (the
+    /// default): the f64 tangent.
+    fn tangent_lo(&self) -> Option<(&[f32], f64)> {
         None
     }
 }
@@ -220,7 +221,8 @@ pub struct FloorAcceleration {
     /// (`examples/newton_floor.rs`, docs/BENCHMARKS.md "Session 11"), the default scene's
     /// loads in two load steps take 3 + 2 iterations instead of 3 + 4 at 10^4 elements and
     /// 3 + 5 at 2*10^4, in 1.01x and 0.77x the time, the tips 3-300x closer to the
-    /// reference; the one-step cantilevers keep their iterations and take 1.1-1.4x as long.
+    /// reference; the one-step cantilevers keep their iterations and take 0.93-1.16x as long
+    /// (best of 5 in one process, the low parts in f32).
     /// `false`: the f64 tangent alone (for comparisons).
     pub dd_tangent: bool,
 }
@@ -454,26 +456,26 @@ fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
     let Csc { pattern, vals } = a;
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
-    let vlo = pattern.tangent_lo.filter(|v| v.len() == vals.len());
-    match vlo {
-        Some(vlo) => subtract_product_dd::<true>(pattern, vals, vlo, x, &mut hi, &mut lo),
-        None => subtract_product_dd::<false>(pattern, vals, vals, x, &mut hi, &mut lo),
+    match pattern.tangent_lo.filter(|v| v.0.len() == vals.len()) {
+        Some(low) => subtract_product_dd::<true>(pattern, vals, low, x, &mut hi, &mut lo),
+        None => subtract_product_dd::<false>(pattern, vals, (&[], 1.0), x, &mut hi, &mut lo),
     }
     hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
 }
 
 /// `(hi, lo) -= A x` in double-double for the CSC matrix of `pattern` with the values `vals`
-/// and, with `LOW`, their low parts `vlo` (the body of [`residual_dd_body`]): per column, its
-/// rows as one contiguous range where they are (the pattern of a 1D mesh), else one by one.
-/// A low part is at most an ulp of its value, so its product is added to `lo` in f64: its
-/// own rounding is `eps^2` of the value's product, below what the pair holds anyway (one
-/// pass over both arrays instead of a second double-double pass for the low parts: measured
-/// in docs/BENCHMARKS.md, "Session 11").
+/// and, with `LOW`, their low parts `(vlo, scale)` (f32 multiples of `scale`; the body of
+/// [`residual_dd_body`]): per column, its rows as one contiguous range where they are (the
+/// pattern of a 1D mesh), else one by one. A low part is at most an ulp of its value, so its
+/// product is added to `lo` in f64: its own rounding is `eps^2` of the value's product, below
+/// what the pair holds anyway (one pass over both arrays instead of a second double-double
+/// pass for the low parts: measured in docs/BENCHMARKS.md, "Session 11"). Without `LOW`,
+/// `vlo` is not read.
 #[inline(always)]
 fn subtract_product_dd<const LOW: bool>(
     pattern: DdPattern<'_>,
     vals: &[f64],
-    vlo: &[f64],
+    (vlo, scale): (&[f32], f64),
     x: &[f64],
     hi: &mut [f64],
     lo: &mut [f64],
@@ -496,28 +498,57 @@ fn subtract_product_dd<const LOW: bool>(
             *l += t + e;
         }
     }
+    // One column's run of rows `hs`, `ls` against its values `vs` (and low parts `vls`).
+    #[inline(always)]
+    fn run<const LOW: bool>(
+        hs: &mut [f64],
+        ls: &mut [f64],
+        vs: &[f64],
+        vls: &[f32],
+        scale: f64,
+        xc: f64,
+    ) {
+        if LOW {
+            let vv = vs.iter().zip(vls);
+            for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vv) {
+                update::<true>(h, l, v, f64::from(vl) * scale, xc);
+            }
+        } else {
+            for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
+                update::<false>(h, l, v, 0.0, xc);
+            }
+        }
+    }
+    let low = |p0: usize, p1: usize| if LOW { &vlo[p0..p1] } else { &[][..] };
     if let Some(first_row) = first_row {
         // Contiguous columns: the rows of column c are first_row[c].. (no row_idx read).
         for (c, &xc) in x.iter().enumerate() {
             let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
             let r0 = first_row[c];
             #[cfg(target_arch = "x86_64")]
-            for arr in [Some(vals), LOW.then_some(vlo)].into_iter().flatten() {
-                if let Some(ahead) = arr.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
+            {
+                use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+                if let Some(ahead) = vals.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
                     for k in (0..ahead.len()).step_by(8) {
-                        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
                         // SAFETY: a prefetch has no effect on memory; the address is inside
-                        // the array.
+                        // `vals`.
                         unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
+                    }
+                }
+                if LOW {
+                    if let Some(ahead) = vlo.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
+                        for k in (0..ahead.len()).step_by(16) {
+                            // SAFETY: as above, inside `vlo` (16 f32 a cache line).
+                            unsafe {
+                                _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8)
+                            };
+                        }
                     }
                 }
             }
             let hs = &mut hi[r0..r0 + (p1 - p0)];
             let ls = &mut lo[r0..r0 + (p1 - p0)];
-            let vs = vals[p0..p1].iter().zip(&vlo[p0..p1]);
-            for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
-                update::<LOW>(h, l, v, vl, xc);
-            }
+            run::<LOW>(hs, ls, &vals[p0..p1], low(p0, p1), scale, xc);
         }
         return;
     }
@@ -527,16 +558,18 @@ fn subtract_product_dd<const LOW: bool>(
             continue;
         }
         let (r0, r1) = (row_idx[p0], row_idx[p1 - 1]);
-        let vs = vals[p0..p1].iter().zip(&vlo[p0..p1]);
         if r1 >= r0 && r1 - r0 == p1 - p0 - 1 && r1 < hi.len() {
             // Sorted, distinct rows spanning exactly p1 - p0 indices: contiguous r0..=r1.
             let hs = &mut hi[r0..=r1];
             let ls = &mut lo[r0..=r1];
-            for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
-                update::<LOW>(h, l, v, vl, xc);
-            }
+            run::<LOW>(hs, ls, &vals[p0..p1], low(p0, p1), scale, xc);
         } else {
-            for (&i, (&v, &vl)) in row_idx[p0..p1].iter().zip(vs) {
+            for (k, (&i, &v)) in row_idx[p0..p1].iter().zip(&vals[p0..p1]).enumerate() {
+                let vl = if LOW {
+                    f64::from(vlo[p0 + k]) * scale
+                } else {
+                    0.0
+                };
                 update::<LOW>(&mut hi[i], &mut lo[i], v, vl, xc);
             }
         }
@@ -551,9 +584,9 @@ struct DdPattern<'a> {
     col_ptr: &'a [usize],
     row_idx: &'a [usize],
     first_row: Option<&'a [usize]>,
-    /// The low parts of the values where the tangent is in double-double
+    /// The low parts of the values and their scale where the tangent is in double-double
     /// ([`NewtonProblem::tangent_lo`]).
-    tangent_lo: Option<&'a [f64]>,
+    tangent_lo: Option<(&'a [f32], f64)>,
 }
 
 /// The problem's [`DdPattern`], if it exposes its pattern.
@@ -1502,8 +1535,10 @@ pub(crate) struct Statics<'a> {
     pub(crate) q: Vec<f64>,
     pub(crate) rg: Vec<f64>,
     /// The low parts of the last tangent where it is assembled in double-double
-    /// ([`Statics::with_dd_tangent`]); `None`: an f64 tangent.
-    pub(crate) tangent_lo: Option<Vec<f64>>,
+    /// ([`Statics::with_tangent`]), f32 multiples of `lo_scale`; `None`: an f64 tangent.
+    pub(crate) tangent_lo: Option<Vec<f32>>,
+    /// Their scale ([`Discretization::low_part_scale`]).
+    pub(crate) lo_scale: f64,
 }
 
 impl<'a> Statics<'a> {
@@ -1515,6 +1550,7 @@ impl<'a> Statics<'a> {
             q: vec![0.0; d.ndof],
             rg: vec![0.0; d.ndof],
             tangent_lo: None,
+            lo_scale: 1.0,
         }
     }
 
@@ -1536,6 +1572,7 @@ impl<'a> Statics<'a> {
         };
         if dd {
             st.tangent_lo = Some(vec![0.0; d.nnz()]);
+            st.lo_scale = d.low_part_scale();
         }
         st
     }
@@ -1551,8 +1588,12 @@ impl NewtonProblem for Statics<'_> {
                 // scatter's rounding errors into the low parts (`v` arrives cleared, as for
                 // `assemble`).
                 lo.iter_mut().for_each(|x| *x = 0.0);
+                let low = LowParts {
+                    values: lo,
+                    scale: self.lo_scale,
+                };
                 self.d
-                    .assemble_compensated(&self.q, &mut self.rg, Some(v), Some(lo), 1.0)?;
+                    .assemble_compensated(&self.q, &mut self.rg, Some(v), Some(low), 1.0)?;
             }
             _ => self
                 .d
@@ -1576,8 +1617,8 @@ impl NewtonProblem for Statics<'_> {
         // (the element couplings of a 1D mesh; `SparseSystem` relies on it as well).
         Some(&self.d.first_row)
     }
-    fn tangent_lo(&self) -> Option<&[f64]> {
-        self.tangent_lo.as_deref()
+    fn tangent_lo(&self) -> Option<(&[f32], f64)> {
+        self.tangent_lo.as_deref().map(|v| (v, self.lo_scale))
     }
 }
 
@@ -1781,13 +1822,14 @@ pub(crate) fn static_state(
 /// where the CPU has them, and the portable body), for tests/it/lib_units.rs (the library
 /// has no unit-test build, `[lib] test = false`). `A` is CSC: `col_ptr`, `row_idx`, `vals`,
 /// and `first_row` for the contiguous-column path ([`NewtonProblem::contiguous_first_rows`]);
-/// `vlo` the values' low parts of a double-double tangent ([`NewtonProblem::tangent_lo`]).
+/// `vlo` the values' low parts of a double-double tangent and their scale
+/// ([`NewtonProblem::tangent_lo`]).
 #[doc(hidden)]
 pub fn residual_dd_copies(
     col_ptr: &[usize],
     row_idx: &[usize],
     first_row: Option<&[usize]>,
-    (vals, vlo): (&[f64], Option<&[f64]>),
+    (vals, vlo): (&[f64], Option<(&[f32], f64)>),
     b: &[f64],
     x: &[f64],
 ) -> (Vec<f64>, Vec<f64>) {

@@ -5,6 +5,7 @@
 
 use enbeam::assembly::{force_generic_loop, Discretization};
 use enbeam::basis::BasisKind;
+use enbeam::double_double::LowParts;
 use enbeam::element_loop::{force_baseline_simd, BasisTables};
 use enbeam::generated::KERNELS;
 use enbeam::problem::find_kernel;
@@ -132,18 +133,21 @@ fn specialised_loop_equals_the_generic_loop_for_every_variant() {
 }
 
 /// `Discretization::assemble_compensated` (the tangent's scatter by TwoSums, the rounding
-/// errors into the low parts) against `assemble`, every variant, Hermite and B-spline,
-/// uniform and graded, in both loops (specialised and generic): the residual and the values
-/// are the same bits (TwoSum's sum is the rounded sum, in the same order), and the low parts
-/// hold one TwoSum error per element contribution after the first: at most `eps / 2` of a
-/// partial sum each, and an entry has at most 4 contributions (cubic B-splines), so below
-/// `2 eps` of the largest entry. On these states every case has non-zero low parts (the f64
-/// sum drops them) except the linear theory's on a uniform Hermite mesh in the specialised
-/// loop, whose sums are exact. The specialised loop's baseline copy gives the same bits.
-/// Low parts of the wrong length are an error naming both lengths.
+/// errors into the low parts, f32 multiples of `Discretization::low_part_scale`) against
+/// `assemble`, every variant, Hermite and B-spline, uniform and graded, in both loops
+/// (specialised and generic): the residual and the values are the same bits (TwoSum's sum is
+/// the rounded sum, in the same order), and the low parts hold one TwoSum error per element
+/// contribution after the first: at most `eps / 2` of a partial sum each, and an entry has at
+/// most 4 contributions (cubic B-splines), so below `2 eps` of the largest entry (f32's own
+/// rounding adds 6e-8 of that: the bound has 1 % to spare). On these states every case has
+/// non-zero low parts (the f64 sum drops them) except the linear theory's on a uniform
+/// Hermite mesh in the specialised loop, whose sums are exact. The specialised loop's baseline
+/// copy gives the same bits. Low parts of the wrong length, or a scale that is not a power of
+/// two, are errors naming what was wrong.
 #[test]
 fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
     let mut with_low_parts = 0;
+    let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
     for k in KERNELS {
         let info = k.info();
         let theory = theory_of(info.theory);
@@ -157,17 +161,22 @@ fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
                 let q = state(d.ndof);
                 let (mut r, mut f) = (vec![0.0; d.ndof], vec![0.0; d.nnz()]);
                 d.assemble(&q, &mut r, Some(&mut f), 0.25).unwrap();
-                let (mut r2, mut hi, mut lo) =
-                    (vec![0.0; d.ndof], vec![0.0; d.nnz()], vec![0.0; d.nnz()]);
-                d.assemble_compensated(&q, &mut r2, Some(&mut hi), Some(&mut lo), 0.25)
-                    .unwrap();
-                let same =
-                    |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+                let scale = d.low_part_scale();
+                let compensated = |lo: &mut Vec<f32>| {
+                    let (mut r2, mut hi) = (vec![0.0; d.ndof], vec![0.0; d.nnz()]);
+                    let low = LowParts { values: lo, scale };
+                    d.assemble_compensated(&q, &mut r2, Some(&mut hi), Some(low), 0.25)
+                        .unwrap();
+                    (r2, hi)
+                };
+                let mut lo32 = vec![0f32; d.nnz()];
+                let (r2, hi) = compensated(&mut lo32);
                 assert!(
                     same(&r, &r2) && same(&f, &hi),
                     "{} {basis:?} {which}: the compensated assembly changed the f64 values",
                     info.name
                 );
+                let lo: Vec<f64> = lo32.iter().map(|&x| f64::from(x) * scale).collect();
                 let bound = 2.0 * f64::EPSILON * max_abs(&f);
                 assert!(
                     max_abs(&lo) <= bound,
@@ -193,12 +202,15 @@ fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
                 // The baseline copy of the specialised loop (no AVX2) gives the same bits for
                 // the low parts too (the same IEEE operations lane by lane).
                 let old = force_baseline_simd(true);
-                let (mut hi2, mut lo2) = (vec![0.0; d.nnz()], vec![0.0; d.nnz()]);
-                d.assemble_compensated(&q, &mut r2, Some(&mut hi2), Some(&mut lo2), 0.25)
-                    .unwrap();
+                let mut lo2 = vec![0f32; d.nnz()];
+                let (_, hi2) = compensated(&mut lo2);
                 force_baseline_simd(old);
                 assert!(
-                    same(&hi, &hi2) && same(&lo, &lo2),
+                    same(&hi, &hi2)
+                        && lo32
+                            .iter()
+                            .zip(&lo2)
+                            .all(|(a, b)| a.to_bits() == b.to_bits()),
                     "{} {basis:?} {which}: the baseline copy's compensated tangent differs",
                     info.name
                 );
@@ -214,15 +226,32 @@ fn compensated_scatter_keeps_the_f64_tangent_and_records_its_rounding() {
     let (fixed, _) = both(&p, "enhanced_3d_static");
     let q = state(fixed.ndof);
     let mut r = vec![0.0; fixed.ndof];
-    let (mut hi, mut lo) = (vec![0.0; fixed.nnz()], vec![0.0; fixed.nnz() - 1]);
-    let e = fixed
-        .assemble_compensated(&q, &mut r, Some(&mut hi), Some(&mut lo), 1.0)
-        .expect_err("short low parts");
-    let msg = e.to_string();
+    let mut hi = vec![0.0; fixed.nnz()];
+    let mut short = vec![0f32; fixed.nnz() - 1];
+    let low = LowParts {
+        values: &mut short,
+        scale: fixed.low_part_scale(),
+    };
+    let msg = fixed
+        .assemble_compensated(&q, &mut r, Some(&mut hi), Some(low), 1.0)
+        .expect_err("short low parts")
+        .to_string();
     assert!(
         msg.contains(&format!("{}", fixed.nnz())) && msg.contains(&format!("{}", fixed.nnz() - 1)),
         "{msg}"
     );
+    let mut lo = vec![0f32; fixed.nnz()];
+    for bad in [3.0, 0.0, -0.5, f64::NAN] {
+        let low = LowParts {
+            values: &mut lo,
+            scale: bad,
+        };
+        let msg = fixed
+            .assemble_compensated(&q, &mut r, Some(&mut hi), Some(low), 1.0)
+            .expect_err("bad scale")
+            .to_string();
+        assert!(msg.contains("power of two"), "{msg}");
+    }
 }
 
 #[test]

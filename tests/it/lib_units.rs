@@ -215,11 +215,12 @@ fn residual_dd_copies_agree_bit_for_bit() {
 }
 
 /// The double-double residual with the low parts of a double-double tangent
-/// (`NewtonProblem::tangent_lo`, one pass over both arrays), exactly: integer values `v` up
-/// to 2^20, low parts `k 2^-40` (`|k| <= 2^10`, below an ulp of `v`), integer `x` up to 100
-/// and `b = V x` (exact in f64: each row's sum is below 2^30), so `b - (V + V_lo) x = -V_lo x`,
-/// a sum of multiples of 2^-40 below 2^53 of them, which the residual must give bit for bit
-/// (the f64 product by `V` alone would give 0), in both copies, on both paths.
+/// (`NewtonProblem::tangent_lo`: f32 multiples of a power of two, one pass over both arrays),
+/// exactly: integer values `v` up to 2^20, low parts `k 2^-40` (`|k| <= 2^10`, below an ulp of
+/// `v`; stored as `k` with the scale 2^-40), integer `x` up to 100 and `b = V x` (exact in
+/// f64: each row's sum is below 2^30), so `b - (V + V_lo) x = -V_lo x`, a sum of multiples of
+/// 2^-40 below 2^53 of them, which the residual must give bit for bit (the f64 product by `V`
+/// alone would give 0), in both copies, on both paths.
 #[test]
 fn residual_dd_reads_the_low_parts_of_a_double_double_tangent() {
     let n: usize = 40;
@@ -235,16 +236,17 @@ fn residual_dd_reads_the_low_parts_of_a_double_double_tangent() {
         for r in c.saturating_sub(3)..(c + 4).min(n) {
             row_idx.push(r);
             vals.push(next(1 << 20) as f64);
-            vlo.push(next(1 << 10) as f64 * 2f64.powi(-40));
+            vlo.push(next(1 << 10) as f32);
         }
         col_ptr.push(row_idx.len());
     }
+    let scale = 2f64.powi(-40);
     let xs: Vec<f64> = (0..n).map(|_| next(100) as f64).collect();
     let (mut b, mut want) = (vec![0.0; n], vec![0i64; n]);
     for c in 0..n {
         for p in col_ptr[c]..col_ptr[c + 1] {
             b[row_idx[p]] += vals[p] * xs[c];
-            want[row_idx[p]] -= (vlo[p] * 2f64.powi(40)) as i64 * xs[c] as i64;
+            want[row_idx[p]] -= vlo[p] as i64 * xs[c] as i64;
         }
     }
     let first_row: Vec<usize> = (0..n).map(|c| row_idx[col_ptr[c]]).collect();
@@ -253,12 +255,12 @@ fn residual_dd_reads_the_low_parts_of_a_double_double_tangent() {
             &col_ptr,
             &row_idx,
             fr,
-            (&vals, Some(&vlo)),
+            (&vals, Some((&vlo, scale))),
             &b,
             &xs,
         );
         for i in 0..n {
-            let w = want[i] as f64 * 2f64.powi(-40);
+            let w = want[i] as f64 * scale;
             assert_eq!(
                 fast[i].to_bits(),
                 w.to_bits(),
