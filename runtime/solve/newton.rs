@@ -643,20 +643,25 @@ fn refine_dd(
             break;
         }
         let cn = norm(&c);
-        if cn.is_nan() || cn > 0.5 * last {
-            // The correction does not contract (`eps cond` above 1 in some modes): solve the
-            // correction equation by GMRES with these factors instead (gmres.rs), where they
-            // are kept (`has_factors`: the block and banded paths; the sparse path would
-            // factorise again at each product).
-            if gmres && sys.has_factors() {
+        let halves = cn <= 0.5 * last;
+        let with_gmres = gmres && sys.has_factors();
+        if !halves || (with_gmres && cn > GMRES_CONTRACTION * last) {
+            // The correction does not contract (`eps cond` above 1 in some modes), or too
+            // slowly: solve the correction equation by GMRES with these factors instead
+            // (gmres.rs), where they are kept (`has_factors`: the block and banded paths; the
+            // sparse path would factorise again at each product).
+            if with_gmres {
                 if let Some(c) = gmres_correction(sys, pattern, &c) {
                     dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
                     run.gmres += 1;
                     break;
                 }
             }
-            run.rejected = true;
-            break;
+            // A correction that halves is applied as before when GMRES fails.
+            if !halves || cn.is_nan() {
+                run.rejected = true;
+                break;
+            }
         }
         last = cn;
         dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
@@ -695,6 +700,17 @@ const REFINE_EXTEND: f64 = 0.1;
 /// At most this many times the `refine` budget of refinements in one run
 /// ([`REFINE_EXTEND`]).
 const REFINE_EXTENDED: usize = 2;
+
+/// A refinement whose correction shrinks by less than this factor against the previous one
+/// (`|c| > GMRES_CONTRACTION |c_prev|`, the first against `|dx| / 2`) hands the correction to
+/// GMRES ([`refine_dd`], where the factors are kept): Richardson refinement at that rate
+/// would need many more steps than GMRES's 4-5. Measured (session 11, the default scene's
+/// loads on 10^4 elements in mm, N and MPa instead of SI): the first step's second correction
+/// contracted by 0.49 a refinement, so 8 refinements left it 8e-5 inexact and the step took 4
+/// iterations instead of 3 (0.24 -> 0.19 s); with 0.25 the SI runs keep their bits at 10^4
+/// and their tips at 2*10^4, every scene its `fields.csv`. (0.1 also handed the SI run at
+/// 2*10^4 to GMRES, for nothing.)
+const GMRES_CONTRACTION: f64 = 0.25;
 
 /// The relative residual (preconditioned) to which [`gmres_correction`] solves the correction
 /// equation. The correction is then exact to about `cond(M^-1 K)` times this (the preconditioned

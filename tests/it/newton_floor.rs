@@ -370,3 +370,48 @@ fn the_double_double_tangent_keeps_later_load_steps_quadratic() {
     let d = tip_diff(&dd, &f64_tangent);
     assert!(d <= 1e-9, "tips {d:e} apart");
 }
+
+/// The default scene's loads on 10^4 elements in mm, N and MPa instead of SI (lengths x 1000,
+/// moduli x 1e-6, the moment in N mm): the same physics, other magnitudes of the dofs. Measured
+/// (session 11): before `GMRES_CONTRACTION` the first step's second correction contracted by
+/// only 0.49 a refinement, was left 8e-5 inexact, and the step took 4 iterations (3 after the
+/// floor) where SI takes 3; now 3 + 2 in both, the tips 2e-11 apart (relative, after the
+/// unit change). The bounds: the 2 iterations after the floor in each step, and the
+/// tips within 1e-9 (the floor's precision at 10^4 elements, as above).
+#[test]
+fn the_floor_iteration_does_not_depend_on_the_units() {
+    let si_text =
+        include_str!("../../scenes/default.toml").replace("elements = 20", "elements = 10000");
+    let mm_text = si_text
+        .replace("length = 1.0", "length = 1000.0")
+        .replace("E = 2.1e11", "E = 2.1e5")
+        .replace("G = 8.1e10", "G = 8.1e4")
+        .replace("rho = 7850.0", "rho = 7.85e-9")
+        .replace("radius = 0.01", "radius = 10.0")
+        .replace(
+            "moment = [100.0, 0.0, 0.0]",
+            "moment = [100000.0, 0.0, 0.0]",
+        );
+    assert_ne!(si_text, mm_text);
+    let si = solve_with(
+        &Scene::parse(&si_text).expect("scene").problem,
+        FloorAcceleration::default(),
+    );
+    let mm = solve_with(
+        &Scene::parse(&mm_text).expect("scene").problem,
+        FloorAcceleration::default(),
+    );
+    assert!(si.converged && mm.converged);
+    let bound = 1e-10f64.max(roundoff_floor(&mm.disc));
+    for (k, s) in mm.steps.iter().enumerate() {
+        let after = step_after_floor(s, bound);
+        assert!(
+            after <= 2,
+            "mm, step {k}: {after} after the floor: {:?}",
+            s.increments
+        );
+    }
+    let (a, b) = (si.tip(), mm.tip());
+    let d = (b[2] / 1000.0 - a[2]).abs() / a[2].abs();
+    assert!(d <= 1e-9, "tips {} m and {} mm: {d:e} apart", a[2], b[2]);
+}
