@@ -757,12 +757,19 @@ fn scatter_columns<M: Mac>(
                         }
                     }
                     Some((lc, inv)) => {
-                        // Compensated ([`scatter`]): four independent TwoSums (vector code).
-                        let lout = &mut lc[k][a * 4..a * 4 + 4];
+                        // Compensated ([`scatter`]): four independent TwoSums (vector code),
+                        // then their scaled errors into the f32 low parts.
+                        let mut e4 = [0.0f64; 4];
                         for fj in 0..4 {
                             let (s, e) = two_sum(out[fj], tb[fj]);
                             out[fj] = s;
-                            lout[fj] += (e * *inv) as f32;
+                            e4[fj] = e * *inv;
+                        }
+                        let lout: &mut [f32; 4] = (&mut lc[k][a * 4..a * 4 + 4])
+                            .try_into()
+                            .expect("4 entries");
+                        for fj in 0..4 {
+                            lout[fj] += e4[fj] as f32;
                         }
                     }
                 }
