@@ -221,7 +221,7 @@ pub struct FloorAcceleration {
     /// (`examples/newton_floor.rs`, docs/BENCHMARKS.md "Session 11"), the default scene's
     /// loads in two load steps take 3 + 2 iterations instead of 3 + 4 at 10^4 elements and
     /// 3 + 5 at 2*10^4, in 1.01x and 0.77x the time, the tips 3-300x closer to the
-    /// reference; the one-step cantilevers keep their iterations and take 0.93-1.16x as long
+    /// reference; the one-step cantilevers keep their iterations and take 0.91-1.15x as long
     /// (best of 5 in one process, the low parts in f32).
     /// `false`: the f64 tangent alone (for comparisons).
     pub dd_tangent: bool,
