@@ -34,17 +34,18 @@ pub struct LowParts<'a> {
     pub scale: f64,
 }
 
-/// `v += x`, compensated where `lo` is given: `v` gets the rounded sum (the same bits as
-/// without), its rounding error divided by the low parts' scale (`inv_scale` = 1 / scale, a
-/// power of two) is added to `lo` (TwoSum; [`LowParts`]).
+/// `vals[i] += x`, compensated where `lo` is given: `vals[i]` gets the rounded sum (the same
+/// bits as without), its rounding error in units of the low parts' scale is added to the low
+/// part `i` (TwoSum; [`LowParts`]).
 #[inline(always)]
-pub fn add_compensated(v: &mut f64, lo: Option<&mut f32>, inv_scale: f64, x: f64) {
+pub fn add_at(vals: &mut [f64], lo: Option<&mut LowParts<'_>>, i: usize, x: f64) {
     match lo {
-        None => *v += x,
+        None => vals[i] += x,
         Some(l) => {
-            let (s, e) = two_sum(*v, x);
-            *v = s;
-            *l += (e * inv_scale) as f32;
+            let (s, e) = two_sum(vals[i], x);
+            vals[i] = s;
+            // The scale is a power of two: the division is exact (unless it underflows).
+            l.values[i] += (e / l.scale) as f32;
         }
     }
 }

@@ -18,7 +18,7 @@
 //! (tests/it/element_loop.rs compares both paths on every variant).
 
 use crate::basis::{BasisKind, LocalBasis, Space};
-use crate::double_double::{add_compensated, two_sum, LowParts};
+use crate::double_double::{add_at, two_sum, LowParts};
 use crate::element_data::{admissible, ElementData, InertiaCoeffs};
 use crate::error::{Error, Result};
 use crate::generated::kernels as k;
@@ -693,16 +693,7 @@ fn scatter<const NL: usize, const NF: usize, const NB: usize, M: Mac>(
                     if row == usize::MAX {
                         continue;
                     }
-                    let x = kb[fj * NF + fk][a][b];
-                    match lo.as_deref_mut() {
-                        None => vals[base + row] += x,
-                        Some(l) => add_compensated(
-                            &mut vals[base + row],
-                            Some(&mut l.values[base + row]),
-                            1.0 / l.scale,
-                            x,
-                        ),
-                    }
+                    add_at(vals, lo.as_deref_mut(), base + row, kb[fj * NF + fk][a][b]);
                 }
             }
         }

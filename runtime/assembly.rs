@@ -21,7 +21,7 @@ use crate::error::{invalid, Error, Result};
 use crate::kernel::PointKernel;
 use crate::mesh::Mesh;
 use crate::problem::{Field, MomentKind, Problem};
-use enbeam_numerics::double_double::{add_compensated, LowParts};
+use enbeam_numerics::double_double::{add_at, LowParts};
 
 /// `(field index, derivative order)` of a jet name such as `v2`, `g0` or `u`.
 pub fn parse_jet(name: &str) -> Option<(usize, usize)> {
@@ -538,15 +538,7 @@ impl Discretization {
                 if r == usize::MAX || x == 0.0 {
                     continue;
                 }
-                match lo.as_deref_mut() {
-                    None => vals[base + r] += x,
-                    Some(l) => add_compensated(
-                        &mut vals[base + r],
-                        Some(&mut l.values[base + r]),
-                        1.0 / l.scale,
-                        x,
-                    ),
-                }
+                add_at(vals, lo.as_deref_mut(), base + r, x);
             }
         }
     }
