@@ -73,7 +73,7 @@ use crate::assembly::{Discretization, SparseSystem};
 use crate::error::{Error, Result};
 use crate::problem::{Problem, TangentPrecision};
 use crate::solution::{Solution, StepReport};
-use enbeam_numerics::double_double::{two_sum, LowParts};
+use enbeam_numerics::double_double::{two_prod, two_sum, LowParts};
 
 /// What the Newton loop needs from a problem.
 pub trait NewtonProblem {
@@ -488,8 +488,7 @@ fn subtract_product_dd<const LOW: bool>(
     } = pattern;
     #[inline(always)]
     fn update<const LOW: bool>(h: &mut f64, l: &mut f64, v: f64, vl: f64, xc: f64) {
-        let pr = -v * xc;
-        let e = (-v).mul_add(xc, -pr);
+        let (pr, e) = two_prod(-v, xc);
         let (s, t) = two_sum(*h, pr);
         *h = s;
         if LOW {
