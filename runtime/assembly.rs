@@ -1472,6 +1472,10 @@ pub struct SparseSystem {
     /// Number of block-tridiagonal factorisations that broke down (or gave a non-finite
     /// solution) and were replaced by the banded LU.
     pub block_fallbacks: usize,
+    /// Seconds spent refining solves at the round-off floor (the Newton corrections'
+    /// double-double refinement and GMRES in `solve::newton`: residuals of the linear system
+    /// in double-double and solves with the kept factors) since construction.
+    pub refinement_seconds: f64,
 }
 
 impl SparseSystem {
@@ -1523,6 +1527,7 @@ impl SparseSystem {
             vals: vec![0.0; d.nnz()],
             factorizations: 0,
             block_fallbacks: 0,
+            refinement_seconds: 0.0,
         })
     }
 

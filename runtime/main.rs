@@ -242,20 +242,30 @@ fn print_summary(sol: &enbeam::Solution) {
     for w in &sol.validity.warnings {
         say!("warning    {w}");
     }
+    // The refinement at the round-off floor only runs on fine meshes: shown where it did.
+    let refined = |r: f64| {
+        if r > 0.0 {
+            format!(", of which refinement {r:.3e} s")
+        } else {
+            String::new()
+        }
+    };
     say!(
-        "time       {:.3} s (assembly {:.3} s, linear {:.3} s)",
+        "time       {:.3} s (assembly {:.3} s, linear {:.3} s{})",
         sol.timings.total,
         sol.timings.assembly,
-        sol.timings.linear
+        sol.timings.linear,
+        refined(sol.timings.refinement)
     );
     if let Some(r) = &sol.timings.repeat {
         say!(
-            "repeat     {} solves in this process: median {:.3e} s, min {:.3e} s (assembly {:.3e} s, linear {:.3e} s); first {:.3e} s",
+            "repeat     {} solves in this process: median {:.3e} s, min {:.3e} s (assembly {:.3e} s, linear {:.3e} s{}); first {:.3e} s",
             r.solves,
             r.total_median,
             r.total_min,
             r.assembly_median,
             r.linear_median,
+            refined(r.refinement_median),
             sol.timings.total
         );
     }
@@ -443,7 +453,7 @@ fn repeat_solves(
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let (mut tot, mut asm, mut lin) = (vec![], vec![], vec![]);
+    let (mut tot, mut asm, mut lin, mut refi) = (vec![], vec![], vec![], vec![]);
     for i in 0..n {
         if enbeam::solve::dynamics::interrupt_requested() {
             anyhow::bail!("--repeat: interrupted by SIGINT/Ctrl-C after {i} repeats");
@@ -458,6 +468,7 @@ fn repeat_solves(
         tot.push(s.timings.total);
         asm.push(s.timings.assembly);
         lin.push(s.timings.linear);
+        refi.push(s.timings.refinement);
     }
     let total_min = tot.iter().copied().fold(f64::INFINITY, f64::min);
     Ok(enbeam::solution::RepeatTimings {
@@ -466,6 +477,7 @@ fn repeat_solves(
         total_min,
         assembly_median: med(&mut asm),
         linear_median: med(&mut lin),
+        refinement_median: med(&mut refi),
     })
 }
 

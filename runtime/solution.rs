@@ -133,6 +133,11 @@ pub struct Timings {
     pub assembly: f64,
     /// Linear solves (numeric LU and triangular solves) or eigen solve.
     pub linear: f64,
+    /// The part of `linear` spent refining the Newton corrections at the round-off floor
+    /// (statics on fine meshes: double-double residuals of the linear system, solves with
+    /// the kept factors, GMRES); `linear - refinement` is the factorisations and their
+    /// first solves.
+    pub refinement: f64,
     /// Everything.
     pub total: f64,
     /// The same solve repeated in the same process (`enbeam solve --repeat N`), if asked.
@@ -154,6 +159,8 @@ pub struct RepeatTimings {
     pub assembly_median: f64,
     /// Median `linear` of the repeats (seconds).
     pub linear_median: f64,
+    /// Median `refinement` of the repeats (seconds).
+    pub refinement_median: f64,
 }
 
 /// Generalized stress resultants at a point.

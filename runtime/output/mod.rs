@@ -122,11 +122,12 @@ pub fn summary(sol: &Solution) -> Value {
     })
 }
 
-/// The `timings` object of summary.json: `setup_s`, `assembly_s`, `linear_s`, `total_s`, and
-/// with `enbeam solve --repeat N` also `repeat` = `{solves, total_s_median, total_s_min,
-/// assembly_s_median, linear_s_median}`.
+/// The `timings` object of summary.json: `setup_s`, `assembly_s`, `linear_s`, `total_s`,
+/// `refinement_s` (the part of `linear_s` spent refining at the round-off floor), and with
+/// `enbeam solve --repeat N` also `repeat` = `{solves, total_s_median, total_s_min,
+/// assembly_s_median, linear_s_median, refinement_s_median}`.
 fn timings(t: &crate::solution::Timings) -> serde_json::Value {
-    let mut v = json!({"setup_s": t.setup, "assembly_s": t.assembly, "linear_s": t.linear, "total_s": t.total});
+    let mut v = json!({"setup_s": t.setup, "assembly_s": t.assembly, "linear_s": t.linear, "total_s": t.total, "refinement_s": t.refinement});
     if let Some(r) = &t.repeat {
         v["repeat"] = json!({
             "solves": r.solves,
@@ -134,6 +135,7 @@ fn timings(t: &crate::solution::Timings) -> serde_json::Value {
             "total_s_min": r.total_min,
             "assembly_s_median": r.assembly_median,
             "linear_s_median": r.linear_median,
+            "refinement_s_median": r.refinement_median,
         });
     }
     v

@@ -2,6 +2,7 @@
 //! (dynamics), the general eigenproblem of the linearised system (modal), and the stability
 //! of the static load path (divergence and flutter, [`stability`]).
 
+pub mod dd_residual;
 pub mod dynamics;
 pub mod gmres;
 pub mod modal;

@@ -68,12 +68,13 @@
 
 use std::time::Instant;
 
+use super::dd_residual::{residual_dd, Csc, DdPattern};
 use super::{gmres, norm};
 use crate::assembly::{Discretization, SparseSystem};
 use crate::error::{Error, Result};
 use crate::problem::{Problem, TangentPrecision};
 use crate::solution::{Solution, StepReport};
-use enbeam_numerics::double_double::{two_prod, two_sum, LowParts};
+use enbeam_numerics::double_double::LowParts;
 
 /// What the Newton loop needs from a problem.
 pub trait NewtonProblem {
@@ -102,7 +103,7 @@ pub trait NewtonProblem {
     /// Where the problem assembles its tangent in double-double, the low parts of the values
     /// of its last tangent (`vals` of [`NewtonProblem::eval`] holds the high parts, which the
     /// LU factorises): the refinement's products by the tangent and GMRES's then use the pair
-    /// ([`refine_dd`]; [`FloorAcceleration::dd_tangent`]), as f32 multiples of the power of
+    /// (`refine_dd`; [`FloorAcceleration::dd_tangent`]), as f32 multiples of the power of
     /// two returned with them (`enbeam_numerics::double_double::LowParts`). `None` (the
     /// default): the f64 tangent.
     fn tangent_lo(&self) -> Option<(&[f32], f64)> {
@@ -408,186 +409,6 @@ fn anderson_step(
     None
 }
 
-/// A CSC matrix: the pattern ([`DdPattern`]) and the values.
-#[derive(Clone, Copy)]
-struct Csc<'a> {
-    pattern: DdPattern<'a>,
-    vals: &'a [f64],
-}
-
-/// `b - A x` for the CSC matrix `a`, accumulated per row in double-double (TwoSum, and
-/// TwoProduct by `mul_add`; Ogita, Rump & Oishi 2005), rounded to f64. Where the CPU has AVX2
-/// and FMA, a copy compiled for them ([`residual_dd_fma`]): there `mul_add` is one
-/// instruction and a column's contiguous rows are vector code; elsewhere it is a call to a
-/// software fma per non-zero. Both copies give the same bits (the transformations are
-/// error-free, the additions are in the same order).
-fn residual_dd(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-        // SAFETY: the CPU has AVX2 and FMA (checked just above).
-        return unsafe { residual_dd_fma(a, b, x) };
-    }
-    residual_dd_body(a, b, x)
-}
-
-/// Values ahead of the current column whose cache lines [`residual_dd_body`] prefetches
-/// (contiguous columns). The residual streams the tangent's values once (15 MB at 10^4 3D
-/// elements) in short columns (24 values), and waiting on their loads was half of its time;
-/// measured (session 7, 10^4 3D solve, 10 refinements, three alternating runs each): a
-/// residual 2.5-3.1 ms without prefetching, 2.0-2.3 ms 128 values ahead, 1.9-2.2 ms 256.
-const DD_PREFETCH_AHEAD: usize = 256;
-
-/// [`residual_dd`] compiled for AVX2 + FMA.
-///
-/// # Safety
-///
-/// The CPU must have AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn residual_dd_fma(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
-    residual_dd_body(a, b, x)
-}
-
-/// The body of [`residual_dd`]: `b - A x` with the values and, for a double-double tangent,
-/// its low parts, in one pass ([`subtract_product_dd`]). The rows of a column must be sorted
-/// and distinct (a canonical CSC pattern, as [`NewtonProblem::pattern`] gives).
-#[inline(always)]
-fn residual_dd_body(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
-    let Csc { pattern, vals } = a;
-    let mut hi = b.to_vec();
-    let mut lo = vec![0.0; b.len()];
-    match pattern.tangent_lo.filter(|v| v.0.len() == vals.len()) {
-        Some(low) => subtract_product_dd::<true>(pattern, vals, low, x, &mut hi, &mut lo),
-        None => subtract_product_dd::<false>(pattern, vals, (&[], 1.0), x, &mut hi, &mut lo),
-    }
-    hi.iter().zip(&lo).map(|(a, b)| a + b).collect()
-}
-
-/// `(hi, lo) -= A x` in double-double for the CSC matrix of `pattern` with the values `vals`
-/// and, with `LOW`, their low parts `(vlo, scale)` (f32 multiples of `scale`; the body of
-/// [`residual_dd_body`]): per column, its rows as one contiguous range where they are (the
-/// pattern of a 1D mesh), else one by one. A low part is at most an ulp of its value, so its
-/// product is added to `lo` in f64: its own rounding is `eps^2` of the value's product, below
-/// what the pair holds anyway (one pass over both arrays instead of a second double-double
-/// pass for the low parts: measured in docs/BENCHMARKS.md, "Session 11"). Without `LOW`,
-/// `vlo` is not read.
-#[inline(always)]
-fn subtract_product_dd<const LOW: bool>(
-    pattern: DdPattern<'_>,
-    vals: &[f64],
-    (vlo, scale): (&[f32], f64),
-    x: &[f64],
-    hi: &mut [f64],
-    lo: &mut [f64],
-) {
-    let DdPattern {
-        col_ptr,
-        row_idx,
-        first_row,
-        ..
-    } = pattern;
-    #[inline(always)]
-    fn update<const LOW: bool>(h: &mut f64, l: &mut f64, v: f64, vl: f64, xc: f64) {
-        let (pr, e) = two_prod(-v, xc);
-        let (s, t) = two_sum(*h, pr);
-        *h = s;
-        if LOW {
-            *l += (t + e) - vl * xc;
-        } else {
-            *l += t + e;
-        }
-    }
-    // One column's run of rows `hs`, `ls` against its values `vs` (and low parts `vls`).
-    #[inline(always)]
-    fn run<const LOW: bool>(
-        hs: &mut [f64],
-        ls: &mut [f64],
-        vs: &[f64],
-        vls: &[f32],
-        scale: f64,
-        xc: f64,
-    ) {
-        if LOW {
-            let vv = vs.iter().zip(vls);
-            for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vv) {
-                update::<true>(h, l, v, f64::from(vl) * scale, xc);
-            }
-        } else {
-            for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
-                update::<false>(h, l, v, 0.0, xc);
-            }
-        }
-    }
-    let low = |p0: usize, p1: usize| if LOW { &vlo[p0..p1] } else { &[][..] };
-    if let Some(first_row) = first_row {
-        // Contiguous columns: the rows of column c are first_row[c].. (no row_idx read).
-        for (c, &xc) in x.iter().enumerate() {
-            let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
-            let r0 = first_row[c];
-            #[cfg(target_arch = "x86_64")]
-            {
-                use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-                if let Some(ahead) = vals.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
-                    for k in (0..ahead.len()).step_by(8) {
-                        // SAFETY: a prefetch has no effect on memory; the address is inside
-                        // `vals`.
-                        unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
-                    }
-                }
-                if LOW {
-                    if let Some(ahead) = vlo.get(p0 + DD_PREFETCH_AHEAD..p1 + DD_PREFETCH_AHEAD) {
-                        for k in (0..ahead.len()).step_by(16) {
-                            // SAFETY: as above, inside `vlo` (16 f32 a cache line).
-                            unsafe {
-                                _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8)
-                            };
-                        }
-                    }
-                }
-            }
-            let hs = &mut hi[r0..r0 + (p1 - p0)];
-            let ls = &mut lo[r0..r0 + (p1 - p0)];
-            run::<LOW>(hs, ls, &vals[p0..p1], low(p0, p1), scale, xc);
-        }
-        return;
-    }
-    for (c, &xc) in x.iter().enumerate() {
-        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
-        if p1 == p0 {
-            continue;
-        }
-        let (r0, r1) = (row_idx[p0], row_idx[p1 - 1]);
-        if r1 >= r0 && r1 - r0 == p1 - p0 - 1 && r1 < hi.len() {
-            // Sorted, distinct rows spanning exactly p1 - p0 indices: contiguous r0..=r1.
-            let hs = &mut hi[r0..=r1];
-            let ls = &mut lo[r0..=r1];
-            run::<LOW>(hs, ls, &vals[p0..p1], low(p0, p1), scale, xc);
-        } else {
-            for (k, (&i, &v)) in row_idx[p0..p1].iter().zip(&vals[p0..p1]).enumerate() {
-                let vl = if LOW {
-                    f64::from(vlo[p0 + k]) * scale
-                } else {
-                    0.0
-                };
-                update::<LOW>(&mut hi[i], &mut lo[i], v, vl, xc);
-            }
-        }
-    }
-}
-
-/// The tangent's CSC pattern as [`refine_dd`] reads it ([`NewtonProblem::pattern`], and
-/// `first_row` where every column's rows are contiguous,
-/// [`NewtonProblem::contiguous_first_rows`]).
-#[derive(Clone, Copy)]
-struct DdPattern<'a> {
-    col_ptr: &'a [usize],
-    row_idx: &'a [usize],
-    first_row: Option<&'a [usize]>,
-    /// The low parts of the values and their scale where the tangent is in double-double
-    /// ([`NewtonProblem::tangent_lo`]).
-    tangent_lo: Option<(&'a [f32], f64)>,
-}
-
 /// The problem's [`DdPattern`], if it exposes its pattern.
 fn dd_pattern(prob: &dyn NewtonProblem) -> Option<DdPattern<'_>> {
     let (col_ptr, row_idx) = prob.pattern()?;
@@ -650,7 +471,7 @@ fn refine_dd(
             // (gmres.rs), where they are kept (`has_factors`: the block and banded paths; the
             // sparse path would factorise again at each product).
             if with_gmres {
-                if let Some(c) = gmres_correction(sys, pattern, &c) {
+                if let Some(c) = gmres_correction(sys, pattern, &c, negligible) {
                     dx.iter_mut().zip(&c).for_each(|(a, b)| *a += b);
                     run.gmres += 1;
                     break;
@@ -668,7 +489,9 @@ fn refine_dd(
             break;
         }
     }
-    t.1 += tl.elapsed().as_secs_f64();
+    let dt = tl.elapsed().as_secs_f64();
+    t.1 += dt;
+    sys.refinement_seconds += dt;
     run
 }
 
@@ -714,8 +537,18 @@ const GMRES_CONTRACTION: f64 = 0.25;
 /// The relative residual (preconditioned) to which [`gmres_correction`] solves the correction
 /// equation. The correction is then exact to about `cond(M^-1 K)` times this (the preconditioned
 /// matrix is `I + E` with `|E|` ~ `eps cond(K)` ~ 30 at 2*10^4 elements), far below the
-/// tip's precision at the floor.
+/// tip's precision at the floor. Looser where that is already below the refinement's own
+/// end (`GMRES_NEGLIGIBLE` times [`REFINE_NEGLIGIBLE`] `|x|`, [`gmres_correction`]).
 const GMRES_TOL: f64 = 1e-10;
+
+/// [`gmres_correction`] stops once its preconditioned residual is at most this fraction of
+/// the refinement's `negligible` correction (the correction's error is about `cond(M^-1 K)`
+/// times that residual, a few against this 1/100). It only loosens [`GMRES_TOL`] for small
+/// corrections: the last of a load step (about `1e-9 |x|`), which needs to be exact only to
+/// `REFINE_NEGLIGIBLE |x|`, not to `GMRES_TOL` of itself. Measured (session 12, the default
+/// scene's loads on 10^4 elements, docs/BENCHMARKS.md "Session 12"): that correction's GMRES
+/// 5 -> 3 iterations, the same tip bits.
+const GMRES_NEGLIGIBLE: f64 = 0.01;
 
 /// The most GMRES iterations of one correction (each a double-double product by `K` and a
 /// solve with the factors). Measured at 10^4 and 2*10^4 elements: 4-5 to [`GMRES_TOL`].
@@ -724,20 +557,29 @@ const GMRES_MAX_ITER: usize = 20;
 /// The correction `c` of `dx` from `K c = r` (`r = b - K dx`, the residual in
 /// double-double), by GMRES preconditioned with the last factors of `sys`
 /// ([`gmres::gmres`]), from `z = M^-1 r`: the refinement's own correction, which did not
-/// contract. `None` if GMRES did not converge. `sys.vals` is moved out for the products and
+/// contract, to the relative residual [`GMRES_TOL`] (or, for a small `z`, [`GMRES_NEGLIGIBLE`]
+/// times `negligible`, the refinement's end). `None` if GMRES did not converge. `sys.vals` is moved out for the products and
 /// back afterwards: the solves with kept factors (`solve_again` on the block and banded
 /// paths) do not read it.
-fn gmres_correction(sys: &mut SparseSystem, pattern: DdPattern<'_>, z: &[f64]) -> Option<Vec<f64>> {
+fn gmres_correction(
+    sys: &mut SparseSystem,
+    pattern: DdPattern<'_>,
+    z: &[f64],
+    negligible: f64,
+) -> Option<Vec<f64>> {
     let vals = std::mem::take(&mut sys.vals);
     let a = Csc {
         pattern,
         vals: &vals,
     };
     let zero = vec![0.0; z.len()];
+    // The relative tolerance: GMRES_TOL, or the residual that leaves an error below the
+    // refinement's negligible correction (`GMRES_NEGLIGIBLE`), whichever is larger.
+    let tol = GMRES_TOL.max(GMRES_NEGLIGIBLE * negligible / norm(z));
     let sol = gmres::gmres(
         z,
         GMRES_MAX_ITER,
-        GMRES_TOL,
+        tol,
         // K v = -(0 - K v).
         |v| residual_dd(a, &zero, v).iter().map(|x| -x).collect(),
         |v| sys.solve_again(v).is_ok(),
@@ -1714,10 +1556,12 @@ pub fn statics(
             sol.converged = true;
             sol.timings.assembly = times.0;
             sol.timings.linear = times.1;
+            sol.timings.refinement = sys.refinement_seconds;
             return Ok(());
         }
         x.iter_mut().for_each(|v| *v = 0.0);
         times = (0.0, 0.0);
+        sys.refinement_seconds = 0.0;
     }
     let mut lam = 0.0;
     let mut dlam = 1.0 / steps as f64;
@@ -1771,6 +1615,7 @@ pub fn statics(
     sol.converged = lam >= 1.0;
     sol.timings.assembly = times.0;
     sol.timings.linear = times.1;
+    sol.timings.refinement = sys.refinement_seconds;
     if interrupted {
         sol.message = Some(format!(
             "{} at load factor {lam:.6}; the last converged state (load factor {lam:.6}) is reported",
@@ -1831,31 +1676,4 @@ pub(crate) fn static_state(
     let mut q = vec![0.0; d.ndof];
     d.expand(&x, 1.0, &mut q);
     Ok((q, reps))
-}
-
-/// Both copies of the double-double residual `b - A x` (the dispatching one, AVX2 + FMA
-/// where the CPU has them, and the portable body), for tests/it/lib_units.rs (the library
-/// has no unit-test build, `[lib] test = false`). `A` is CSC: `col_ptr`, `row_idx`, `vals`,
-/// and `first_row` for the contiguous-column path ([`NewtonProblem::contiguous_first_rows`]);
-/// `vlo` the values' low parts of a double-double tangent and their scale
-/// ([`NewtonProblem::tangent_lo`]).
-#[doc(hidden)]
-pub fn residual_dd_copies(
-    col_ptr: &[usize],
-    row_idx: &[usize],
-    first_row: Option<&[usize]>,
-    (vals, vlo): (&[f64], Option<(&[f32], f64)>),
-    b: &[f64],
-    x: &[f64],
-) -> (Vec<f64>, Vec<f64>) {
-    let a = Csc {
-        pattern: DdPattern {
-            col_ptr,
-            row_idx,
-            first_row,
-            tangent_lo: vlo,
-        },
-        vals,
-    };
-    (residual_dd(a, b, x), residual_dd_body(a, b, x))
 }

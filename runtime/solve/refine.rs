@@ -345,6 +345,7 @@ fn add(t: &mut Timings, s: &Timings) {
     t.setup += s.setup;
     t.assembly += s.assembly;
     t.linear += s.linear;
+    t.refinement += s.refinement;
 }
 
 /// Solves `p` (static, `p.auto_mesh = Some(target)`) on doubling meshes until the estimated

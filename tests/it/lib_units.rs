@@ -143,7 +143,7 @@ fn loader_avx_transpose_matches_the_scalar_loop_bit_for_bit() {
     check::<8>();
 }
 
-// runtime/solve/newton.rs
+// runtime/solve/dd_residual.rs
 
 /// The AVX2 + FMA copy of the double-double residual gives the portable copy's bits (the
 /// error-free transformations are exact either way, the additions in the same order), on a
@@ -170,7 +170,7 @@ fn residual_dd_copies_agree_bit_for_bit() {
         }
         let b: Vec<f64> = (0..n).map(|_| next()).collect();
         let xs: Vec<f64> = (0..n).map(|_| next()).collect();
-        let (fast, plain) = enbeam::solve::newton::residual_dd_copies(
+        let (fast, plain) = enbeam::solve::dd_residual::residual_dd_copies(
             &col_ptr,
             &row_idx,
             None,
@@ -185,7 +185,7 @@ fn residual_dd_copies_agree_bit_for_bit() {
             // Every column one run of rows: the path that reads first_row instead of row_idx
             // gives the same bits (same operations in the same order), in both copies.
             let first_row: Vec<usize> = (0..n).map(|c| row_idx[col_ptr[c]]).collect();
-            let (fast_c, plain_c) = enbeam::solve::newton::residual_dd_copies(
+            let (fast_c, plain_c) = enbeam::solve::dd_residual::residual_dd_copies(
                 &col_ptr,
                 &row_idx,
                 Some(&first_row),
@@ -251,7 +251,7 @@ fn residual_dd_reads_the_low_parts_of_a_double_double_tangent() {
     }
     let first_row: Vec<usize> = (0..n).map(|c| row_idx[col_ptr[c]]).collect();
     for fr in [None, Some(&first_row[..])] {
-        let (fast, plain) = enbeam::solve::newton::residual_dd_copies(
+        let (fast, plain) = enbeam::solve::dd_residual::residual_dd_copies(
             &col_ptr,
             &row_idx,
             fr,

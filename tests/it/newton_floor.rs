@@ -209,6 +209,9 @@ fn coarse_meshes_are_unchanged() {
         assert_eq!(new.newton_iterations(), old.newton_iterations());
         assert_eq!(new.tip(), old.tip());
         assert_eq!(new.steps[0].accelerated, 0);
+        // Nothing refined, so no refinement time (`Timings::refinement` is exactly zero).
+        assert_eq!(new.steps.iter().map(|s| s.refinements).sum::<usize>(), 0);
+        assert_eq!(new.timings.refinement, 0.0);
     }
 }
 
@@ -321,6 +324,17 @@ fn gmres_solves_the_corrections_the_refinement_rejects() {
         d <= 1e-10 && d < d0,
         "tips {d:e} (GMRES), {d0:e} from the reference"
     );
+    // The refinement's time is reported as a part of the linear time (`Timings::refinement`,
+    // summary.json `refinement_s`): positive where refinements ran, never above the whole.
+    for sol in [&with, &without] {
+        let t = sol.timings;
+        assert!(
+            t.refinement > 0.0 && t.refinement <= t.linear,
+            "refinement {} s of linear {} s",
+            t.refinement,
+            t.linear
+        );
+    }
 }
 
 /// The double-double tangent (the compensated scatter's low parts, `FloorAcceleration::

@@ -7,7 +7,7 @@
 //! - [`diff`], [`subst`], [`expand`], [`series`]: the operations.
 //! - [`parse`]: reads the `text` form back.
 //! - [`eval`]: numeric evaluation (f64, exact rational, modular) and the zero test.
-//! - [`print`]: the `text` and `latex` printers.
+//! - [`print`](mod@print): the `text` and `latex` printers.
 
 pub mod diff;
 pub mod eval;

@@ -1,0 +1,322 @@
+//! The residual `b - A x` of a linear system accumulated in double-double, for the iterative
+//! refinement and GMRES of the Newton corrections at the round-off floor
+//! (`newton::refine_dd`, `newton::gmres_correction`).
+//!
+//! Per row the products and sums are error-free transformations (TwoProduct by `mul_add`,
+//! TwoSum; Ogita, Rump & Oishi 2005), so the residual is that of the assembled matrix to
+//! about `eps^2`, and with a compensated tangent (`DdPattern::tangent_lo`) that of the sum
+//! of its element matrices beyond f64. The result is rounded to f64 once.
+//!
+//! One thread: tried (session 12), the rows split between two threads at the middle row
+//! (each thread every column with rows in its half, clipped to them: the serial bits) was
+//! slower at 10^4 3D elements (1.9e6 non-zeros with f32 low parts, best of 10: 2.75 -> 2.95
+//! ms), and two processes running the serial residual at once took 4.4 ms each: the
+//! residual is bound by the memory bandwidth the two cores share (22.5 MB a call, ~8 GB/s
+//! on one core), not by its arithmetic.
+
+use enbeam_numerics::double_double::{two_prod, two_sum};
+
+/// A CSC matrix: the pattern ([`DdPattern`]) and the values.
+#[derive(Clone, Copy)]
+pub(crate) struct Csc<'a> {
+    /// The pattern (and the low parts of a compensated tangent).
+    pub(crate) pattern: DdPattern<'a>,
+    /// The values, in the pattern's order.
+    pub(crate) vals: &'a [f64],
+}
+
+/// The tangent's CSC pattern as the double-double residual reads it
+/// (`NewtonProblem::pattern`, and `first_row` where every column's rows are contiguous,
+/// `NewtonProblem::contiguous_first_rows`).
+#[derive(Clone, Copy)]
+pub(crate) struct DdPattern<'a> {
+    /// Column pointers.
+    pub(crate) col_ptr: &'a [usize],
+    /// Row indices (sorted and distinct per column).
+    pub(crate) row_idx: &'a [usize],
+    /// The first row of each column, where each column's rows are contiguous.
+    pub(crate) first_row: Option<&'a [usize]>,
+    /// The low parts of the values and their scale where the tangent is in double-double
+    /// (`NewtonProblem::tangent_lo`).
+    pub(crate) tangent_lo: Option<(&'a [f32], f64)>,
+}
+
+/// `b - A x` for the CSC matrix `a` in double-double, rounded to f64 (the module's doc).
+/// Where the CPU has AVX2 and FMA, a copy compiled for them: there `mul_add` is one
+/// instruction and a column's contiguous rows are vector code; elsewhere it is a call to a
+/// software fma per non-zero. Both copies give the same bits (the transformations are
+/// error-free, each row's additions are in the same order).
+pub(crate) fn residual_dd(a: Csc<'_>, b: &[f64], x: &[f64]) -> Vec<f64> {
+    residual_dd_with(a, b, x, use_fma())
+}
+
+/// Whether the CPU has AVX2 and FMA (the vector copy of the residual).
+fn use_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// [`residual_dd`] with the copy chosen by the caller (`fma`: the AVX2 + FMA one; the CPU
+/// must have both).
+fn residual_dd_with(a: Csc<'_>, b: &[f64], x: &[f64], fma: bool) -> Vec<f64> {
+    let mut hi = b.to_vec();
+    let mut lo = vec![0.0; b.len()];
+    match a.pattern.first_row {
+        Some(first_row) => rows(a, first_row, x, (0, x.len()), (&mut hi, &mut lo), 0, fma),
+        None => scattered(a, x, &mut hi, &mut lo, fma),
+    }
+    hi.iter_mut().zip(&lo).for_each(|(h, l)| *h += l);
+    hi
+}
+
+/// The contiguous-column path over the columns `c0..c1`, clipped to the rows `row0 ..
+/// row0 + hi.len()` that `(hi, lo)` hold (`fma`: the AVX2 + FMA copy).
+fn rows(
+    a: Csc<'_>,
+    first_row: &[usize],
+    x: &[f64],
+    cols: (usize, usize),
+    (hi, lo): (&mut [f64], &mut [f64]),
+    row0: usize,
+    fma: bool,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if fma {
+        // SAFETY: `fma` is only set where the CPU has AVX2 and FMA (`use_fma`).
+        unsafe { rows_fma(a, first_row, x, cols, (hi, lo), row0) };
+        return;
+    }
+    let _ = fma;
+    rows_body(a, first_row, x, cols, (hi, lo), row0);
+}
+
+/// [`rows`] compiled for AVX2 + FMA.
+///
+/// # Safety
+///
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn rows_fma(
+    a: Csc<'_>,
+    first_row: &[usize],
+    x: &[f64],
+    cols: (usize, usize),
+    (hi, lo): (&mut [f64], &mut [f64]),
+    row0: usize,
+) {
+    rows_body(a, first_row, x, cols, (hi, lo), row0);
+}
+
+/// The general path (rows by `row_idx`; `fma`: the AVX2 + FMA copy).
+fn scattered(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64], fma: bool) {
+    #[cfg(target_arch = "x86_64")]
+    if fma {
+        // SAFETY: as in `rows`.
+        unsafe { scattered_fma(a, x, hi, lo) };
+        return;
+    }
+    let _ = fma;
+    scattered_body(a, x, hi, lo);
+}
+
+/// [`scattered`] compiled for AVX2 + FMA.
+///
+/// # Safety
+///
+/// The CPU must have AVX2 and FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn scattered_fma(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64]) {
+    scattered_body(a, x, hi, lo);
+}
+
+/// Values ahead of the current column whose cache lines [`rows_body`] prefetches
+/// (contiguous columns). The residual streams the tangent's values once (15 MB at 10^4 3D
+/// elements) in short columns (24 values), and waiting on their loads was half of its time;
+/// measured (session 7, 10^4 3D solve, 10 refinements, three alternating runs each): a
+/// residual 2.5-3.1 ms without prefetching, 2.0-2.3 ms 128 values ahead, 1.9-2.2 ms 256.
+const DD_PREFETCH_AHEAD: usize = 256;
+
+/// `(h, l) -= v xc` in double-double, with the value's low part `vl` (`LOW`): a low part is
+/// at most an ulp of its value, so its product is added to `l` in f64: its own rounding is
+/// `eps^2` of the value's product, below what the pair holds anyway (one pass over both
+/// arrays instead of a second double-double pass for the low parts: measured in
+/// docs/BENCHMARKS.md, "Session 11").
+#[inline(always)]
+fn update<const LOW: bool>(h: &mut f64, l: &mut f64, v: f64, vl: f64, xc: f64) {
+    let (pr, e) = two_prod(-v, xc);
+    let (s, t) = two_sum(*h, pr);
+    *h = s;
+    if LOW {
+        *l += (t + e) - vl * xc;
+    } else {
+        *l += t + e;
+    }
+}
+
+/// One column's run of rows `hs`, `ls` against its values `vs` (and low parts `vls`, f32
+/// multiples of `scale`; not read without `LOW`).
+#[inline(always)]
+fn run<const LOW: bool>(
+    hs: &mut [f64],
+    ls: &mut [f64],
+    vs: &[f64],
+    vls: &[f32],
+    scale: f64,
+    xc: f64,
+) {
+    if LOW {
+        let vv = vs.iter().zip(vls);
+        for ((h, l), (&v, &vl)) in hs.iter_mut().zip(ls.iter_mut()).zip(vv) {
+            update::<true>(h, l, v, f64::from(vl) * scale, xc);
+        }
+    } else {
+        for ((h, l), &v) in hs.iter_mut().zip(ls.iter_mut()).zip(vs) {
+            update::<false>(h, l, v, 0.0, xc);
+        }
+    }
+}
+
+/// The body of [`rows`], for the tangent with or without low parts.
+#[inline(always)]
+fn rows_body(
+    a: Csc<'_>,
+    first_row: &[usize],
+    x: &[f64],
+    cols: (usize, usize),
+    (hi, lo): (&mut [f64], &mut [f64]),
+    row0: usize,
+) {
+    match a.pattern.tangent_lo.filter(|v| v.0.len() == a.vals.len()) {
+        Some(low) => rows_of::<true>(a, low, first_row, x, cols, (hi, lo), row0),
+        None => rows_of::<false>(a, (&[], 1.0), first_row, x, cols, (hi, lo), row0),
+    }
+}
+
+/// `(hi, lo) -= A x` over the contiguous columns `cols`, the rows clipped to `row0 ..
+/// row0 + hi.len()`, with (`LOW`) the low parts `(vlo, scale)`.
+#[inline(always)]
+fn rows_of<const LOW: bool>(
+    a: Csc<'_>,
+    (vlo, scale): (&[f32], f64),
+    first_row: &[usize],
+    x: &[f64],
+    (c0, c1): (usize, usize),
+    (hi, lo): (&mut [f64], &mut [f64]),
+    row0: usize,
+) {
+    let (col_ptr, vals) = (a.pattern.col_ptr, a.vals);
+    let row1 = row0 + hi.len();
+    for (c, &xc) in x.iter().enumerate().take(c1).skip(c0) {
+        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
+        // The column's rows r0 .. r0 + (p1 - p0), clipped to row0..row1.
+        let r0 = first_row[c];
+        let (ra, rb) = (r0.max(row0), (r0 + (p1 - p0)).min(row1));
+        if ra >= rb {
+            continue;
+        }
+        let (pa, pb) = (p0 + (ra - r0), p0 + (rb - r0));
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            if let Some(ahead) = vals.get(pa + DD_PREFETCH_AHEAD..pb + DD_PREFETCH_AHEAD) {
+                for k in (0..ahead.len()).step_by(8) {
+                    // SAFETY: a prefetch has no effect on memory; the address is inside
+                    // `vals`.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
+                }
+            }
+            if LOW {
+                if let Some(ahead) = vlo.get(pa + DD_PREFETCH_AHEAD..pb + DD_PREFETCH_AHEAD) {
+                    for k in (0..ahead.len()).step_by(16) {
+                        // SAFETY: as above, inside `vlo` (16 f32 a cache line).
+                        unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead[k..].as_ptr() as *const i8) };
+                    }
+                }
+            }
+        }
+        let hs = &mut hi[ra - row0..rb - row0];
+        let ls = &mut lo[ra - row0..rb - row0];
+        let vls = if LOW { &vlo[pa..pb] } else { &[][..] };
+        run::<LOW>(hs, ls, &vals[pa..pb], vls, scale, xc);
+    }
+}
+
+/// The body of [`scattered`]: per column, its rows as one contiguous range where they are,
+/// else one by one.
+#[inline(always)]
+fn scattered_body(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64]) {
+    match a.pattern.tangent_lo.filter(|v| v.0.len() == a.vals.len()) {
+        Some(low) => scattered_of::<true>(a, low, x, hi, lo),
+        None => scattered_of::<false>(a, (&[], 1.0), x, hi, lo),
+    }
+}
+
+/// `(hi, lo) -= A x` by `row_idx`, with (`LOW`) the low parts `(vlo, scale)`.
+#[inline(always)]
+fn scattered_of<const LOW: bool>(
+    a: Csc<'_>,
+    (vlo, scale): (&[f32], f64),
+    x: &[f64],
+    hi: &mut [f64],
+    lo: &mut [f64],
+) {
+    let (col_ptr, row_idx, vals) = (a.pattern.col_ptr, a.pattern.row_idx, a.vals);
+    let low = |p0: usize, p1: usize| if LOW { &vlo[p0..p1] } else { &[][..] };
+    for (c, &xc) in x.iter().enumerate() {
+        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
+        if p1 == p0 {
+            continue;
+        }
+        let (r0, r1) = (row_idx[p0], row_idx[p1 - 1]);
+        if r1 >= r0 && r1 - r0 == p1 - p0 - 1 && r1 < hi.len() {
+            // Sorted, distinct rows spanning exactly p1 - p0 indices: contiguous r0..=r1.
+            let hs = &mut hi[r0..=r1];
+            let ls = &mut lo[r0..=r1];
+            run::<LOW>(hs, ls, &vals[p0..p1], low(p0, p1), scale, xc);
+        } else {
+            for (k, (&i, &v)) in row_idx[p0..p1].iter().zip(&vals[p0..p1]).enumerate() {
+                let vl = if LOW {
+                    f64::from(vlo[p0 + k]) * scale
+                } else {
+                    0.0
+                };
+                update::<LOW>(&mut hi[i], &mut lo[i], v, vl, xc);
+            }
+        }
+    }
+}
+
+/// Both copies of the double-double residual `b - A x` (the dispatching one, AVX2 + FMA
+/// where the CPU has them, and the portable body), for tests/it/lib_units.rs (the library
+/// has no unit-test build, `[lib] test = false`). `A` is CSC: `col_ptr`, `row_idx`, `vals`,
+/// and `first_row` for the contiguous-column path (`NewtonProblem::contiguous_first_rows`);
+/// `vlo` the values' low parts of a double-double tangent and their scale
+/// (`NewtonProblem::tangent_lo`).
+#[doc(hidden)]
+pub fn residual_dd_copies(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    first_row: Option<&[usize]>,
+    (vals, vlo): (&[f64], Option<(&[f32], f64)>),
+    b: &[f64],
+    x: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let a = Csc {
+        pattern: DdPattern {
+            col_ptr,
+            row_idx,
+            first_row,
+            tangent_lo: vlo,
+        },
+        vals,
+    };
+    (residual_dd(a, b, x), residual_dd_with(a, b, x, false))
+}
