@@ -67,77 +67,45 @@ fn use_fma() -> bool {
 fn residual_dd_with(a: Csc<'_>, b: &[f64], x: &[f64], fma: bool) -> Vec<f64> {
     let mut hi = b.to_vec();
     let mut lo = vec![0.0; b.len()];
-    match a.pattern.first_row {
-        Some(first_row) => rows(a, first_row, x, (0, x.len()), (&mut hi, &mut lo), 0, fma),
-        None => scattered(a, x, &mut hi, &mut lo, fma),
+    #[cfg(target_arch = "x86_64")]
+    if fma {
+        // SAFETY: `fma` is only set where the CPU has AVX2 and FMA (`use_fma`).
+        unsafe { subtract_product_fma(a, x, &mut hi, &mut lo) };
+        hi.iter_mut().zip(&lo).for_each(|(h, l)| *h += l);
+        return hi;
     }
+    let _ = fma;
+    subtract_product(a, x, &mut hi, &mut lo);
     hi.iter_mut().zip(&lo).for_each(|(h, l)| *h += l);
     hi
 }
 
-/// The contiguous-column path over the columns `c0..c1`, clipped to the rows `row0 ..
-/// row0 + hi.len()` that `(hi, lo)` hold (`fma`: the AVX2 + FMA copy).
-fn rows(
-    a: Csc<'_>,
-    first_row: &[usize],
-    x: &[f64],
-    cols: (usize, usize),
-    (hi, lo): (&mut [f64], &mut [f64]),
-    row0: usize,
-    fma: bool,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if fma {
-        // SAFETY: `fma` is only set where the CPU has AVX2 and FMA (`use_fma`).
-        unsafe { rows_fma(a, first_row, x, cols, (hi, lo), row0) };
-        return;
-    }
-    let _ = fma;
-    rows_body(a, first_row, x, cols, (hi, lo), row0);
-}
-
-/// [`rows`] compiled for AVX2 + FMA.
+/// [`subtract_product`] compiled for AVX2 + FMA.
 ///
 /// # Safety
 ///
 /// The CPU must have AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-unsafe fn rows_fma(
-    a: Csc<'_>,
-    first_row: &[usize],
-    x: &[f64],
-    cols: (usize, usize),
-    (hi, lo): (&mut [f64], &mut [f64]),
-    row0: usize,
-) {
-    rows_body(a, first_row, x, cols, (hi, lo), row0);
+unsafe fn subtract_product_fma(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64]) {
+    subtract_product(a, x, hi, lo);
 }
 
-/// The general path (rows by `row_idx`; `fma`: the AVX2 + FMA copy).
-fn scattered(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64], fma: bool) {
-    #[cfg(target_arch = "x86_64")]
-    if fma {
-        // SAFETY: as in `rows`.
-        unsafe { scattered_fma(a, x, hi, lo) };
-        return;
+/// `(hi, lo) -= A x` in double-double: by columns that are one run of rows where the pattern
+/// says so (`first_row`, no `row_idx` read), else by `row_idx`; with the low parts of a
+/// compensated tangent where they are given.
+#[inline(always)]
+fn subtract_product(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64]) {
+    let low = a.pattern.tangent_lo.filter(|v| v.0.len() == a.vals.len());
+    match (a.pattern.first_row, low) {
+        (Some(fr), Some(low)) => contiguous::<true>(a, low, fr, x, hi, lo),
+        (Some(fr), None) => contiguous::<false>(a, (&[], 1.0), fr, x, hi, lo),
+        (None, Some(low)) => scattered::<true>(a, low, x, hi, lo),
+        (None, None) => scattered::<false>(a, (&[], 1.0), x, hi, lo),
     }
-    let _ = fma;
-    scattered_body(a, x, hi, lo);
 }
 
-/// [`scattered`] compiled for AVX2 + FMA.
-///
-/// # Safety
-///
-/// The CPU must have AVX2 and FMA.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn scattered_fma(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64]) {
-    scattered_body(a, x, hi, lo);
-}
-
-/// Values ahead of the current column whose cache lines [`rows_body`] prefetches
+/// Values ahead of the current column whose cache lines [`contiguous`] prefetches
 /// (contiguous columns). The residual streams the tangent's values once (15 MB at 10^4 3D
 /// elements) in short columns (24 values), and waiting on their loads was half of its time;
 /// measured (session 7, 10^4 3D solve, 10 refinements, three alternating runs each): a
@@ -184,45 +152,21 @@ fn run<const LOW: bool>(
     }
 }
 
-/// The body of [`rows`], for the tangent with or without low parts.
+/// `(hi, lo) -= A x` over contiguous columns (the rows of column `c` are `first_row[c] ..
+/// first_row[c] + col_ptr[c + 1] - col_ptr[c]`), with (`LOW`) the low parts `(vlo, scale)`.
 #[inline(always)]
-fn rows_body(
-    a: Csc<'_>,
-    first_row: &[usize],
-    x: &[f64],
-    cols: (usize, usize),
-    (hi, lo): (&mut [f64], &mut [f64]),
-    row0: usize,
-) {
-    match a.pattern.tangent_lo.filter(|v| v.0.len() == a.vals.len()) {
-        Some(low) => rows_of::<true>(a, low, first_row, x, cols, (hi, lo), row0),
-        None => rows_of::<false>(a, (&[], 1.0), first_row, x, cols, (hi, lo), row0),
-    }
-}
-
-/// `(hi, lo) -= A x` over the contiguous columns `cols`, the rows clipped to `row0 ..
-/// row0 + hi.len()`, with (`LOW`) the low parts `(vlo, scale)`.
-#[inline(always)]
-fn rows_of<const LOW: bool>(
+fn contiguous<const LOW: bool>(
     a: Csc<'_>,
     (vlo, scale): (&[f32], f64),
     first_row: &[usize],
     x: &[f64],
-    (c0, c1): (usize, usize),
-    (hi, lo): (&mut [f64], &mut [f64]),
-    row0: usize,
+    hi: &mut [f64],
+    lo: &mut [f64],
 ) {
     let (col_ptr, vals) = (a.pattern.col_ptr, a.vals);
-    let row1 = row0 + hi.len();
-    for (c, &xc) in x.iter().enumerate().take(c1).skip(c0) {
-        let (p0, p1) = (col_ptr[c], col_ptr[c + 1]);
-        // The column's rows r0 .. r0 + (p1 - p0), clipped to row0..row1.
-        let r0 = first_row[c];
-        let (ra, rb) = (r0.max(row0), (r0 + (p1 - p0)).min(row1));
-        if ra >= rb {
-            continue;
-        }
-        let (pa, pb) = (p0 + (ra - r0), p0 + (rb - r0));
+    for (c, &xc) in x.iter().enumerate() {
+        let (pa, pb) = (col_ptr[c], col_ptr[c + 1]);
+        let (ra, rb) = (first_row[c], first_row[c] + (pb - pa));
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
@@ -242,26 +186,17 @@ fn rows_of<const LOW: bool>(
                 }
             }
         }
-        let hs = &mut hi[ra - row0..rb - row0];
-        let ls = &mut lo[ra - row0..rb - row0];
+        let hs = &mut hi[ra..rb];
+        let ls = &mut lo[ra..rb];
         let vls = if LOW { &vlo[pa..pb] } else { &[][..] };
         run::<LOW>(hs, ls, &vals[pa..pb], vls, scale, xc);
     }
 }
 
-/// The body of [`scattered`]: per column, its rows as one contiguous range where they are,
-/// else one by one.
+/// `(hi, lo) -= A x` by `row_idx` (per column, its rows as one contiguous range where they
+/// are, else one by one), with (`LOW`) the low parts `(vlo, scale)`.
 #[inline(always)]
-fn scattered_body(a: Csc<'_>, x: &[f64], hi: &mut [f64], lo: &mut [f64]) {
-    match a.pattern.tangent_lo.filter(|v| v.0.len() == a.vals.len()) {
-        Some(low) => scattered_of::<true>(a, low, x, hi, lo),
-        None => scattered_of::<false>(a, (&[], 1.0), x, hi, lo),
-    }
-}
-
-/// `(hi, lo) -= A x` by `row_idx`, with (`LOW`) the low parts `(vlo, scale)`.
-#[inline(always)]
-fn scattered_of<const LOW: bool>(
+fn scattered<const LOW: bool>(
     a: Csc<'_>,
     (vlo, scale): (&[f32], f64),
     x: &[f64],
