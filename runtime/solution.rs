@@ -134,7 +134,7 @@ pub struct Timings {
     /// Linear solves (numeric LU and triangular solves) or eigen solve.
     pub linear: f64,
     /// The part of `linear` spent refining the Newton corrections at the round-off floor
-    /// (statics on fine meshes: double-double residuals of the linear system, solves with
+    /// (Newton solves on fine meshes: double-double residuals of the linear system, solves with
     /// the kept factors, GMRES); `linear - refinement` is the factorisations and their
     /// first solves.
     pub refinement: f64,

@@ -41,7 +41,9 @@ pub(crate) struct DdPattern<'a> {
     pub(crate) tangent_lo: Option<(&'a [f32], f64)>,
 }
 
-/// `b - A x` for the CSC matrix `a` in double-double, rounded to f64 (the module's doc).
+/// `b - A x` for the CSC matrix `a` in double-double, rounded to f64 (the module's doc). The
+/// rows of a column must be sorted and distinct (a canonical CSC pattern, as
+/// `NewtonProblem::pattern` gives).
 /// Where the CPU has AVX2 and FMA, a copy compiled for them: there `mul_add` is one
 /// instruction and a column's contiguous rows are vector code; elsewhere it is a call to a
 /// software fma per non-zero. Both copies give the same bits (the transformations are

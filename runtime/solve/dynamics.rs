@@ -310,5 +310,6 @@ pub fn run(
     sol.load_factor = load;
     sol.timings.assembly = times.0;
     sol.timings.linear = times.1;
+    sol.timings.refinement = sys.refinement_seconds;
     Ok(())
 }

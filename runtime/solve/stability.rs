@@ -444,5 +444,6 @@ pub fn run(
     sol.critical = Some(critical);
     sol.timings.assembly = times.0;
     sol.timings.linear = times.1 + t_eig;
+    sol.timings.refinement = sys.refinement_seconds;
     Ok(())
 }
