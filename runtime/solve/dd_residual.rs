@@ -7,12 +7,14 @@
 //! about `eps^2`, and with a compensated tangent (`DdPattern::tangent_lo`) that of the sum
 //! of its element matrices beyond f64. The result is rounded to f64 once.
 //!
-//! One thread: tried (session 12), the rows split between two threads at the middle row
-//! (each thread every column with rows in its half, clipped to them: the serial bits) was
-//! slower at 10^4 3D elements (1.9e6 non-zeros with f32 low parts, best of 10: 2.75 -> 2.95
-//! ms), and two processes running the serial residual at once took 4.4 ms each: the
-//! residual is bound by the memory bandwidth the two cores share (22.5 MB a call, ~8 GB/s
-//! on one core), not by its arithmetic.
+//! One thread: the rows split between two threads at the middle row (each thread every
+//! column with rows in its half, clipped to them: the serial bits) was slower, in session 7
+//! (1.55 -> 1.80 ms) and again in session 12 (1.9e6 non-zeros with f32 low parts, the size
+//! of the 10^4 3D tangent, best of 10: 2.75 -> 2.95 ms); two processes running the one-thread
+//! residual at once take 4.4 ms each, so what bounds it is shared by the VM's two vCPUs
+//! (memory bandwidth, or one physical core under both). The low parts cost little of it
+//! (without them 2.3 ms against 2.45 ms on the same band), so storing them only where two
+//! elements' contributions meet (a third of the entries) would gain about 4 %.
 
 use enbeam_numerics::double_double::{two_prod, two_sum};
 
