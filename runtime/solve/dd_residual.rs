@@ -11,10 +11,13 @@
 //! column with rows in its half, clipped to them: the serial bits) was slower, in session 7
 //! (1.55 -> 1.80 ms) and again in session 12 (1.9e6 non-zeros with f32 low parts, the size
 //! of the 10^4 3D tangent, best of 10: 2.75 -> 2.95 ms); two processes running the one-thread
-//! residual at once take 4.4 ms each, so what bounds it is shared by the VM's two vCPUs
-//! (memory bandwidth, or one physical core under both). The low parts cost little of it
-//! (without them 2.3 ms against 2.45 ms on the same band), so storing them only where two
-//! elements' contributions meet (a third of the entries) would gain about 4 %.
+//! residual at once take 4.4 ms each: the VM's two vCPUs do not add up for it. It is bound by
+//! its arithmetic, not by memory (0.7-0.9 ns an entry alike in cache, 2000 columns, and at
+//! 2*10^5 columns; about two floating-point adds per cycle's worth of TwoSums), and keeping
+//! the rows' pairs in registers across a node's columns (which share their rows) gave
+//! nothing. The low parts cost little of it (without them 2.3 ms against 2.45 ms on the same
+//! band), so storing them only where two elements' contributions meet (a third of the
+//! entries) would gain about 4 %.
 
 use enbeam_numerics::double_double::{two_prod, two_sum};
 
