@@ -13,7 +13,7 @@
 //! of the 10^4 3D tangent, best of 10: 2.75 -> 2.95 ms); two processes running the one-thread
 //! residual at once take 4.4 ms each: the VM's two vCPUs do not add up for it. It is bound by
 //! its arithmetic, not by memory (0.7-0.9 ns an entry alike in cache, 2000 columns, and at
-//! 2*10^5 columns; about two floating-point adds per cycle's worth of TwoSums), and keeping
+//! 2*10^5 columns), and keeping
 //! the rows' pairs in registers across a node's columns (which share their rows) gave
 //! nothing. The low parts cost little of it (without them 2.3 ms against 2.45 ms on the same
 //! band), so storing them only where two elements' contributions meet (a third of the
