@@ -13,11 +13,10 @@
 //! of the 10^4 3D tangent, best of 10: 2.75 -> 2.95 ms); two processes running the one-thread
 //! residual at once take 4.4 ms each: the VM's two vCPUs do not add up for it. It is bound by
 //! its arithmetic, not by memory (0.7-0.9 ns an entry alike in cache, 2000 columns, and at
-//! 2*10^5 columns), and keeping
-//! the rows' pairs in registers across a node's columns (which share their rows) gave
-//! nothing. The low parts cost little of it (without them 2.3 ms against 2.45 ms on the same
-//! band), so storing them only where two elements' contributions meet (a third of the
-//! entries) would gain about 4 %.
+//! 2*10^5 columns), and keeping the rows' pairs in registers across a node's columns (which
+//! share their rows) gave nothing. The low parts cost little of it (without them 2.3 ms
+//! against 2.45 ms on the same band), so storing them only where two elements'
+//! contributions meet (a third of the entries) would gain about 4 %.
 
 use enbeam_numerics::double_double::{two_prod, two_sum};
 
@@ -48,8 +47,7 @@ pub(crate) struct DdPattern<'a> {
 
 /// `b - A x` for the CSC matrix `a` in double-double, rounded to f64 (the module's doc). The
 /// rows of a column must be sorted and distinct (a canonical CSC pattern, as
-/// `NewtonProblem::pattern` gives).
-/// Where the CPU has AVX2 and FMA, a copy compiled for them: there `mul_add` is one
+/// `NewtonProblem::pattern` gives). Where the CPU has AVX2 and FMA, a copy compiled for them: there `mul_add` is one
 /// instruction and a column's contiguous rows are vector code; elsewhere it is a call to a
 /// software fma per non-zero. Both copies give the same bits (the transformations are
 /// error-free, each row's additions are in the same order).
@@ -78,11 +76,14 @@ fn residual_dd_with(a: Csc<'_>, b: &[f64], x: &[f64], fma: bool) -> Vec<f64> {
     if fma {
         // SAFETY: `fma` is only set where the CPU has AVX2 and FMA (`use_fma`).
         unsafe { subtract_product_fma(a, x, &mut hi, &mut lo) };
-        hi.iter_mut().zip(&lo).for_each(|(h, l)| *h += l);
-        return hi;
+    } else {
+        subtract_product(a, x, &mut hi, &mut lo);
     }
-    let _ = fma;
-    subtract_product(a, x, &mut hi, &mut lo);
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let _ = fma;
+        subtract_product(a, x, &mut hi, &mut lo);
+    }
     hi.iter_mut().zip(&lo).for_each(|(h, l)| *h += l);
     hi
 }

@@ -557,10 +557,10 @@ const GMRES_MAX_ITER: usize = 20;
 /// The correction `c` of `dx` from `K c = r` (`r = b - K dx`, the residual in
 /// double-double), by GMRES preconditioned with the last factors of `sys`
 /// ([`gmres::gmres`]), from `z = M^-1 r`: the refinement's own correction, which did not
-/// contract, to the relative residual [`GMRES_TOL`] (or, for a small `z`, [`GMRES_NEGLIGIBLE`]
-/// times `negligible`, the refinement's end). `None` if GMRES did not converge. `sys.vals` is moved out for the products and
-/// back afterwards: the solves with kept factors (`solve_again` on the block and banded
-/// paths) do not read it.
+/// contract, to the relative residual [`GMRES_TOL`] (or, for a small `z`,
+/// [`GMRES_NEGLIGIBLE`] times `negligible` over `|z|`, the refinement's end). `None` if GMRES
+/// did not converge. `sys.vals` is moved out for the products and back afterwards: the
+/// solves with kept factors (`solve_again` on the block and banded paths) do not read it.
 fn gmres_correction(
     sys: &mut SparseSystem,
     pattern: DdPattern<'_>,
